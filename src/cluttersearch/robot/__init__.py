@@ -1,0 +1,1 @@
+"""The robot: its own MJCF model, kinematics, IK, collision spheres, motion planning."""

@@ -1,0 +1,123 @@
+"""The KUKA LBR iiwa 7 R800 and a parallel-jaw gripper, written as this project's own MJCF.
+
+Kinematics from KUKA's published data (DH: d1 = 0.340, d3 = 0.400, d5 = 0.400, d7 = 0.126 m;
+joint axes z, y, z, -y, z, y, z with all joints at zero pointing straight up); joint limits
++-170, +-120, +-170, +-120, +-170, +-120, +-175 degrees; maximum joint speeds 98, 98, 100, 130,
+140, 180, 180 degrees/s. Collision shapes are capsules around each link. Links carry gravity
+compensation, so joint position servos hold the arm like KUKA's own controller does.
+
+The gripper: a palm and two fingers on slide joints, opening 0 to MAX_OPENING metres. The tool
+centre point (site "tcp") lies between the fingers, TCP_OFFSET beyond the flange along the
+flange z axis; with the hand pointing down the fingers close along the tool y axis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+JOINT_NAMES = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
+JOINT_LIMITS = np.deg2rad(np.array([170, 120, 170, 120, 170, 120, 175], dtype=np.float64))
+JOINT_SPEED_LIMITS = np.deg2rad(np.array([98, 98, 100, 130, 140, 180, 180], dtype=np.float64))
+FLANGE_OFFSET = 0.045  # metres, joint 7 to flange
+TCP_OFFSET = 0.095  # metres, flange to tool centre point
+FINGER_LENGTH = 0.06
+FINGER_TIP = 0.11  # metres, flange to finger tips
+MAX_OPENING = 0.14  # metres between the finger pads
+HOME_CONFIGURATION = np.array([0.0, 1.0, 0.0, 0.5, 0.0, 0.5, 0.0])
+"""Joint angles (radians) that fold the arm up behind its base, out of the camera's view."""
+
+# (joint offset along parent z, axis, capsule radius, link length to the next joint, mass kg)
+_LINKS = [
+    (0.150, "0 0 1", 0.065, 0.190, 3.4),
+    (0.190, "0 1 0", 0.065, 0.210, 3.4),
+    (0.210, "0 0 1", 0.060, 0.190, 3.2),
+    (0.190, "0 -1 0", 0.060, 0.210, 2.7),
+    (0.210, "0 0 1", 0.055, 0.190, 1.7),
+    (0.190, "0 1 0", 0.050, 0.081, 1.8),
+    (0.081, "0 0 1", 0.040, FLANGE_OFFSET, 0.3),
+]
+_KP = (2500, 2500, 1500, 1500, 600, 400, 200)
+
+
+def arm_bodies_xml(base: tuple[float, float, float], rgba: str = "0.9 0.45 0.1 1") -> str:
+    """The arm and gripper as a <body> tree (MJCF fragment) with its base at `base` (metres)."""
+    lines = [f'<body name="iiwa_base" pos="{base[0]} {base[1]} {base[2]}">',
+             '  <inertial pos="0 0 0.07" mass="5" diaginertia="0.05 0.05 0.05"/>',
+             f'  <geom class="robot" type="cylinder" size="0.07 0.075" pos="0 0 0.075" '
+             f'rgba="{rgba}"/>']
+    indent = "  "
+    for i, (offset, axis, radius, length, mass) in enumerate(_LINKS, start=1):
+        limit = np.rad2deg(JOINT_LIMITS[i - 1])
+        lines.append(f'{indent}<body name="iiwa_link_{i}" pos="0 0 {offset}" gravcomp="1">')
+        lines.append(f'{indent}  <inertial pos="0 0 {length / 2}" mass="{mass}" '
+                     f'diaginertia="0.02 0.02 0.01"/>')
+        lines.append(f'{indent}  <joint name="iiwa_joint_{i}" axis="{axis}" '
+                     f'range="{-limit:.3f} {limit:.3f}" damping="8" armature="0.2"/>')
+        lines.append(f'{indent}  <geom class="robot" type="capsule" size="{radius}" '
+                     f'fromto="0 0 {0.02 if i > 1 else 0.0} 0 0 {length}" rgba="{rgba}"/>')
+        indent += "  "
+    hand = [
+        '<body name="hand" pos="0 0 0.045" gravcomp="1">',
+        '  <inertial pos="0 0 0.03" mass="0.6" diaginertia="0.002 0.002 0.002"/>',
+        '  <geom class="robot" type="box" size="0.03 0.08 0.022" pos="0 0 0.022" '
+        'rgba="0.2 0.2 0.2 1"/>',
+        f'  <site name="tcp" pos="0 0 {TCP_OFFSET}" size="0.005" rgba="1 0 0 1"/>',
+        f'  <body name="finger_left" pos="0 0 {FINGER_TIP - FINGER_LENGTH / 2}" gravcomp="1">',
+        '    <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>',
+        f'    <joint name="finger_left" type="slide" axis="0 1 0" range="0 {MAX_OPENING / 2}" '
+        'damping="5" armature="0.01"/>',
+        f'    <geom class="finger" type="box" size="0.012 0.006 {FINGER_LENGTH / 2}" '
+        'pos="0 0.006 0"/>',
+        '  </body>',
+        f'  <body name="finger_right" pos="0 0 {FINGER_TIP - FINGER_LENGTH / 2}" gravcomp="1">',
+        '    <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>',
+        f'    <joint name="finger_right" type="slide" axis="0 -1 0" '
+        f'range="0 {MAX_OPENING / 2}" damping="5" armature="0.01"/>',
+        f'    <geom class="finger" type="box" size="0.012 0.006 {FINGER_LENGTH / 2}" '
+        'pos="0 -0.006 0"/>',
+        '  </body>',
+        '</body>',
+    ]
+    lines += [indent + h for h in hand]
+    for _ in _LINKS:
+        indent = indent[:-2]
+        lines.append(f"{indent}</body>")
+    lines.append("</body>")
+    return "\n".join(lines)
+
+
+def robot_defaults_xml() -> str:
+    """<default> classes used by the arm fragment (collision bits: robot = 2)."""
+    return """
+    <default class="robot">
+      <geom contype="2" conaffinity="0" group="0" friction="0.8 0.02 0.001"/>
+    </default>
+    <default class="finger">
+      <geom contype="2" conaffinity="0" group="0" friction="1.5 0.05 0.001" condim="4"
+            rgba="0.15 0.15 0.15 1" solref="0.005 1"/>
+    </default>"""
+
+
+def actuators_xml() -> str:
+    """Joint position servos for the arm and the two fingers."""
+    lines = []
+    for i, kp in enumerate(_KP, start=1):
+        limit = np.rad2deg(JOINT_LIMITS[i - 1])
+        lines.append(f'<position name="act_{i}" joint="iiwa_joint_{i}" kp="{kp}" '
+                     f'ctrlrange="{-limit:.3f} {limit:.3f}" forcerange="-300 300" inheritrange="0"/>')
+    for side in ("left", "right"):
+        lines.append(f'<position name="act_finger_{side}" joint="finger_{side}" kp="400" '
+                     f'ctrlrange="0 {MAX_OPENING / 2}" forcerange="-25 25"/>')
+    return "\n".join(lines)
+
+
+def robot_only_xml(base: tuple[float, float, float]) -> str:
+    """A model holding only the robot: its own kinematic model, used for IK and planning."""
+    return f"""<mujoco model="iiwa7_kinematics">
+  <compiler angle="degree" inertiafromgeom="false"/>
+  <option gravity="0 0 0"/>
+  <default>{robot_defaults_xml()}</default>
+  <worldbody>
+{arm_bodies_xml(base)}
+  </worldbody>
+</mujoco>"""

@@ -1,0 +1,1 @@
+"""Camera model: intrinsics, extrinsics, rendering (MuJoCo or ray-cast), depth noise."""

@@ -1,0 +1,129 @@
+"""The data that crosses stage boundaries.
+
+Frames: the world frame is the table frame (origin at the centre of the table top, z up, robot
+on the +x side). Camera frames follow the OpenCV convention (x right, y down, z forward).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One RGB-D frame and the robot's joint state when it was taken.
+
+    rgb: (H, W, 3) uint8. depth: (H, W) float32, metres along the optical axis, 0 = no return.
+    K: (3, 3) float64 pinhole intrinsics. world_from_camera: (4, 4) float64, OpenCV camera frame.
+    joint_positions: (7,) float64 radians, the arm's configuration (the robot knows its own state).
+    """
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    K: np.ndarray
+    world_from_camera: np.ndarray
+    joint_positions: np.ndarray
+    ground_truth_labels: np.ndarray | None = None
+    """(H, W) int32 simulator segmentation (0 = table/robot/background); only the `oracle`
+    segmenter and tests may read it. None on a real robot."""
+
+    @property
+    def camera_position(self) -> np.ndarray:
+        """(3,) float64, metres, world frame."""
+        return self.world_from_camera[:3, 3]
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """labels: (H, W) int32; 0 = table/background/robot, 1..K = object segments.
+
+    source names the segmenter that produced it (for example "oracle").
+    target_label: the segment classified as the target, or 0 when none is.
+    """
+
+    labels: np.ndarray
+    source: str
+    target_label: int = 0
+
+    @property
+    def segment_ids(self) -> list[int]:
+        ids = np.unique(self.labels)
+        return [int(i) for i in ids if i != 0]
+
+
+@dataclass(frozen=True)
+class RewardTerms:
+    """The four heuristic values of paper eq. 2 and their weighted sum nu."""
+
+    information: float
+    dispersion: float
+    direction: float
+    collision: float
+    total: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {
+            "information": self.information,
+            "dispersion": self.dispersion,
+            "direction": self.direction,
+            "collision": self.collision,
+            "total": self.total,
+        }
+
+
+@dataclass
+class TrajectorySegment:
+    """A joint-space path and the gripper command held while it runs.
+
+    joint_path: (N, 7) float64 radians. gripper_opening: metres between the fingers; None keeps
+    the current command (set when the segment starts).
+    """
+
+    joint_path: np.ndarray
+    gripper_opening: float | None = None
+    label: str = ""
+    hold_s: float = 0.0
+    """Seconds to hold the last waypoint after the path (lets the gripper close)."""
+
+
+@dataclass
+class Action:
+    """A chosen primitive with everything needed to execute it and to report it."""
+
+    primitive: str  # "push" | "slide" | "pick"
+    object_label: int
+    parameters: dict[str, Any]
+    reward: RewardTerms
+    segments: list[TrajectorySegment] = field(default_factory=list)
+    is_target: bool = False
+
+
+@dataclass
+class StepRecord:
+    """One executed action in an episode, as written to episode.json."""
+
+    index: int
+    primitive: str
+    object: int
+    object_is_target: bool
+    reward: dict[str, float]
+    parameters: dict[str, Any]
+    timing_s: dict[str, float]
+    candidates_scored: int
+    candidates_checked: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "primitive": self.primitive,
+            "object": self.object,
+            "object_is_target": self.object_is_target,
+            "reward": self.reward,
+            "parameters": self.parameters,
+            "timing_s": self.timing_s,
+            "candidates_scored": self.candidates_scored,
+            "candidates_checked": self.candidates_checked,
+        }

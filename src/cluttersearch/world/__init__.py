@@ -1,0 +1,1 @@
+"""The simulated world: scene files, object catalogue, MuJoCo model building, simulation."""

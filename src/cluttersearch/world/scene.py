@@ -1,0 +1,475 @@
+"""Scene files (TOML, format 1): parsing and validation.
+
+See shared/scene-format.md. Every problem found is reported with the file, the key and what
+was expected; all problems of a file are collected before raising :class:`SceneError`.
+Lengths are metres, angles degrees, colours RGB 0-255, positions in the table frame.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+SHAPE_KEYS: dict[str, dict[str, str]] = {
+    # shape -> {key: kind}; kinds: "length", "vec3", "vec2", "bool"
+    "box": {"size": "vec3"},
+    "cylinder": {"radius": "length", "height": "length"},
+    "sphere": {"radius": "length"},
+    "capsule": {"radius": "length", "length": "length"},
+    "bottle": {
+        "radius": "length",
+        "height": "length",
+        "neck_radius": "length",
+        "neck_height": "length",
+    },
+    "mug": {"radius": "length", "height": "length", "handle": "bool"},
+    "bowl": {"radius": "length", "height": "length"},
+    "pitcher": {"radius": "length", "height": "length", "handle": "bool"},
+    "superquadric": {"size": "vec3", "exponents": "vec2"},
+}
+SHAPE_DEFAULTS: dict[str, dict[str, Any]] = {"mug": {"handle": True}, "pitcher": {"handle": True}}
+COMMON_OBJECT_KEYS = {"name", "shape", "mesh", "color", "position", "yaw", "roll", "pitch", "mass"}
+MESH_ONLY_KEYS = {"scale"}
+
+DEFAULT_WORKSPACE = ((-0.4, 0.4), (-0.6, 0.6), (-0.02, 0.5))
+DEFAULT_CAMERA_POSITION = (0.85, 0.0, 0.75)
+DEFAULT_CAMERA_LOOK_AT = (0.0, 0.0, 0.0)
+DEFAULT_RESOLUTION = (640, 480)
+DEFAULT_FOV_Y = 45.0
+DEPTH_NOISE_MODELS = ("kinect", "none")
+ROBOT_MODELS = ("iiwa7",)
+DEFAULT_ROBOT_BASE = (0.6, 0.0, 0.0)
+
+
+class SceneError(ValueError):
+    """A scene file is malformed; `problems` holds one message per problem."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("\n".join(problems))
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Axis-aligned box in the table frame, metres: ((xmin, xmax), (ymin, ymax), (zmin, zmax))."""
+
+    x: tuple[float, float] = DEFAULT_WORKSPACE[0]
+    y: tuple[float, float] = DEFAULT_WORKSPACE[1]
+    z: tuple[float, float] = DEFAULT_WORKSPACE[2]
+
+    def contains_xy(self, x: float, y: float) -> bool:
+        return self.x[0] <= x <= self.x[1] and self.y[0] <= y <= self.y[1]
+
+    @property
+    def lower(self) -> tuple[float, float, float]:
+        return (self.x[0], self.y[0], self.z[0])
+
+    @property
+    def upper(self) -> tuple[float, float, float]:
+        return (self.x[1], self.y[1], self.z[1])
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    position: tuple[float, float, float] = DEFAULT_CAMERA_POSITION
+    look_at: tuple[float, float, float] = DEFAULT_CAMERA_LOOK_AT
+    resolution: tuple[int, int] = DEFAULT_RESOLUTION  # width, height
+    fov_y: float = DEFAULT_FOV_Y
+    depth_noise: str = "kinect"
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    model: str = "iiwa7"
+    base: tuple[float, float, float] = DEFAULT_ROBOT_BASE
+
+
+@dataclass(frozen=True)
+class JitterSpec:
+    position: float = 0.0  # metres, uniform in +-position along x and y
+    yaw: float = 0.0  # degrees, uniform in +-yaw
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """One object. Exactly one of `shape` (a catalogue shape) or `mesh` is set.
+
+    params: the shape's size keys (metres). position: (x, y) or (x, y, z), table frame.
+    yaw/roll/pitch: degrees. mass: kg or None (500 kg/m^3 times volume).
+    mesh_path: the resolved mesh file/folder (None for catalogue and ycb: meshes).
+    """
+
+    name: str
+    shape: str | None
+    mesh: str | None
+    params: dict[str, Any]
+    color: tuple[int, int, int]
+    position: tuple[float, ...]
+    yaw: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    mass: float | None = None
+    scale: tuple[float, float, float] | None = None
+    mesh_path: Path | None = None
+    is_target: bool = False
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    description: str
+    workspace: Workspace
+    camera: CameraSpec
+    robot: RobotSpec
+    jitter: JitterSpec
+    target: ObjectSpec
+    objects: tuple[ObjectSpec, ...]
+    path: Path | None = None
+
+    @property
+    def all_objects(self) -> tuple[ObjectSpec, ...]:
+        """The target first, then the other objects in file order."""
+        return (self.target, *self.objects)
+
+    @property
+    def max_actions(self) -> int:
+        """The paper's move limit: 3 x the number of non-target objects."""
+        return 3 * len(self.objects)
+
+
+@dataclass
+class _Checker:
+    """Collects problems for one file."""
+
+    file: str
+    problems: list[str] = field(default_factory=list)
+
+    def error(self, key: str, message: str) -> None:
+        self.problems.append(f"{self.file}: {key}: {message}")
+
+    def unknown_keys(self, table: dict[str, Any], allowed: set[str], prefix: str) -> None:
+        for key in table:
+            if key not in allowed:
+                known = ", ".join(sorted(allowed))
+                self.error(f"{prefix}{key}", f"unknown key (expected one of: {known})")
+
+    def number(self, table: dict, key: str, prefix: str, default=None, *, positive=False,
+               lo: float | None = None, hi: float | None = None, required=False):
+        full = f"{prefix}{key}"
+        if key not in table:
+            if required:
+                self.error(full, "missing required key (expected a number)")
+            return default
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value
+        ):
+            self.error(full, f"expected a finite number, got {value!r}")
+            return default
+        value = float(value)
+        if positive and value <= 0:
+            self.error(full, f"expected a number > 0, got {value}")
+            return default
+        if lo is not None and value < lo or hi is not None and value > hi:
+            self.error(full, f"expected a number in [{lo}, {hi}], got {value}")
+            return default
+        return value
+
+    def vector(self, table: dict, key: str, prefix: str, lengths: tuple[int, ...], default=None,
+               *, positive=False, required=False):
+        full = f"{prefix}{key}"
+        if key not in table:
+            if required:
+                self.error(full, f"missing required key (expected a list of {lengths[0]} numbers)")
+            return default
+        value = table[key]
+        expect = " or ".join(str(n) for n in lengths)
+        if not isinstance(value, list) or len(value) not in lengths or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value
+        ):
+            self.error(full, f"expected a list of {expect} finite numbers, got {value!r}")
+            return default
+        if positive and any(v <= 0 for v in value):
+            self.error(full, f"expected numbers > 0, got {value!r}")
+            return default
+        return tuple(float(v) for v in value)
+
+    def range_pair(self, table: dict, key: str, prefix: str, default):
+        pair = self.vector(table, key, prefix, (2,), default)
+        if pair is not default and pair[0] >= pair[1]:
+            self.error(f"{prefix}{key}", f"expected [min, max] with min < max, got {list(pair)}")
+            return default
+        return pair
+
+    def string(self, table: dict, key: str, prefix: str, default=None, *, required=False,
+               choices: tuple[str, ...] | None = None):
+        full = f"{prefix}{key}"
+        if key not in table:
+            if required:
+                self.error(full, "missing required key (expected a string)")
+            return default
+        value = table[key]
+        if not isinstance(value, str) or not value:
+            self.error(full, f"expected a non-empty string, got {value!r}")
+            return default
+        if choices is not None and value not in choices:
+            self.error(full, f"expected one of {', '.join(choices)}, got {value!r}")
+            return default
+        return value
+
+    def table(self, data: dict, key: str, prefix: str = "") -> dict | None:
+        if key not in data:
+            return None
+        value = data[key]
+        if not isinstance(value, dict):
+            self.error(f"{prefix}{key}", f"expected a table, got {type(value).__name__}")
+            return None
+        return value
+
+
+def _color(check: _Checker, table: dict, prefix: str) -> tuple[int, int, int]:
+    key = f"{prefix}color"
+    if "color" not in table:
+        return (128, 128, 128)
+    value = table["color"]
+    if not isinstance(value, list) or len(value) != 3 or not all(
+        isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in value
+    ):
+        check.error(key, f"expected [r, g, b] integers in 0-255, got {value!r}")
+        return (128, 128, 128)
+    return (value[0], value[1], value[2])
+
+
+def _parse_object(check: _Checker, table: Any, prefix: str, index: int, scene_dir: Path,
+                  workspace: Workspace, is_target: bool) -> ObjectSpec | None:
+    if not isinstance(table, dict):
+        check.error(prefix.rstrip("."), f"expected a table, got {type(table).__name__}")
+        return None
+    shape = table.get("shape")
+    mesh = table.get("mesh")
+    if shape is None and mesh is None:
+        check.error(prefix + "shape", "missing: an object needs `shape` or `mesh`")
+        return None
+    if shape is not None and mesh is not None:
+        check.error(prefix + "mesh", "give either `shape` or `mesh`, not both")
+        return None
+    params: dict[str, Any] = {}
+    allowed = set(COMMON_OBJECT_KEYS)
+    mesh_path = None
+    scale = None
+    if shape is not None:
+        if not isinstance(shape, str) or shape not in SHAPE_KEYS:
+            known = ", ".join(SHAPE_KEYS)
+            check.error(prefix + "shape", f"unknown shape {shape!r} (known shapes: {known})")
+            return None
+        keys = SHAPE_KEYS[shape]
+        allowed |= set(keys)
+        for key, kind in keys.items():
+            default = SHAPE_DEFAULTS.get(shape, {}).get(key)
+            if kind == "length":
+                params[key] = check.number(table, key, prefix, positive=True,
+                                           required=default is None)
+            elif kind == "vec3":
+                params[key] = check.vector(table, key, prefix, (3,), positive=True, required=True)
+            elif kind == "vec2":
+                params[key] = check.vector(table, key, prefix, (2,), positive=True, required=True)
+            elif kind == "bool":
+                value = table.get(key, default)
+                if not isinstance(value, bool):
+                    check.error(prefix + key, f"expected true or false, got {value!r}")
+                params[key] = bool(value)
+        _check_shape_params(check, shape, params, prefix)
+    else:
+        allowed |= MESH_ONLY_KEYS
+        if not isinstance(mesh, str) or not mesh:
+            check.error(prefix + "mesh", f"expected a string, got {mesh!r}")
+            return None
+        if not mesh.startswith("ycb:"):
+            mesh_path = resolve_mesh_path(mesh, scene_dir)
+            if mesh_path is None:
+                check.error(prefix + "mesh", f"mesh file or folder {mesh!r} not found (looked "
+                            f"relative to {scene_dir} and in $CLUTTERSEARCH_MESH_PATH)")
+        if "scale" in table:
+            value = table["scale"]
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                if value <= 0:
+                    check.error(prefix + "scale", f"expected a number > 0, got {value}")
+                else:
+                    scale = (float(value),) * 3
+            else:
+                scale = check.vector(table, "scale", prefix, (3,), positive=True)
+    check.unknown_keys(table, allowed, prefix)
+    name = check.string(table, "name", prefix, default="target" if is_target else f"object_{index}")
+    position = check.vector(table, "position", prefix, (2, 3), required=True)
+    if position is not None and not workspace.contains_xy(position[0], position[1]):
+        check.error(prefix + "position", f"({position[0]}, {position[1]}) lies outside the "
+                    f"workspace x={list(workspace.x)} y={list(workspace.y)}")
+    if position is None:
+        return None
+    return ObjectSpec(
+        name=name,
+        shape=shape,
+        mesh=mesh,
+        params=params,
+        color=_color(check, table, prefix),
+        position=position,
+        yaw=check.number(table, "yaw", prefix, 0.0),
+        roll=check.number(table, "roll", prefix, 0.0),
+        pitch=check.number(table, "pitch", prefix, 0.0),
+        mass=check.number(table, "mass", prefix, None, positive=True),
+        scale=scale,
+        mesh_path=mesh_path,
+        is_target=is_target,
+    )
+
+
+def _check_shape_params(check: _Checker, shape: str, params: dict, prefix: str) -> None:
+    if any(v is None for v in params.values()):
+        return
+    if shape == "capsule" and params["length"] < 2 * params["radius"]:
+        check.error(prefix + "length", "expected length >= 2 * radius (end-to-end length)")
+    if shape == "bottle" and params["neck_radius"] >= params["radius"]:
+        check.error(prefix + "neck_radius", "expected neck_radius < radius")
+    if shape == "superquadric" and not all(0.1 <= e <= 2.0 for e in params["exponents"]):
+        check.error(prefix + "exponents", "expected both exponents in [0.1, 2.0] (convex "
+                    "superellipsoids)")
+    if shape in ("mug", "bowl", "pitcher") and params["radius"] < 0.015:
+        check.error(prefix + "radius", "expected radius >= 0.015 (walls are 5 mm thick)")
+
+
+def resolve_mesh_path(mesh: str, scene_dir: Path) -> Path | None:
+    """Find a mesh file/folder: absolute, relative to the scene file's folder, or relative to
+    one of the folders in $CLUTTERSEARCH_MESH_PATH (separated by os.pathsep)."""
+    import os
+
+    candidates = [Path(mesh)] if Path(mesh).is_absolute() else [scene_dir / mesh]
+    for folder in os.environ.get("CLUTTERSEARCH_MESH_PATH", "").split(os.pathsep):
+        if folder:
+            candidates.append(Path(folder) / mesh)
+    for candidate in candidates:
+        if candidate.exists():
+            return candidate.resolve()
+    return None
+
+
+def parse_scene(data: dict[str, Any], file: str = "<scene>", scene_dir: Path | None = None
+                ) -> Scene:
+    """Validate a parsed TOML document and build a :class:`Scene`; raises SceneError."""
+    check = _Checker(file)
+    scene_dir = scene_dir or Path.cwd()
+    check.unknown_keys(data, {"format", "name", "description", "workspace", "camera", "robot",
+                              "jitter", "target", "objects"}, "")
+    if "format" not in data:
+        check.error("format", "missing required key (expected format = 1)")
+    elif data["format"] != 1 or isinstance(data["format"], bool):
+        check.error("format", f"unsupported format {data['format']!r} (expected 1)")
+    name = check.string(data, "name", "", required=True)
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        check.error("description", "expected a string")
+        description = ""
+
+    ws_table = check.table(data, "workspace") or {}
+    check.unknown_keys(ws_table, {"x", "y", "z"}, "workspace.")
+    workspace = Workspace(
+        x=check.range_pair(ws_table, "x", "workspace.", DEFAULT_WORKSPACE[0]),
+        y=check.range_pair(ws_table, "y", "workspace.", DEFAULT_WORKSPACE[1]),
+        z=check.range_pair(ws_table, "z", "workspace.", DEFAULT_WORKSPACE[2]),
+    )
+
+    cam = check.table(data, "camera") or {}
+    check.unknown_keys(cam, {"position", "look_at", "resolution", "fov_y", "depth_noise"},
+                       "camera.")
+    resolution = DEFAULT_RESOLUTION
+    if "resolution" in cam:
+        value = cam["resolution"]
+        if (isinstance(value, list) and len(value) == 2
+                and all(isinstance(v, int) and not isinstance(v, bool) and 16 <= v <= 4096
+                        for v in value)):
+            resolution = (value[0], value[1])
+        else:
+            check.error("camera.resolution", f"expected [width, height] integers in 16-4096, got "
+                        f"{value!r}")
+    camera = CameraSpec(
+        position=check.vector(cam, "position", "camera.", (3,), DEFAULT_CAMERA_POSITION),
+        look_at=check.vector(cam, "look_at", "camera.", (3,), DEFAULT_CAMERA_LOOK_AT),
+        resolution=resolution,
+        fov_y=check.number(cam, "fov_y", "camera.", DEFAULT_FOV_Y, lo=1.0, hi=170.0),
+        depth_noise=check.string(cam, "depth_noise", "camera.", "kinect",
+                                 choices=DEPTH_NOISE_MODELS),
+    )
+    if camera.position == camera.look_at:
+        check.error("camera.look_at", "must differ from camera.position")
+
+    rob = check.table(data, "robot") or {}
+    check.unknown_keys(rob, {"model", "base"}, "robot.")
+    base = check.vector(rob, "base", "robot.", (2, 3), DEFAULT_ROBOT_BASE)
+    if len(base) == 2:
+        base = (base[0], base[1], 0.0)
+    robot = RobotSpec(model=check.string(rob, "model", "robot.", "iiwa7", choices=ROBOT_MODELS),
+                      base=base)
+
+    jit = check.table(data, "jitter") or {}
+    check.unknown_keys(jit, {"position", "yaw"}, "jitter.")
+    jitter = JitterSpec(position=check.number(jit, "position", "jitter.", 0.0, lo=0.0, hi=0.1),
+                        yaw=check.number(jit, "yaw", "jitter.", 0.0, lo=0.0, hi=180.0))
+
+    target = None
+    if "target" not in data:
+        check.error("target", "missing required table [target] (the object to retrieve)")
+    else:
+        target = _parse_object(check, data["target"], "target.", 0, scene_dir, workspace, True)
+
+    objects: list[ObjectSpec] = []
+    raw_objects = data.get("objects", [])
+    if not isinstance(raw_objects, list):
+        check.error("objects", "expected an array of tables [[objects]]")
+        raw_objects = []
+    for i, table in enumerate(raw_objects):
+        spec = _parse_object(check, table, f"objects[{i}].", i + 1, scene_dir, workspace, False)
+        if spec is not None:
+            objects.append(spec)
+    names = [o.name for o in ([target] if target else []) + objects]
+    for dup in sorted({n for n in names if names.count(n) > 1}):
+        check.error("objects", f"name {dup!r} is used by more than one object")
+
+    if check.problems:
+        raise SceneError(check.problems)
+    assert target is not None and name is not None
+    return Scene(name=name, description=description, workspace=workspace, camera=camera,
+                 robot=robot, jitter=jitter, target=target, objects=tuple(objects))
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file; raises SceneError naming the file and key."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SceneError([f"{path}: cannot read file ({exc.strerror})"]) from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError([f"{path}: not valid TOML ({exc})"]) from exc
+    scene = parse_scene(data, str(path), path.parent)
+    return Scene(**{**scene.__dict__, "path": path.resolve()})
+
+
+def builtin_scene_dir() -> Path:
+    """The repository's scenes/ folder (built-in scenes A, B, C1-C3, D1-D3)."""
+    return Path(__file__).resolve().parents[3] / "scenes"
+
+
+def find_scene(name_or_path: str) -> Path:
+    """A scene file path from a path or from a built-in scene name such as "D1"."""
+    path = Path(name_or_path)
+    if path.exists():
+        return path
+    candidate = builtin_scene_dir() / f"{name_or_path}.toml"
+    if candidate.exists():
+        return candidate
+    raise SceneError([f"{name_or_path}: no such scene file or built-in scene name"])
