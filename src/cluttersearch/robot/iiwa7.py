@@ -26,6 +26,9 @@ MAX_OPENING = 0.14  # metres between the finger pads
 HOME_CONFIGURATION = np.array([0.0, 1.0, 0.0, 0.5, 0.0, 0.5, 0.0])
 """Joint angles (radians) that fold the arm up behind its base, out of the camera's view."""
 
+READY_CONFIGURATION = np.array([0.0, -0.4, 0.0, 1.6, 0.0, -1.1, 0.0])
+"""A configuration with the hand above the table pointing down: the default IK seed."""
+
 # (joint offset along parent z, axis, capsule radius, link length to the next joint, mass kg)
 _LINKS = [
     (0.150, "0 0 1", 0.065, 0.190, 3.4),

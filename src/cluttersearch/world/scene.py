@@ -41,7 +41,7 @@ DEFAULT_RESOLUTION = (640, 480)
 DEFAULT_FOV_Y = 45.0
 DEPTH_NOISE_MODELS = ("kinect", "none")
 ROBOT_MODELS = ("iiwa7",)
-DEFAULT_ROBOT_BASE = (0.6, 0.0, 0.0)
+DEFAULT_ROBOT_BASE = (0.5, 0.0, 0.0)
 
 
 class SceneError(ValueError):

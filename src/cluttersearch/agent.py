@@ -1,0 +1,99 @@
+"""Agents: the stages composed into one `act(observation) -> Action`, selected by name.
+
+`baseline` is the paper's baseline system: no shape completion, no memory (the belief is
+rebuilt from each observation). The other names of DESIGN.md are reserved and rejected until
+they are built.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .mapping.belief import Belief, SensorModel, integrate
+from .mapping.grid import VoxelGrid
+from .mapping.shadows import Shadows, compute_shadows
+from .perception.segmenters import make_segmenter
+from .perception.target import ColorTargetDetector
+from .planning.planner import ActionPlanner, PlannerConfig, PlanResult
+from .types import Action, Observation, Segmentation
+
+AGENTS = ("baseline",)
+NOT_BUILT = {
+    "memory": "volumetric memory is not built yet",
+    "completion": "shape completion is not built yet",
+    "full": "shape completion and memory are not built yet",
+    "oracle": "the ground-truth-geometry agent is not built yet",
+}
+
+
+class AgentNotAvailable(ValueError):
+    pass
+
+
+def check_agent_name(name: str) -> None:
+    if name in AGENTS:
+        return
+    if name in NOT_BUILT:
+        raise AgentNotAvailable(f"agent {name!r} is not available: {NOT_BUILT[name]} "
+                                f"(available: {', '.join(AGENTS)})")
+    raise AgentNotAvailable(f"unknown agent {name!r} (available: {', '.join(AGENTS)}; "
+                            f"planned: {', '.join(NOT_BUILT)})")
+
+
+@dataclass
+class AgentConfig:
+    segmenter: str = "oracle"
+    resolution: float = 0.01  # metres, the authors' voxel size
+    sensor: SensorModel = field(default_factory=SensorModel)
+    detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+
+@dataclass
+class Decision:
+    """What the agent decided and what it saw; timing_s: seconds per stage."""
+
+    action: Action | None
+    plan: PlanResult
+    segmentation: Segmentation
+    belief: Belief
+    shadows: Shadows
+    timing_s: dict[str, float]
+
+
+class BaselineAgent:
+    """Segment, detect the target, build the belief from this frame, compute shadows, plan."""
+
+    name = "baseline"
+
+    def __init__(self, workspace, robot_base, config: AgentConfig | None = None):
+        self.config = config or AgentConfig()
+        self.workspace = workspace
+        self.segmenter = make_segmenter(self.config.segmenter)
+        self.grid = VoxelGrid.over_box(workspace.lower, workspace.upper, self.config.resolution)
+        self.planner = ActionPlanner(robot_base, workspace, self.config.planner)
+
+    def act(self, observation: Observation, rng: np.random.Generator) -> Decision:
+        timing = {}
+        t = time.perf_counter()
+        segmentation = self.segmenter.segment(observation)
+        segmentation = self.config.detector.detect(observation.rgb, segmentation)
+        timing["segment"] = time.perf_counter() - t
+        t = time.perf_counter()
+        belief = integrate(Belief(self.grid, self.config.sensor), observation, segmentation)
+        timing["map"] = time.perf_counter() - t
+        t = time.perf_counter()
+        shadows = compute_shadows(belief, observation)
+        timing["shadows"] = time.perf_counter() - t
+        t = time.perf_counter()
+        plan = self.planner.plan(belief, shadows, observation, rng)
+        timing["plan"] = time.perf_counter() - t
+        return Decision(plan.action, plan, segmentation, belief, shadows, timing)
+
+
+def make_agent(name: str, workspace, robot_base, config: AgentConfig | None = None):
+    check_agent_name(name)
+    return BaselineAgent(workspace, robot_base, config)

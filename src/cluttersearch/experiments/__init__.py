@@ -1,0 +1,1 @@
+"""Experiments: the episode loop (campaigns and statistics come later)."""

@@ -1,0 +1,1 @@
+"""Mapping: the voxel belief, ray-casting kernels, occlusion shadows."""

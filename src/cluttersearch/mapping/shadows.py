@@ -1,0 +1,58 @@
+"""Occlusion shadows (the paper's ComputeOcclusions).
+
+A shadow voxel is an unknown voxel above the table whose centre projects into the camera image;
+its occluder is the segment label of the first occupied voxel on the ray from the voxel's
+centre to the camera (0 when that voxel belongs to no segment, such as the table, or when the
+ray meets no occupied voxel).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..types import Observation
+from .belief import Belief
+from .raycast import first_occupied_toward
+
+
+@dataclass(frozen=True)
+class Shadows:
+    """voxels: (S, 3) int64 indices; occluders: (S,) int32 segment label per shadow voxel."""
+
+    voxels: np.ndarray
+    occluders: np.ndarray
+
+    def count_by_occluder(self) -> dict[int, int]:
+        labels, counts = np.unique(self.occluders, return_counts=True)
+        return {int(a): int(b) for a, b in zip(labels, counts, strict=True)}
+
+
+def in_view(points: np.ndarray, K: np.ndarray, world_from_camera: np.ndarray, width: int,
+            height: int) -> np.ndarray:
+    """points: (N, 3) world metres -> (N,) bool, in front of the camera and inside the image."""
+    camera_from_world = np.linalg.inv(world_from_camera)
+    p = points @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]
+    z = p[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = K[0, 0] * p[:, 0] / z + K[0, 2]
+        v = K[1, 1] * p[:, 1] / z + K[1, 2]
+    return (z > 0) & (u >= -0.5) & (u < width - 0.5) & (v >= -0.5) & (v < height - 0.5)
+
+
+def compute_shadows(belief: Belief, observation: Observation, table_z: float = 0.0) -> Shadows:
+    grid = belief.grid
+    unknown = np.argwhere(belief.unknown)
+    centres = grid.centers(unknown)
+    above = centres[:, 2] > table_z
+    unknown, centres = unknown[above], centres[above]
+    height, width = observation.depth.shape
+    visible = in_view(centres, observation.K, observation.world_from_camera, width, height)
+    unknown, centres = unknown[visible], centres[visible]
+    occupied = belief.occupied.astype(np.uint8)
+    flat = first_occupied_toward(np.ascontiguousarray(centres), belief.camera_position,
+                                 occupied, grid.origin, grid.resolution, grid.shape)
+    labels_flat = belief.labels.ravel()
+    occluders = np.where(flat >= 0, labels_flat[np.maximum(flat, 0)], 0).astype(np.int32)
+    return Shadows(unknown, occluders)

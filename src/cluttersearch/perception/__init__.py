@@ -1,0 +1,1 @@
+"""Perception: segmenters (behind one interface) and the target colour classifier."""

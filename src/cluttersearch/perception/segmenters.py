@@ -1,0 +1,53 @@
+"""Segmenters turn an observation into object segments (0 = table, background, robot).
+
+Every segmenter implements :class:`Segmenter` and is registered by name in SEGMENTERS, so a
+class-agnostic segmenter can replace the `oracle` without touching the rest of the loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from ..sensing.camera import valid_depth
+from ..types import Observation, Segmentation
+
+
+class Segmenter(Protocol):
+    name: str
+
+    def segment(self, observation: Observation) -> Segmentation:
+        """-> labels (H, W) int32: 0 for table/background/robot, 1..K for object segments."""
+        ...
+
+
+class PerceptionError(RuntimeError):
+    """The observation cannot be segmented (for example: no ground truth for `oracle`)."""
+
+
+class OracleSegmenter:
+    """The simulator's ground-truth segmentation (labelled "oracle" in every output).
+
+    Pixels without a depth return are set to 0: they give no 3-D point for any segment.
+    """
+
+    name = "oracle"
+
+    def segment(self, observation: Observation) -> Segmentation:
+        labels = observation.ground_truth_labels
+        if labels is None:
+            raise PerceptionError("the oracle segmenter needs the simulator's ground-truth "
+                                  "segmentation; on a real robot use another segmenter")
+        labels = np.where(valid_depth(observation.depth), labels, 0).astype(np.int32)
+        return Segmentation(labels=labels, source=self.name)
+
+
+SEGMENTERS: dict[str, Callable[[], Segmenter]] = {"oracle": OracleSegmenter}
+
+
+def make_segmenter(name: str) -> Segmenter:
+    if name not in SEGMENTERS:
+        raise ValueError(f"unknown segmenter {name!r} (available: {', '.join(SEGMENTERS)})")
+    return SEGMENTERS[name]()

@@ -1,0 +1,59 @@
+"""The paper's target classifier: per-pixel colour matching in HSV, then a vote per segment.
+
+A pixel is target when its hue lies in hue_range (degrees), its saturation is at least
+min_saturation and its value at least min_value (both 0-1). A segment is the target when the
+fraction of its pixels classified as target exceeds tau_target (paper: 0.5). The defaults fit
+the yellow-green softball, RGB (200, 225, 76), hue 70 degrees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..types import Segmentation
+
+
+def rgb_to_hsv(rgb: np.ndarray) -> np.ndarray:
+    """rgb: (..., 3) uint8 -> (..., 3) float64 hue degrees [0, 360), saturation, value [0, 1]."""
+    c = rgb.astype(np.float64) / 255.0
+    maxc = c.max(axis=-1)
+    minc = c.min(axis=-1)
+    delta = maxc - minc
+    r, g, b = c[..., 0], c[..., 1], c[..., 2]
+    safe = np.where(delta > 0, delta, 1.0)
+    hue = np.where(maxc == r, ((g - b) / safe) % 6.0,
+                   np.where(maxc == g, (b - r) / safe + 2.0, (r - g) / safe + 4.0)) * 60.0
+    hue = np.where(delta > 0, hue, 0.0)
+    sat = np.where(maxc > 0, delta / np.where(maxc > 0, maxc, 1.0), 0.0)
+    return np.stack([hue, sat, maxc], axis=-1)
+
+
+@dataclass(frozen=True)
+class ColorTargetDetector:
+    hue_range: tuple[float, float] = (58.0, 95.0)
+    min_saturation: float = 0.40
+    min_value: float = 0.30
+    tau_target: float = 0.5
+
+    def pixel_mask(self, rgb: np.ndarray) -> np.ndarray:
+        """(H, W, 3) uint8 -> (H, W) bool target-coloured pixels."""
+        hsv = rgb_to_hsv(rgb)
+        return ((hsv[..., 0] >= self.hue_range[0]) & (hsv[..., 0] <= self.hue_range[1])
+                & (hsv[..., 1] >= self.min_saturation) & (hsv[..., 2] >= self.min_value))
+
+    def detect(self, rgb: np.ndarray, segmentation: Segmentation) -> Segmentation:
+        """The segmentation with target_label set (0 when no segment passes tau_target)."""
+        mask = self.pixel_mask(rgb)
+        labels = segmentation.labels
+        counts = np.bincount(labels.ravel(), minlength=1)
+        hits = np.bincount(labels.ravel(), weights=mask.ravel(), minlength=len(counts))
+        best, best_fraction = 0, self.tau_target
+        for label in range(1, len(counts)):
+            if counts[label] == 0:
+                continue
+            fraction = hits[label] / counts[label]
+            if fraction > best_fraction:
+                best, best_fraction = label, fraction
+        return Segmentation(labels=labels, source=segmentation.source, target_label=best)

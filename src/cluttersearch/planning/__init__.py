@@ -1,0 +1,1 @@
+"""Planning: object selection, primitives (Push, Slide, Pick), grasps, reward, action choice."""

@@ -1,0 +1,186 @@
+"""The three primitives as Cartesian hand paths plus the object motion they should cause.
+
+Push (authors' parameters): a palm push in the table plane along a direction, in 1.5 cm
+steps, 15 to 20 steps, starting 22.5 cm behind the object's centroid; the object is predicted
+to move by the part of the stroke left after the hand reaches it. Slide: grasp, drag in the
+table plane to a goal drawn uniformly on the table (0.20 m border) with a random yaw, release.
+Pick: grasp, lift clear; for non-targets, carry to a goal drawn like Slide's and place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..robot.iiwa7 import MAX_OPENING
+from ..robot.kinematics import tool_pose_down
+from .prism import GRASP_MARGIN, Grasp, Prism
+
+PUSH_STEP = 0.015
+PUSH_STEPS = (15, 20)
+PUSH_BACKOFF = 0.225
+PUSH_HAND_HALF_DEPTH = 0.012  # metres from the TCP to the finger face that pushes
+PUSH_HEIGHT = (0.04, 0.08)  # TCP height range, metres
+APPROACH_HEIGHT = 0.12  # metres above a start pose, for the collision-free approach
+SLIDE_STEP = 0.015
+SLIDE_LIFT = 0.01
+SLIDE_BORDER = 0.20
+SLIDE_MAX_YAW = np.pi / 2
+PICK_LIFT = 0.20
+
+
+@dataclass
+class Phase:
+    """A stretch of Cartesian poses ((4, 4) world_from_tool each) run with one gripper command."""
+
+    poses: list[np.ndarray]
+    gripper_opening: float | None
+    label: str
+    hold_s: float = 0.0
+
+
+@dataclass
+class Candidate:
+    """A primitive applied to one object: its hand path and the predicted object motion."""
+
+    primitive: str
+    label: int
+    motion: np.ndarray  # (4, 4) world_from_world rigid motion predicted for the object
+    phases: list[Phase]
+    parameters: dict[str, Any]
+    start_check: np.ndarray  # (4, 4) hand pose that must be collision-free
+    start_check_excludes_object: bool
+    direction_reference: np.ndarray  # (2,) point whose offset from the scene centroid is "out"
+    grasp: Grasp | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _planar_motion(pivot_xy: np.ndarray, goal_xy: np.ndarray, dyaw: float) -> np.ndarray:
+    """(4, 4) rotation by dyaw about the vertical through pivot, then pivot -> goal."""
+    c, s = np.cos(dyaw), np.sin(dyaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = goal_xy - T[:2, :2] @ pivot_xy
+    return T
+
+
+def _line(a: np.ndarray, b: np.ndarray, step: float) -> list[np.ndarray]:
+    n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+    return [a + (b - a) * (k / n) for k in range(1, n + 1)]
+
+
+def make_push(label: int, prism: Prism, rng: np.random.Generator) -> Candidate:
+    angle = float(rng.uniform(-np.pi, np.pi))
+    steps = int(rng.integers(PUSH_STEPS[0], PUSH_STEPS[1] + 1))
+    d = np.array([np.cos(angle), np.sin(angle)])
+    c = prism.centroid_xy
+    start_xy = c - PUSH_BACKOFF * d
+    z = float(np.clip(0.5 * prism.zmax, *PUSH_HEIGHT))
+    yaw = angle + np.pi / 2  # fingers side by side across the push
+    start = np.array([*start_xy, z])
+    above = start + [0, 0, APPROACH_HEIGHT]
+    stroke = [np.array([*(start_xy + d * PUSH_STEP * k), z]) for k in range(1, steps + 1)]
+    end = stroke[-1]
+    lo, _ = prism.extent_along(d)
+    behind = float(c @ d) - lo
+    contact_travel = PUSH_BACKOFF - behind - PUSH_HAND_HALF_DEPTH
+    displacement = max(0.0, steps * PUSH_STEP - contact_travel)
+    motion = np.eye(4)
+    motion[:2, 3] = d * displacement
+
+    def poses(points):
+        return [tool_pose_down(p, yaw) for p in points]
+
+    phases = [
+        Phase(poses([above]), 0.0, "approach"),
+        Phase(poses(_line(above, start, 0.03)), 0.0, "descend"),
+        Phase(poses(stroke), 0.0, "push"),
+        Phase(poses(_line(end, end + [0, 0, APPROACH_HEIGHT], 0.03)), 0.0, "retreat"),
+    ]
+    return Candidate("push", label, motion, phases,
+                     {"direction_deg": float(np.rad2deg(angle)), "steps": steps,
+                      "step_m": PUSH_STEP, "start": start.round(4).tolist(),
+                      "predicted_displacement_m": round(displacement, 4)},
+                     tool_pose_down(start, yaw), False, start_xy)
+
+
+def sample_table_goal(workspace, rng: np.random.Generator) -> np.ndarray:
+    """(2,) a goal drawn uniformly on the table with SLIDE_BORDER metres of border."""
+    x = rng.uniform(workspace.x[0] + SLIDE_BORDER, workspace.x[1] - SLIDE_BORDER)
+    y = rng.uniform(workspace.y[0] + SLIDE_BORDER, workspace.y[1] - SLIDE_BORDER)
+    return np.array([x, y])
+
+
+def _grasp_phases(grasp: Grasp) -> tuple[list[Phase], float]:
+    opening = min(grasp.width + GRASP_MARGIN * 2, MAX_OPENING)
+    g = grasp.position
+    above = g + [0, 0, APPROACH_HEIGHT]
+    phases = [
+        Phase([tool_pose_down(above, grasp.yaw)], opening, "approach"),
+        Phase([tool_pose_down(p, grasp.yaw) for p in _line(above, g, 0.03)], opening, "descend"),
+        Phase([tool_pose_down(g, grasp.yaw)], 0.0, "close", hold_s=0.5),
+    ]
+    return phases, opening
+
+
+def make_slide(label: int, prism: Prism, grasp: Grasp, workspace, rng: np.random.Generator
+               ) -> Candidate:
+    goal_xy = sample_table_goal(workspace, rng)
+    dyaw = float(rng.uniform(-SLIDE_MAX_YAW, SLIDE_MAX_YAW))
+    phases, opening = _grasp_phases(grasp)
+    g = grasp.position
+    lifted = g + [0, 0, SLIDE_LIFT]
+    n = max(1, int(np.ceil(np.linalg.norm(goal_xy - g[:2]) / SLIDE_STEP)))
+    drag = []
+    for k in range(1, n + 1):
+        s = k / n
+        p = np.array([*(g[:2] + (goal_xy - g[:2]) * s), lifted[2]])
+        drag.append(tool_pose_down(p, grasp.yaw + dyaw * s))
+    end = np.array([*goal_xy, lifted[2]])
+    phases += [
+        Phase([tool_pose_down(lifted, grasp.yaw)], None, "lift"),
+        Phase(drag, None, "drag"),
+        Phase([tool_pose_down(end, grasp.yaw + dyaw)], opening, "release", hold_s=0.3),
+        Phase([tool_pose_down(p, grasp.yaw + dyaw)
+               for p in _line(end, end + [0, 0, APPROACH_HEIGHT], 0.03)], None, "retreat"),
+    ]
+    return Candidate("slide", label, _planar_motion(g[:2], goal_xy, dyaw), phases,
+                     {"goal": goal_xy.round(4).tolist(), "yaw_deg": float(np.rad2deg(dyaw)),
+                      "grasp": g.round(4).tolist(), "grasp_width_m": round(grasp.width, 4)},
+                     tool_pose_down(g, grasp.yaw), True, prism.centroid_xy, grasp)
+
+
+def make_pick(label: int, prism: Prism, grasp: Grasp, workspace, rng: np.random.Generator,
+              is_target: bool) -> Candidate:
+    phases, opening = _grasp_phases(grasp)
+    g = grasp.position
+    top = g + [0, 0, PICK_LIFT]
+    phases.append(Phase([tool_pose_down(p, grasp.yaw) for p in _line(g, top, 0.03)], None,
+                        "lift"))
+    params: dict[str, Any] = {"grasp": g.round(4).tolist(), "grasp_width_m": round(grasp.width, 4)}
+    motion = np.eye(4)
+    motion[2, 3] = PICK_LIFT
+    if not is_target:
+        goal_xy = sample_table_goal(workspace, rng)
+        dyaw = float(rng.uniform(-SLIDE_MAX_YAW, SLIDE_MAX_YAW))
+        over = np.array([*goal_xy, top[2]])
+        place = np.array([*goal_xy, g[2] + 0.01])
+        carry = []
+        n = max(1, int(np.ceil(np.linalg.norm(over - top) / 0.04)))
+        for k in range(1, n + 1):
+            s = k / n
+            carry.append(tool_pose_down(top + (over - top) * s, grasp.yaw + dyaw * s))
+        yaw = grasp.yaw + dyaw
+        phases += [
+            Phase(carry, None, "carry"),
+            Phase([tool_pose_down(p, yaw) for p in _line(over, place, 0.03)], None, "lower"),
+            Phase([tool_pose_down(place, yaw)], opening, "release", hold_s=0.3),
+            Phase([tool_pose_down(p, yaw) for p in _line(place, place + [0, 0, APPROACH_HEIGHT],
+                                                         0.03)], None, "retreat"),
+        ]
+        motion = _planar_motion(g[:2], goal_xy, dyaw)
+        params.update({"goal": goal_xy.round(4).tolist(), "yaw_deg": float(np.rad2deg(dyaw))})
+    return Candidate("pick", label, motion, phases, params, tool_pose_down(g, grasp.yaw), True,
+                     prism.centroid_xy, grasp)

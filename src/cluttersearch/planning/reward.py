@@ -1,0 +1,154 @@
+"""The reward nu = w . [information, dispersion, direction, collision] (paper eq. 2).
+
+- information: shadow voxels the motion should reveal. A shadow voxel counts when, with the
+  object moved by the candidate's motion, it would be in view (in front of every occupied voxel
+  on its pixel), or, for voxels the moved object itself occludes, when its moved copy would be
+  (the hidden voxels may belong to the object and move with it, paper section 4.5). Voxels
+  already in front in the current z-buffer are not counted. Visibility is tested in a
+  low-resolution z-buffer of the occupied voxels (ZBUFFER_SCALE of the camera resolution).
+- dispersion: sum of squared distances of the object centroids from their mean, metres^2,
+  after the motion.
+- direction: the object's displacement (metres) along the unit vector from the scene centroid
+  to the push start (Push) or to the object's centroid (Slide, Pick).
+- collision: Cartesian waypoints at which the hand, or once IK is known the arm or hand,
+  overlaps voxels of objects other than the manipulated one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..mapping.belief import Belief
+from ..mapping.raycast import splat_zbuffer
+from ..mapping.shadows import Shadows
+from ..robot.collision import spheres_hit_voxels
+from ..types import Observation, RewardTerms
+from .primitives import Candidate
+
+WEIGHTS = (1.0 / 2000.0, 1.0, 3.0, -5.0)  # the paper's w
+ZBUFFER_SCALE = 0.25
+
+
+@dataclass
+class SceneContext:
+    """Precomputed arrays shared by every candidate of one planning step."""
+
+    belief: Belief
+    shadows: Shadows
+    camera_from_world: np.ndarray
+    K: np.ndarray  # scaled to the z-buffer
+    width: int
+    height: int
+    occupied_centres: np.ndarray  # (N, 3)
+    occupied_labels: np.ndarray  # (N,)
+    shadow_centres: np.ndarray  # (S, 3)
+    visible_now: np.ndarray  # (S,) bool
+    centroids: dict[int, np.ndarray]
+
+
+def build_context(belief: Belief, shadows: Shadows, observation: Observation) -> SceneContext:
+    grid = belief.grid
+    occ = np.argwhere(belief.occupied)
+    h, w = observation.depth.shape
+    K = observation.K.copy()
+    K[:2] *= ZBUFFER_SCALE
+    width, height = max(1, int(w * ZBUFFER_SCALE)), max(1, int(h * ZBUFFER_SCALE))
+    ctx = SceneContext(
+        belief=belief, shadows=shadows,
+        camera_from_world=np.linalg.inv(observation.world_from_camera), K=K, width=width,
+        height=height, occupied_centres=grid.centers(occ),
+        occupied_labels=belief.labels[occ[:, 0], occ[:, 1], occ[:, 2]],
+        shadow_centres=grid.centers(shadows.voxels), visible_now=np.zeros(0, bool),
+        centroids={k: belief.object_centroid(k) for k in belief.object_voxels})
+    zbuf = _zbuffer(ctx, ctx.occupied_centres)
+    ctx.visible_now = _visible(ctx, zbuf, ctx.shadow_centres)
+    return ctx
+
+
+def _to_camera(ctx: SceneContext, points: np.ndarray) -> np.ndarray:
+    T = ctx.camera_from_world
+    return np.ascontiguousarray(points @ T[:3, :3].T + T[:3, 3])
+
+
+def _zbuffer(ctx: SceneContext, points: np.ndarray) -> np.ndarray:
+    K = ctx.K
+    return splat_zbuffer(_to_camera(ctx, points), K[0, 0], K[1, 1], K[0, 2], K[1, 2],
+                         ctx.width, ctx.height, ctx.belief.grid.resolution / 2)
+
+
+def _visible(ctx: SceneContext, zbuf: np.ndarray, points: np.ndarray) -> np.ndarray:
+    p = _to_camera(ctx, points)
+    z = p[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.floor(ctx.K[0, 0] * p[:, 0] / z + ctx.K[0, 2] + 0.5)
+        v = np.floor(ctx.K[1, 1] * p[:, 1] / z + ctx.K[1, 2] + 0.5)
+    inside = (z > 0) & (u >= 0) & (u < ctx.width) & (v >= 0) & (v < ctx.height)
+    out = np.zeros(len(points), bool)
+    ui, vi = u[inside].astype(np.int64), v[inside].astype(np.int64)
+    half = ctx.belief.grid.resolution / 2
+    out[inside] = (z[inside] - half) <= zbuf[vi, ui] + 1e-6
+    return out
+
+
+def _apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return points @ T[:3, :3].T + T[:3, 3]
+
+
+def information(ctx: SceneContext, candidate: Candidate) -> int:
+    moving = ctx.occupied_labels == candidate.label
+    moved = np.vstack([ctx.occupied_centres[~moving],
+                       _apply(candidate.motion, ctx.occupied_centres[moving])])
+    zbuf = _zbuffer(ctx, moved)
+    revealed = _visible(ctx, zbuf, ctx.shadow_centres) & ~ctx.visible_now
+    own = ctx.shadows.occluders == candidate.label
+    if np.any(own):
+        moved_shadow = _visible(ctx, zbuf, _apply(candidate.motion, ctx.shadow_centres[own]))
+        revealed[own] |= moved_shadow & ~ctx.visible_now[own]
+    return int(np.count_nonzero(revealed))
+
+
+def dispersion(ctx: SceneContext, candidate: Candidate) -> float:
+    centres = []
+    for label, c in ctx.centroids.items():
+        centres.append(_apply(candidate.motion, c[None])[0] if label == candidate.label else c)
+    if len(centres) < 2:
+        return 0.0
+    xy = np.array(centres)[:, :2]
+    return float(np.sum((xy - xy.mean(0)) ** 2))
+
+
+def direction(ctx: SceneContext, candidate: Candidate) -> float:
+    if not ctx.centroids:
+        return 0.0
+    scene_centroid = np.mean([c[:2] for c in ctx.centroids.values()], axis=0)
+    offset = candidate.direction_reference - scene_centroid
+    norm = np.linalg.norm(offset)
+    if norm < 1e-9:
+        return 0.0
+    c = ctx.centroids.get(candidate.label)
+    if c is None:
+        return 0.0
+    displacement = _apply(candidate.motion, c[None])[0][:2] - c[:2]
+    return float(displacement @ (offset / norm))
+
+
+def obstacles_except(belief: Belief, label: int) -> np.ndarray:
+    """(nx, ny, nz) uint8 voxels of every segment other than `label`."""
+    return ((belief.labels > 0) & (belief.labels != label)).astype(np.uint8)
+
+
+def count_colliding(sphere_sets: list[np.ndarray], obstacles: np.ndarray, belief: Belief) -> int:
+    """Number of sphere sets ((S, 4) each, one per waypoint) overlapping an obstacle voxel."""
+    g = belief.grid
+    return sum(bool(np.any(spheres_hit_voxels(s, obstacles, g.origin, g.resolution)))
+               for s in sphere_sets)
+
+
+def combine(information_value: float, dispersion_value: float, direction_value: float,
+            collision_value: float, weights=WEIGHTS) -> RewardTerms:
+    terms = np.array([information_value, dispersion_value, direction_value, collision_value])
+    return RewardTerms(float(information_value), float(dispersion_value),
+                       float(direction_value), float(collision_value),
+                       float(terms @ np.asarray(weights)))

@@ -1,0 +1,52 @@
+"""Object selection (paper Algorithm 1, SelectObject).
+
+Sample a shadow voxel uniformly (skipping those below MIN_SHADOW_Z, as the authors' code does)
+and return the segment that occludes it. When the target is visible but its grasps are
+blocked, with probability tau_greedy choose one of the blocking objects instead, with
+probability proportional to the number of gripper poses it blocks plus the number of target
+voxels it hides.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..mapping.belief import Belief
+from ..mapping.shadows import Shadows
+
+MIN_SHADOW_Z = 0.05  # metres
+
+
+@dataclass
+class ObjectSelector:
+    belief: Belief
+    shadows: Shadows
+    tau_greedy: float = 0.9
+    blockers: dict[int, float] | None = None  # label -> weight, when the target is blocked
+
+    def __post_init__(self) -> None:
+        centres_z = self.belief.grid.centers(self.shadows.voxels)[:, 2] if len(
+            self.shadows.voxels) else np.zeros(0)
+        known = np.isin(self.shadows.occluders, list(self.belief.object_voxels))
+        keep = (centres_z >= MIN_SHADOW_Z) & known & (self.shadows.occluders
+                                                      != self.belief.target_label)
+        self._occluders = self.shadows.occluders[keep]
+        self._objects = [k for k in self.belief.object_voxels if k != self.belief.target_label]
+
+    @property
+    def has_shadow(self) -> bool:
+        return len(self._occluders) > 0
+
+    def select(self, rng: np.random.Generator) -> int | None:
+        """A segment label to manipulate, or None when the belief holds no movable object."""
+        if self.blockers and rng.random() < self.tau_greedy:
+            labels = np.array(list(self.blockers))
+            weights = np.array([self.blockers[k] for k in labels], dtype=np.float64)
+            return int(rng.choice(labels, p=weights / weights.sum()))
+        if len(self._occluders):
+            return int(self._occluders[rng.integers(len(self._occluders))])
+        if self._objects:  # nothing casts a shadow: any object
+            return int(self._objects[rng.integers(len(self._objects))])
+        return None

@@ -1,0 +1,104 @@
+"""The robot approximated by spheres, and sphere-versus-voxel collision checks.
+
+Spheres are placed along every capsule of the arm and over the hand and fingers, from the
+robot's own model (no scene ground truth). Obstacles are a uint8 voxel grid (1 = occupied).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numba
+import numpy as np
+
+from .kinematics import RobotKinematics
+
+
+def _local_spheres(model: mujoco.MjModel, geom: int) -> np.ndarray:
+    """(S, 4) sphere centres (geom frame) and radii covering one geom."""
+    size = model.geom_size[geom]
+    kind = model.geom_type[geom]
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        radius, half = size[0], size[1]
+        n = max(2, int(np.ceil(2 * half / radius)) + 1)
+        z = np.linspace(-half, half, n)
+        return np.column_stack([np.zeros(n), np.zeros(n), z, np.full(n, radius)])
+    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        radius, half = size[0], size[1]
+        n = max(2, int(np.ceil(2 * half / radius)) + 1)
+        z = np.linspace(-half, half, n)
+        return np.column_stack([np.zeros(n), np.zeros(n), z, np.full(n, radius * 1.1)])
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        r = float(min(size)) * 1.2
+        axes = [np.linspace(-s + min(s, r * 0.8), s - min(s, r * 0.8), max(1, int(np.ceil(
+            2 * s / (1.4 * r))))) for s in size]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+        return np.column_stack([grid, np.full(len(grid), r)])
+    return np.zeros((0, 4))
+
+
+class RobotSpheres:
+    """Spheres covering the robot at a configuration, world frame."""
+
+    def __init__(self, kinematics: RobotKinematics, skip_bodies: tuple[str, ...] = (
+            "iiwa_base", "iiwa_link_1")):
+        self.kin = kinematics
+        model = kinematics.model
+        skip = {model.body(b).id for b in skip_bodies}
+        self._geoms, self._local, self._hand = [], [], []
+        hand_bodies = {model.body(b).id for b in ("hand", "finger_left", "finger_right")}
+        for g in range(model.ngeom):
+            if model.geom_bodyid[g] in skip:
+                continue
+            spheres = _local_spheres(model, g)
+            self._geoms.append(np.full(len(spheres), g))
+            self._local.append(spheres)
+            self._hand.append(np.full(len(spheres), model.geom_bodyid[g] in hand_bodies))
+        self._geoms = np.concatenate(self._geoms)
+        self._local = np.vstack(self._local)
+        self.is_hand = np.concatenate(self._hand)
+
+    def at(self, q: np.ndarray) -> np.ndarray:
+        """(S, 4) float64 world sphere centres (metres) and radii at configuration q (7,)."""
+        self.kin.set(q)
+        d = self.kin.data
+        pos = d.geom_xpos[self._geoms]
+        rot = d.geom_xmat[self._geoms].reshape(-1, 3, 3)
+        centres = pos + np.einsum("nij,nj->ni", rot, self._local[:, :3])
+        return np.column_stack([centres, self._local[:, 3]])
+
+
+@numba.njit(cache=True)
+def spheres_hit_voxels(spheres, obstacles, grid_origin, res):
+    """(S, 4) spheres vs a uint8 obstacle grid -> (S,) bool, True where a sphere overlaps the
+    box of any obstacle voxel (sphere-box distance test)."""
+    nx, ny, nz = obstacles.shape
+    out = np.zeros(spheres.shape[0], np.bool_)
+    for s in range(spheres.shape[0]):
+        cx, cy, cz, r = spheres[s, 0], spheres[s, 1], spheres[s, 2], spheres[s, 3]
+        i0 = max(int(np.floor((cx - r - grid_origin[0]) / res)), 0)
+        i1 = min(int(np.floor((cx + r - grid_origin[0]) / res)), nx - 1)
+        j0 = max(int(np.floor((cy - r - grid_origin[1]) / res)), 0)
+        j1 = min(int(np.floor((cy + r - grid_origin[1]) / res)), ny - 1)
+        k0 = max(int(np.floor((cz - r - grid_origin[2]) / res)), 0)
+        k1 = min(int(np.floor((cz + r - grid_origin[2]) / res)), nz - 1)
+        found = False
+        for i in range(i0, i1 + 1):
+            if found:
+                break
+            bx0 = grid_origin[0] + i * res
+            dx = max(bx0 - cx, 0.0, cx - (bx0 + res))
+            for j in range(j0, j1 + 1):
+                if found:
+                    break
+                by0 = grid_origin[1] + j * res
+                dy = max(by0 - cy, 0.0, cy - (by0 + res))
+                for k in range(k0, k1 + 1):
+                    if obstacles[i, j, k] == 0:
+                        continue
+                    bz0 = grid_origin[2] + k * res
+                    dz = max(bz0 - cz, 0.0, cz - (bz0 + res))
+                    if dx * dx + dy * dy + dz * dz < r * r:
+                        found = True
+                        break
+        out[s] = found
+    return out

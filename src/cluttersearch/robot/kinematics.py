@@ -1,0 +1,133 @@
+"""Forward and inverse kinematics on the robot's own MuJoCo model (no scene objects).
+
+Inverse kinematics is damped least squares on MuJoCo's site Jacobian of the tool centre point,
+projected onto the joint limits. Poses are 4x4 world_from_tool matrices (metres); the tool
+frame has z along the fingers and y along the closing direction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from . import iiwa7
+
+IK_POSITION_TOLERANCE = 0.003  # metres
+IK_ROTATION_TOLERANCE = 0.03  # radians
+IK_MAX_ITERATIONS = 120
+IK_DAMPING = 0.03
+MAX_WAYPOINT_JUMP = 0.6  # radians in any joint between consecutive Cartesian waypoints
+
+
+def tool_pose_down(position, yaw: float) -> np.ndarray:
+    """(4, 4) world_from_tool with the fingers pointing down and closing along (cos, sin, 0)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    pose = np.eye(4)
+    pose[:3, 0] = (-s, c, 0.0)
+    pose[:3, 1] = (c, s, 0.0)
+    pose[:3, 2] = (0.0, 0.0, -1.0)
+    pose[:3, 3] = position
+    return pose
+
+
+def _rotation_error(current: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """(3,) axis-angle error, world frame, rotating `current` onto `target` (both (3, 3))."""
+    delta = target @ current.T
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, delta.ravel())
+    if quat[0] < 0:
+        quat = -quat
+    angle = 2.0 * np.arccos(np.clip(quat[0], -1.0, 1.0))
+    sin_half = np.sqrt(max(1.0 - quat[0] ** 2, 0.0))
+    if sin_half < 1e-9:
+        return np.zeros(3)
+    return quat[1:] / sin_half * angle
+
+
+@dataclass
+class IKResult:
+    q: np.ndarray | None
+    position_error: float
+    rotation_error: float
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.q is not None
+
+
+class RobotKinematics:
+    """The arm's kinematic model with its base at `base` (table frame, metres)."""
+
+    def __init__(self, base: tuple[float, float, float]):
+        self.model = mujoco.MjModel.from_xml_string(iiwa7.robot_only_xml(base))
+        self.data = mujoco.MjData(self.model)
+        self._tcp = self.model.site("tcp").id
+        self._qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id]
+                               for n in iiwa7.JOINT_NAMES])
+        self._dof = np.array([self.model.jnt_dofadr[self.model.joint(n).id]
+                              for n in iiwa7.JOINT_NAMES])
+        self.lower = -iiwa7.JOINT_LIMITS
+        self.upper = iiwa7.JOINT_LIMITS
+        self._jacp = np.zeros((3, self.model.nv))
+        self._jacr = np.zeros((3, self.model.nv))
+
+    def set(self, q: np.ndarray, opening: float = 0.0) -> None:
+        self.data.qpos[:] = 0
+        self.data.qpos[self._qadr] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+
+    def tool_pose(self, q: np.ndarray) -> np.ndarray:
+        """(4, 4) world_from_tool at configuration q (7,) radians."""
+        self.set(q)
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.site_xmat[self._tcp].reshape(3, 3)
+        pose[:3, 3] = self.data.site_xpos[self._tcp]
+        return pose
+
+    def solve(self, target: np.ndarray, seed: np.ndarray) -> IKResult:
+        """IK for a (4, 4) world_from_tool target from seed (7,); None with a reason if the pose
+        cannot be reached within the joint limits."""
+        q = np.clip(np.asarray(seed, dtype=np.float64), self.lower, self.upper)
+        pos_err = rot_err = np.inf
+        for _ in range(IK_MAX_ITERATIONS):
+            self.set(q)
+            current_p = self.data.site_xpos[self._tcp]
+            current_r = self.data.site_xmat[self._tcp].reshape(3, 3)
+            e_p = target[:3, 3] - current_p
+            e_r = _rotation_error(current_r, target[:3, :3])
+            pos_err, rot_err = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
+            if pos_err < IK_POSITION_TOLERANCE and rot_err < IK_ROTATION_TOLERANCE:
+                return IKResult(q, pos_err, rot_err)
+            mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self._tcp)
+            J = np.vstack([self._jacp[:, self._dof], self._jacr[:, self._dof]])
+            e = np.concatenate([e_p, 0.5 * e_r])
+            JJt = J @ J.T + (IK_DAMPING**2) * np.eye(6)
+            dq = J.T @ np.linalg.solve(JJt, e)
+            norm = np.linalg.norm(dq)
+            if norm > 0.4:
+                dq *= 0.4 / norm
+            q = np.clip(q + dq, self.lower, self.upper)
+        return IKResult(None, pos_err, rot_err,
+                        f"IK did not converge (position error {pos_err * 100:.1f} cm, rotation "
+                        f"error {np.rad2deg(rot_err):.0f} deg): pose unreachable")
+
+    def solve_path(self, poses: list[np.ndarray], seed: np.ndarray) -> tuple[np.ndarray | None, str]:
+        """IK along a Cartesian path, each waypoint seeded by the previous solution.
+
+        -> ((N, 7) joint path, "") or (None, reason) when a waypoint is unreachable or the
+        solution jumps by more than MAX_WAYPOINT_JUMP between waypoints."""
+        path = []
+        q = seed
+        for index, pose in enumerate(poses):
+            result = self.solve(pose, q)
+            if not result.ok:
+                return None, f"waypoint {index}: {result.reason}"
+            if path and np.max(np.abs(result.q - path[-1])) > MAX_WAYPOINT_JUMP:
+                return None, f"waypoint {index}: joint jump (IK branch switch)"
+            path.append(result.q)
+            q = result.q
+        return np.array(path), ""
