@@ -25,6 +25,8 @@ TABLE_THICKNESS = 0.03
 FLOOR_Z = -0.75
 OBJECT_FRICTION = "0.9 0.01 0.0005"
 CAMERA_NAME = "head_camera"
+TOP_CAMERA_NAME = "top_camera"
+TOP_CAMERA_HEIGHT = 1.6  # metres above the table centre, looking straight down
 
 
 @dataclass
@@ -175,6 +177,8 @@ def build_mjcf(scene: Scene, placed: list[PlacedObject], timestep: float = 0.002
     <camera name="{CAMERA_NAME}" pos="{cam.position[0]} {cam.position[1]} {cam.position[2]}"
             xyaxes="{right[0]:.8f} {right[1]:.8f} {right[2]:.8f} {up[0]:.8f} {up[1]:.8f}
             {up[2]:.8f}" fovy="{cam.fov_y}"/>
+    <camera name="{TOP_CAMERA_NAME}" pos="{table_centre[0]} {table_centre[1]} {TOP_CAMERA_HEIGHT}"
+            xyaxes="0 -1 0 1 0 0" fovy="50"/>
 {iiwa7.arm_bodies_xml(base)}
     {chr(10).join(body_xml)}
   </worldbody>

@@ -17,7 +17,14 @@ from ..sensing.camera import intrinsics_from_fov, look_at
 from ..sensing.noise import KinectNoise
 from ..sensing.render import make_renderer
 from ..types import Action, Observation, TrajectorySegment
-from .builder import CAMERA_NAME, PlacedObject, build_mjcf, place_objects
+from .builder import (
+    CAMERA_NAME,
+    TOP_CAMERA_HEIGHT,
+    TOP_CAMERA_NAME,
+    PlacedObject,
+    build_mjcf,
+    place_objects,
+)
 from .scene import Scene, SceneError
 
 log = logging.getLogger(__name__)
@@ -88,7 +95,11 @@ class SimWorld:
         self.noise = KinectNoise() if noise == "kinect" else None
         self.sim_time_s = 0.0
         self._reset_arm()
-        self._settle(SETTLE_MAX_S)
+        try:
+            self._settle(SETTLE_MAX_S)
+        except SimulationUnstable as exc:
+            raise SceneError([f"{scene.path or scene.name}: the scene does not settle ({exc}); "
+                              "objects probably overlap too deeply"]) from exc
         self._check_on_table()
 
     # ----------------------------------------------------------------- state
@@ -222,6 +233,18 @@ class SimWorld:
         target = next(s for s in self.object_states() if s.is_target)
         x, y, _ = target.position
         return self.scene.workspace.contains_xy(x, y) and target.bottom_z > -0.02
+
+    def render_top(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """(H, W, 3) uint8 view from straight above the table, robot at the top of the image."""
+        ws = self.scene.workspace
+        centre = ((ws.x[0] + ws.x[1]) / 2, (ws.y[0] + ws.y[1]) / 2)
+        K = intrinsics_from_fov(width, height, 50.0)
+        pose = look_at((*centre, TOP_CAMERA_HEIGHT), (*centre, 0.0), up=(1.0, 0.0, 0.0))
+        renderer = make_renderer(self.model, TOP_CAMERA_NAME, width, height, K, pose,
+                                 "raycast" if self.renderer.name == "mujoco-raycast" else "auto")
+        rgb = renderer.render(self.data)[0]
+        renderer.close()
+        return rgb
 
     def close(self) -> None:
         self.renderer.close()

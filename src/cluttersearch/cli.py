@@ -1,0 +1,159 @@
+"""The `cluttersearch` command: demo, run, scene check, scene render."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
+
+
+def _format_step(step) -> str:
+    r = step.reward
+    t = step.timing_s
+    times = " ".join(f"{k}={v:.2f}s" for k, v in t.items())
+    target = " (target)" if step.object_is_target else ""
+    return (f"action {step.index:2d}: {step.primitive:5s} object {step.object}{target} | reward "
+            f"{r['total']:+.3f} = info {r['information']:.0f}, disp {r['dispersion']:.3f}, "
+            f"dir {r['direction']:+.3f}, coll {r['collision']:.0f} | {times}")
+
+
+def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,
+         depth_noise: str | None, overview: bool) -> int:
+    from .agent import AgentConfig, AgentNotAvailable, check_agent_name
+    from .experiments.episode import public, run_episode
+    from .world.scene import SceneError, find_scene, load_scene
+
+    try:
+        check_agent_name(agent)
+        scene = load_scene(find_scene(scene_path))
+    except (SceneError, AgentNotAvailable) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    config = AgentConfig(segmenter=segmenter)
+    print(f"scene {scene.name} ({len(scene.objects)} objects + target, move limit "
+          f"{scene.max_actions}), agent {agent}, segmenter {segmenter}, seed {seed}")
+    snapshots = {}
+
+    def keep(decision, observation):
+        snapshots["first"] = snapshots.get("first") or (decision, observation)
+        snapshots["last"] = (decision, observation)
+
+    try:
+        record = run_episode(scene, agent, seed, out, config, renderer, depth_noise,
+                             on_step=lambda s: print(_format_step(s), flush=True),
+                             on_decision=keep)
+    except SceneError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    result = "SUCCESS" if record["success"] else f"FAILURE ({record['failure']})"
+    print(f"result: {result} after {record['actions']} actions "
+          f"(wall {record['wall_time_s']:.1f} s, simulated {record['sim_time_s']:.1f} s)")
+    print(f"wrote {out / 'episode.json'}")
+    if overview and snapshots:
+        from .viz.overview import save_overview
+
+        decision, observation = snapshots["first"]
+        path = save_overview(out / "overview.png", observation, decision.segmentation,
+                             decision.belief, decision.shadows,
+                             f"scene {scene.name}, first observation (segmenter "
+                             f"{decision.segmentation.source})")
+        print(f"wrote {path}")
+    json.dumps(public(record))  # the record is JSON-clean
+    return 0
+
+
+def cmd_scene_check(paths: list[str]) -> int:
+    from .world.scene import SceneError, load_scene
+
+    bad = 0
+    for path in paths:
+        try:
+            scene = load_scene(path)
+            print(f"{path}: ok ({scene.name}: target + {len(scene.objects)} objects)")
+        except SceneError as exc:
+            bad += 1
+            for problem in exc.problems:
+                print(problem, file=sys.stderr)
+    return 1 if bad else 0
+
+
+def cmd_scene_render(path: str, out: Path, seed: int, renderer: str) -> int:
+    import numpy as np
+
+    from .viz.overview import save_scene_render
+    from .world.meshes import MeshLoadError
+    from .world.scene import SceneError, find_scene, load_scene
+    from .world.sim import SimWorld
+
+    try:
+        scene = load_scene(find_scene(path))
+        world = SimWorld(scene, np.random.default_rng(seed), renderer=renderer)
+    except (SceneError, MeshLoadError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    observation = world.observe()
+    top = world.render_top()
+    save_scene_render(out, observation.rgb, top, f"scene {scene.name}, jitter seed {seed}")
+    world.close()
+    print(f"wrote {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cluttersearch", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def episode_args(p, scene_default=None):
+        p.add_argument("--scene", default=scene_default, required=scene_default is None,
+                       help="scene file or built-in scene name (A, B, C1-C3, D1-D3)")
+        p.add_argument("--agent", default="baseline", help="agent name (built: baseline)")
+        p.add_argument("--seed", type=int, default=0, help="trial seed (jitter, noise, planner)")
+        p.add_argument("--segmenter", default="oracle", help="segmenter name (built: oracle)")
+        p.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
+        p.add_argument("--depth-noise", default=None, choices=("kinect", "none"),
+                       help="override the scene's depth noise model")
+
+    demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
+    episode_args(demo, "D1")
+    demo.add_argument("--out", type=Path, default=Path("runs/demo"))
+    run = sub.add_parser("run", help="run one episode and write DIR/episode.json")
+    episode_args(run)
+    run.add_argument("--out", type=Path, required=True)
+    run.add_argument("--overview", action="store_true", help="also write DIR/overview.png")
+    scene = sub.add_parser("scene", help="scene files: check, render")
+    scene_sub = scene.add_subparsers(dest="scene_command", required=True)
+    check = scene_sub.add_parser("check", help="validate scene files")
+    check.add_argument("paths", nargs="+")
+    render = scene_sub.add_parser("render", help="write the camera view and a top view")
+    render.add_argument("path")
+    render.add_argument("--out", type=Path, required=True)
+    render.add_argument("--seed", type=int, default=0)
+    render.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    if args.command == "demo":
+        return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
+                    args.depth_noise, overview=True)
+    if args.command == "run":
+        return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
+                    args.depth_noise, overview=args.overview)
+    if args.command == "scene":
+        if args.scene_command == "check":
+            return cmd_scene_check(args.paths)
+        return cmd_scene_render(args.path, args.out, args.seed, args.renderer)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

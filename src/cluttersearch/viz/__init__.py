@@ -1,0 +1,1 @@
+"""Figures: the per-step overview (camera, depth, segmentation, belief top view)."""
