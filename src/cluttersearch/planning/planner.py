@@ -28,8 +28,8 @@ from ..robot.kinematics import RobotKinematics
 from ..robot.motion import JointSpacePlanner
 from ..types import Action, Observation, RewardTerms, TrajectorySegment
 from . import reward
-from .prism import Prism, object_prism, prism_grasps
 from .primitives import Candidate, make_pick, make_push, make_slide
+from .prism import Prism, object_prism, prism_grasps
 from .selection import ObjectSelector
 
 

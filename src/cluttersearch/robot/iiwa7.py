@@ -107,7 +107,7 @@ def actuators_xml() -> str:
     for i, kp in enumerate(_KP, start=1):
         limit = np.rad2deg(JOINT_LIMITS[i - 1])
         lines.append(f'<position name="act_{i}" joint="iiwa_joint_{i}" kp="{kp}" '
-                     f'ctrlrange="{-limit:.3f} {limit:.3f}" forcerange="-300 300" inheritrange="0"/>')
+                     f'ctrlrange="{-limit:.3f} {limit:.3f}" forcerange="-300 300"/>')
     for side in ("left", "right"):
         lines.append(f'<position name="act_finger_{side}" joint="finger_{side}" kp="400" '
                      f'ctrlrange="0 {MAX_OPENING / 2}" forcerange="-25 25"/>')

@@ -115,7 +115,8 @@ class RobotKinematics:
                         f"IK did not converge (position error {pos_err * 100:.1f} cm, rotation "
                         f"error {np.rad2deg(rot_err):.0f} deg): pose unreachable")
 
-    def solve_path(self, poses: list[np.ndarray], seed: np.ndarray) -> tuple[np.ndarray | None, str]:
+    def solve_path(self, poses: list[np.ndarray], seed: np.ndarray
+                   ) -> tuple[np.ndarray | None, str]:
         """IK along a Cartesian path, each waypoint seeded by the previous solution.
 
         -> ((N, 7) joint path, "") or (None, reason) when a waypoint is unreachable or the

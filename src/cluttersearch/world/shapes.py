@@ -96,7 +96,8 @@ def _handle(radius: float, height: float, z_low: float, z_high: float) -> list[t
     half = (z_high - z_low) / 2
     parts = []
     angles = np.linspace(-np.pi / 2, np.pi / 2, 6)
-    pts = np.column_stack([radius - 0.003 + reach * np.cos(angles), centre_z + half * np.sin(angles)])
+    pts = np.column_stack([radius - 0.003 + reach * np.cos(angles),
+                           centre_z + half * np.sin(angles)])
     for p0, p1 in zip(pts[:-1], pts[1:], strict=True):
         seg = p1 - p0
         length = float(np.hypot(*seg)) + thickness

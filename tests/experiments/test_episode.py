@@ -1,0 +1,66 @@
+"""Whole baseline episodes: scene A succeeds within the move limit; a seed fixes the episode."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cluttersearch.agent import AgentNotAvailable, check_agent_name
+from cluttersearch.cli import main
+from cluttersearch.experiments.episode import public, run_episode
+from cluttersearch.world.scene import load_scene
+from tests.conftest import SCENES
+
+
+@pytest.fixture(scope="module")
+def scene_a():
+    return load_scene(SCENES / "A.toml")
+
+
+def actions_of(record):
+    return [(s["primitive"], s["object"], s["parameters"]) for s in record["steps"]]
+
+
+def test_baseline_retrieves_the_target_in_scene_a(scene_a, tmp_path):
+    record = run_episode(scene_a, "baseline", seed=0, out_dir=tmp_path)
+    assert record["success"], record["failure"]
+    assert 1 <= record["actions"] <= scene_a.max_actions
+    assert record["steps"][-1]["primitive"] == "pick"
+    written = json.loads((tmp_path / "episode.json").read_text())
+    assert written == json.loads(json.dumps(public(record)))
+    for key in ("scene", "agent", "seed", "success", "actions", "failure", "steps"):
+        assert key in written
+    for step in written["steps"]:
+        assert set(step["reward"]) == {"information", "dispersion", "direction", "collision",
+                                       "total"}
+        assert {"observe", "segment", "map", "plan", "execute"} <= set(step["timing_s"])
+
+
+def test_same_seed_same_actions(scene_a):
+    first = run_episode(scene_a, "baseline", seed=3)
+    second = run_episode(scene_a, "baseline", seed=3)
+    assert actions_of(first) == actions_of(second)
+    assert first["success"] == second["success"]
+
+
+def test_unbuilt_agents_are_rejected_with_a_reason():
+    for name in ("memory", "completion", "full", "oracle"):
+        with pytest.raises(AgentNotAvailable, match="not built yet"):
+            check_agent_name(name)
+    assert main(["run", "--scene", "A", "--agent", "completion", "--out", "/tmp/x"]) == 2
+
+
+def test_scene_check_command(tmp_path, capsys):
+    assert main(["scene", "check", str(SCENES / "A.toml"), str(SCENES / "D1.toml")]) == 0
+    bad = tmp_path / "bad.toml"
+    bad.write_text('format = 1\nname = "x"\n[target]\nshape = "cone"\nposition = [0, 0]\n')
+    assert main(["scene", "check", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert "bad.toml: target.shape: unknown shape 'cone'" in err
+
+
+def test_scene_render_command(tmp_path):
+    out = tmp_path / "A.png"
+    assert main(["scene", "render", str(SCENES / "A.toml"), "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000

@@ -1,0 +1,101 @@
+"""Each primitive moves an object the commanded way in a one-object scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cluttersearch.agent import AgentConfig
+from cluttersearch.mapping.belief import Belief, integrate
+from cluttersearch.mapping.grid import VoxelGrid
+from cluttersearch.mapping.shadows import compute_shadows
+from cluttersearch.perception.segmenters import OracleSegmenter
+from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+from cluttersearch.planning.primitives import make_pick, make_push, make_slide
+from cluttersearch.planning.prism import object_prism, prism_grasps
+from cluttersearch.world.scene import parse_scene
+from cluttersearch.world.sim import SimWorld
+from tests.conftest import scene_dict
+
+
+def one_box_world():
+    data = scene_dict(
+        camera={"depth_noise": "none"},
+        target={"shape": "box", "size": [0.06, 0.06, 0.12], "color": [200, 40, 40],
+                "position": [0.0, 0.05]})
+    scene = parse_scene(data)
+    world = SimWorld(scene, np.random.default_rng(0))
+    obs = world.observe()
+    grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
+    belief = integrate(Belief(grid), obs, OracleSegmenter().segment(obs))
+    shadows = compute_shadows(belief, obs)
+    planner = ActionPlanner(scene.robot.base, scene.workspace, PlannerConfig())
+    label = world.target_label
+    prism = object_prism(grid.centers(belief.object_voxels[label]), grid.resolution)
+    return scene, world, obs, belief, shadows, planner, label, prism
+
+
+def run(world, planner, cand, belief, obs, shadows):
+    from cluttersearch.planning import reward
+
+    ctx = reward.build_context(belief, shadows, obs)
+    occupied = (belief.labels > 0).astype(np.uint8)
+    phases, why = planner._feasible(cand, belief, occupied, obs.joint_positions)
+    assert phases is not None, why
+    terms = planner._score(cand, ctx, belief, phases)
+    g = belief.grid
+    approach, why = planner.motion.plan(obs.joint_positions, phases[0][0], occupied, g.origin,
+                                        g.resolution)
+    assert approach is not None, why
+    world.execute(planner._action(cand, terms, approach, phases, belief))
+
+
+def first_feasible(make, planner, belief, occupied, obs, tries=40):
+    for i in range(tries):
+        cand = make(np.random.default_rng(i))
+        if planner._feasible(cand, belief, occupied, obs.joint_positions)[0] is not None:
+            return cand
+    pytest.fail("no feasible candidate")
+
+
+def test_push_moves_the_object_along_the_push():
+    scene, world, obs, belief, shadows, planner, label, prism = one_box_world()
+    start = world.object_states()[0].position.copy()
+    occupied = (belief.labels > 0).astype(np.uint8)
+    cand = first_feasible(lambda r: make_push(label, prism, r), planner, belief, occupied, obs)
+    run(world, planner, cand, belief, obs, shadows)
+    moved = world.object_states()[0].position - start
+    direction = np.deg2rad(cand.parameters["direction_deg"])
+    along = moved[:2] @ np.array([np.cos(direction), np.sin(direction)])
+    assert along > 0.03, moved
+
+
+def test_slide_moves_the_object_toward_the_goal():
+    scene, world, obs, belief, shadows, planner, label, prism = one_box_world()
+    start = world.object_states()[0].position.copy()
+    grasp = prism_grasps(prism, 0.14)[0]
+    occupied = (belief.labels > 0).astype(np.uint8)
+    cand = first_feasible(lambda r: make_slide(label, prism, grasp, scene.workspace, r),
+                          planner, belief, occupied, obs)
+    run(world, planner, cand, belief, obs, shadows)
+    end = world.object_states()[0].position
+    goal = np.array(cand.parameters["goal"])
+    assert np.linalg.norm(end[:2] - goal) < 0.5 * np.linalg.norm(start[:2] - goal)
+
+
+def test_pick_lifts_the_target():
+    scene, world, obs, belief, shadows, planner, label, prism = one_box_world()
+    grasp = prism_grasps(prism, 0.14)[0]
+    occupied = (belief.labels > 0).astype(np.uint8)
+    cand = first_feasible(lambda r: make_pick(label, prism, grasp, scene.workspace, r, True),
+                          planner, belief, occupied, obs)
+    run(world, planner, cand, belief, obs, shadows)
+    assert world.target_lifted(0.10)
+
+
+def test_agent_config_defaults_are_the_papers():
+    cfg = AgentConfig()
+    assert cfg.planner.push_samples == 25 and cfg.planner.slide_samples == 25
+    assert cfg.planner.tau_greedy == 0.9 and cfg.detector.tau_target == 0.5
+    assert cfg.planner.weights == (1 / 2000, 1.0, 3.0, -5.0)
+    assert cfg.resolution == 0.01

@@ -1,0 +1,56 @@
+"""Every built-in scene builds, settles on the table, and hides the target in the first view,
+for every jitter seed tried."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cluttersearch.world.scene import load_scene
+from cluttersearch.world.sim import SimWorld
+from tests.conftest import SCENES
+
+JITTER_SEEDS = (0, 1, 2)
+
+
+@pytest.mark.parametrize("name", ["A", "B", "C1", "C2", "C3", "D1", "D2", "D3"])
+def test_scene_settles_with_target_hidden(name):
+    scene = load_scene(SCENES / f"{name}.toml")
+    for seed in JITTER_SEEDS:
+        world = SimWorld(scene, np.random.default_rng(seed), depth_noise="none")
+        obs = world.observe()
+        assert not np.any(obs.ground_truth_labels == world.target_label), (name, seed)
+        for state in world.object_states():
+            assert state.bottom_z > -0.01 and scene.workspace.contains_xy(*state.position[:2])
+        assert np.isfinite(obs.depth).all() and obs.rgb.dtype == np.uint8
+        world.close()
+
+
+def test_catalogue_shapes_settle(rng):
+    from cluttersearch.world.scene import parse_scene
+    from tests.conftest import scene_dict
+    from tests.world.test_shapes_and_meshes import PARAMS
+
+    objects = []
+    for i, (shape, params) in enumerate(sorted(PARAMS.items())):
+        obj = {"shape": shape, "position": [-0.25 + 0.17 * (i % 4), -0.4 + 0.25 * (i // 4)],
+               **{k: list(v) if isinstance(v, tuple) else v for k, v in params.items()}}
+        objects.append(obj)
+    scene = parse_scene(scene_dict(objects=objects, target={
+        "shape": "sphere", "radius": 0.03, "color": [200, 225, 76], "position": [0.2, 0.4]}))
+    world = SimWorld(scene, rng)
+    assert len(world.object_states()) == len(PARAMS) + 1  # all on the table (else SceneError)
+
+
+def test_an_object_off_the_table_is_a_scene_error(rng):
+    from cluttersearch.world.scene import SceneError, parse_scene
+    from tests.conftest import scene_dict
+
+    world = SimWorld(parse_scene(scene_dict()), rng)
+    adr = world.model.jnt_qposadr[world.model.body("object_1").jntadr[0]]
+    world.data.qpos[adr:adr + 3] = (0.0, 0.0, -0.7)  # as if it had fallen to the floor
+    import mujoco
+
+    mujoco.mj_forward(world.model, world.data)
+    with pytest.raises(SceneError, match="'target' settled off the table"):
+        world._check_on_table()

@@ -1,0 +1,80 @@
+"""Scene files: every kind of mistake gets a message naming the file, key and expectation."""
+
+from __future__ import annotations
+
+import pytest
+
+from cluttersearch.world.scene import SceneError, load_scene, parse_scene
+from tests.conftest import SCENES, scene_dict
+
+
+def problems(data) -> list[str]:
+    with pytest.raises(SceneError) as info:
+        parse_scene(data, "bad.toml")
+    return info.value.problems
+
+
+def test_minimal_scene_parses_with_documented_defaults():
+    scene = parse_scene(scene_dict(), "ok.toml")
+    assert scene.camera.resolution == (640, 480)
+    assert scene.robot.base == (0.5, 0.0, 0.0)
+    assert scene.target.is_target and scene.max_actions == 0
+
+
+@pytest.mark.parametrize("data, key, words", [
+    (scene_dict(format=2), "format", "unsupported"),
+    ({k: v for k, v in scene_dict().items() if k != "name"}, "name", "missing"),
+    ({k: v for k, v in scene_dict().items() if k != "target"}, "target", "missing"),
+    (scene_dict(colour=1), "colour", "unknown key"),
+    (scene_dict(camera={"fov_y": "wide"}), "camera.fov_y", "finite number"),
+    (scene_dict(camera={"resolution": [640]}), "camera.resolution", "width, height"),
+    (scene_dict(camera={"depth_noise": "fancy"}), "camera.depth_noise", "kinect"),
+    (scene_dict(workspace={"x": [0.4, -0.4]}), "workspace.x", "min < max"),
+    (scene_dict(jitter={"yaw": -1}), "jitter.yaw", "[0.0, 180.0]"),
+    (scene_dict(robot={"model": "ur5"}), "robot.model", "iiwa7"),
+    (scene_dict(objects=[{"shape": "cone", "position": [0, 0]}]), "objects[0].shape",
+     "known shapes"),
+    (scene_dict(objects=[{"shape": "box", "position": [0, 0]}]), "objects[0].size", "missing"),
+    (scene_dict(objects=[{"shape": "box", "size": [0.1, -0.1, 0.1], "position": [0, 0]}]),
+     "objects[0].size", "> 0"),
+    (scene_dict(objects=[{"shape": "sphere", "radius": 0.03, "position": [0, 0],
+                          "color": [300, 0, 0]}]), "objects[0].color", "0-255"),
+    (scene_dict(objects=[{"shape": "sphere", "radius": 0.03, "position": [2.0, 0]}]),
+     "objects[0].position", "outside the workspace"),
+    (scene_dict(objects=[{"shape": "sphere", "radius": 0.03, "position": [0, 0],
+                          "size": [1, 1, 1]}]), "objects[0].size", "unknown key"),
+    (scene_dict(objects=[{"mesh": "nowhere.obj", "position": [0, 0]}]), "objects[0].mesh",
+     "not found"),
+    (scene_dict(objects=[{"shape": "sphere", "radius": 0.03, "mesh": "ycb:x",
+                          "position": [0, 0]}]), "objects[0].mesh", "not both"),
+    (scene_dict(objects=[{"name": "target", "shape": "sphere", "radius": 0.03,
+                          "position": [0, 0]}]), "objects", "more than one"),
+])
+def test_each_mistake_is_named(data, key, words):
+    found = problems(data)
+    assert any(p.startswith(f"bad.toml: {key}:") and words in p for p in found), found
+
+
+def test_all_problems_are_reported_at_once():
+    data = scene_dict(format=3, camera={"fov_y": -5})
+    assert len(problems(data)) == 2
+
+
+def test_invalid_toml_names_the_file(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text("format = = 1")
+    with pytest.raises(SceneError, match="broken.toml: not valid TOML"):
+        load_scene(path)
+
+
+def test_builtin_scenes_are_valid():
+    names = sorted(p.stem for p in SCENES.glob("*.toml"))
+    assert names == ["A", "B", "C1", "C2", "C3", "D1", "D2", "D3"]
+    for path in SCENES.glob("*.toml"):
+        scene = load_scene(path)
+        assert scene.target.mesh == "ycb:054_softball"
+        n = len(scene.objects)
+        if scene.name.startswith("C"):
+            assert 5 <= n <= 7
+        if scene.name.startswith("D"):
+            assert 7 <= n <= 10
