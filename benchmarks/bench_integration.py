@@ -13,6 +13,7 @@ import numpy as np
 
 from cluttersearch.mapping.belief import Belief, integrate
 from cluttersearch.mapping.grid import VoxelGrid
+from cluttersearch.mapping.raycast import carve_rays
 from cluttersearch.perception.segmenters import OracleSegmenter
 from cluttersearch.sensing.camera import backproject
 from cluttersearch.world.scene import find_scene, load_scene
@@ -44,20 +45,30 @@ def main() -> None:
     except ImportError:
         print("pyoctomap not installed (pip install 'cluttersearch[bench]'): no comparison")
         return
-    theirs = []
     origin = obs.camera_position.astype(np.float64)
     lo, hi = np.array(scene.workspace.lower), np.array(scene.workspace.upper)
-    for _ in range(args.repeats):
-        tree = pyoctomap.OcTree(0.01)
-        tree.setProbHit(0.95)
-        tree.setProbMiss(0.05)
-        t = time.perf_counter()
-        tree.insertPointCloud(points.astype(np.float64), origin)
-        theirs.append(time.perf_counter() - t)
-    del lo, hi
-    print(f"pyoctomap insertPointCloud: median {np.median(theirs) * 1000:.1f} ms "
-          f"(min {min(theirs) * 1000:.1f} ms)")
-    print(f"speed-up (median / median): {np.median(theirs) / np.median(ours):.1f}x")
+    inside = np.all((points >= lo) & (points <= hi), axis=1)
+    for label, cloud in (("all valid points", points), ("points inside the workspace box",
+                                                         points[inside])):
+        theirs = []
+        for _ in range(args.repeats):
+            tree = pyoctomap.OcTree(0.01)
+            tree.setProbHit(0.95)
+            tree.setProbMiss(0.05)
+            t = time.perf_counter()
+            tree.insertPointCloud(np.ascontiguousarray(cloud, dtype=np.float64), origin)
+            theirs.append(time.perf_counter() - t)
+        ours_kernel = []
+        for _ in range(args.repeats):
+            t = time.perf_counter()
+            carve_rays(origin, np.ascontiguousarray(cloud), grid.origin, grid.resolution,
+                       grid.shape)
+            ours_kernel.append(time.perf_counter() - t)
+        print(f"{label} ({len(cloud)}): pyoctomap insertPointCloud median "
+              f"{np.median(theirs) * 1000:.1f} ms; cluttersearch carve_rays median "
+              f"{np.median(ours_kernel) * 1000:.1f} ms; full integrate median "
+              f"{np.median(ours) * 1000:.1f} ms; speed-up of full integrate "
+              f"{np.median(theirs) / np.median(ours):.1f}x")
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ import numpy as np
 from ..sensing.camera import backproject
 from ..types import Observation, Segmentation
 from .grid import VoxelGrid
-from .raycast import carve_rays
+from .raycast import carve_rays, label_points
 
 
 def logit(p: float) -> float:
@@ -95,22 +95,22 @@ def integrate(belief: Belief, observation: Observation, segmentation: Segmentati
     belief.camera_position = camera
 
     # segments: each segment's points give its occupied voxels
-    valid = np.isfinite(observation.depth) & (observation.depth > 0)
-    pixel_labels = segmentation.labels[valid]  # row-major order, as backproject
-    index = grid.index_of(points)
-    inside = grid.inside(index)
+    valid = depth > 0
+    pixel_labels = np.ascontiguousarray(segmentation.labels[valid], dtype=np.int32)
     belief.labels[:] = 0
-    belief.object_voxels = {}
-    occupied = belief.occupied
-    for label in np.unique(pixel_labels[inside]):
-        if label == 0:
-            continue
-        idx = np.unique(index[inside & (pixel_labels == label)], axis=0)
-        idx = idx[occupied[idx[:, 0], idx[:, 1], idx[:, 2]]]
-        if len(idx) == 0:
-            continue
-        belief.labels[idx[:, 0], idx[:, 1], idx[:, 2]] = label
-        belief.object_voxels[int(label)] = idx
+    label_points(np.ascontiguousarray(points), pixel_labels, grid.origin, grid.resolution,
+                 belief.labels)
+    belief.labels[~belief.occupied] = 0
+    flat = np.flatnonzero(belief.labels)
+    voxel_labels = belief.labels.ravel()[flat]
+    order = np.argsort(voxel_labels, kind="stable")
+    flat, voxel_labels = flat[order], voxel_labels[order]
+    starts = np.flatnonzero(np.r_[True, voxel_labels[1:] != voxel_labels[:-1]]) if len(
+        flat) else np.zeros(0, int)
+    ends = np.r_[starts[1:], len(flat)]
+    belief.object_voxels = {
+        int(voxel_labels[a]): np.column_stack(np.unravel_index(flat[a:b], grid.shape))
+        for a, b in zip(starts, ends, strict=True)}
     belief.target_label = (segmentation.target_label
                            if segmentation.target_label in belief.object_voxels else 0)
     belief.segmentation_source = segmentation.source

@@ -156,6 +156,23 @@ def first_occupied_toward(sources, target_point, occupied, grid_origin, res, sha
 
 
 @numba.njit(cache=True)
+def label_points(points, point_labels, grid_origin, res, labels):
+    """Write each point's label (> 0) into the voxel it falls in, in point order (the last
+    point of a voxel wins, deterministically). points: (N, 3) float64; point_labels: (N,)
+    int32; labels: (nx, ny, nz) int32, updated in place."""
+    nx, ny, nz = labels.shape
+    for n in range(points.shape[0]):
+        lab = point_labels[n]
+        if lab <= 0:
+            continue
+        i = int(np.floor((points[n, 0] - grid_origin[0]) / res))
+        j = int(np.floor((points[n, 1] - grid_origin[1]) / res))
+        k = int(np.floor((points[n, 2] - grid_origin[2]) / res))
+        if 0 <= i < nx and 0 <= j < ny and 0 <= k < nz:
+            labels[i, j, k] = lab
+
+
+@numba.njit(cache=True)
 def splat_zbuffer(points_cam, fx, fy, cx, cy, width, height, half_size):
     """Z-buffer of voxels seen from a camera: each voxel centre (camera frame, (N, 3) metres)
     is drawn as a square of its projected footprint (half_size metres). -> (H, W) float64
