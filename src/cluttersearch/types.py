@@ -7,7 +7,7 @@ on the +x side). Camera frames follow the OpenCV convention (x right, y down, z 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -127,3 +127,20 @@ class StepRecord:
             "candidates_scored": self.candidates_scored,
             "candidates_checked": self.candidates_checked,
         }
+
+
+class World(Protocol):
+    """What the episode loop needs from a world: the simulator implements it, and so can a
+    real robot (observe from its RGB-D camera, execute joint trajectories with its gripper).
+
+    target_lifted and target_in_workspace are the success and failure checks; on a real
+    robot they come from an operator or an external tracker, never from the planner.
+    """
+
+    def observe(self) -> Observation: ...
+
+    def execute(self, action: Action) -> None: ...
+
+    def target_lifted(self, height: float = 0.10) -> bool: ...
+
+    def target_in_workspace(self) -> bool: ...

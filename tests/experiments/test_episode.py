@@ -64,3 +64,30 @@ def test_scene_render_command(tmp_path):
     out = tmp_path / "A.png"
     assert main(["scene", "render", str(SCENES / "A.toml"), "--out", str(out)]) == 0
     assert out.stat().st_size > 10_000
+
+
+def test_unstable_simulation_is_a_recorded_failure(scene_a, monkeypatch, tmp_path):
+    from cluttersearch.world import sim
+
+    def explode(self, action):
+        raise sim.SimulationUnstable("runaway velocity 99.0 (limit 50.0)")
+
+    monkeypatch.setattr(sim.SimWorld, "execute", explode)
+    record = run_episode(scene_a, "baseline", seed=0, out_dir=tmp_path)
+    assert not record["success"]
+    assert record["failure"].startswith("simulation unstable: runaway velocity")
+    assert json.loads((tmp_path / "episode.json").read_text())["failure"] == record["failure"]
+
+
+def test_empty_segmentation_is_a_recorded_failure(scene_a, monkeypatch):
+    import numpy as np
+
+    from cluttersearch.perception import segmenters
+    from cluttersearch.types import Segmentation
+
+    monkeypatch.setattr(segmenters.OracleSegmenter, "segment",
+                        lambda self, obs: Segmentation(np.zeros(obs.depth.shape, np.int32),
+                                                       "oracle"))
+    record = run_episode(scene_a, "baseline", seed=0)
+    assert not record["success"] and record["actions"] == 0
+    assert "no object segments" in record["failure"]

@@ -88,3 +88,43 @@ def test_nonconvex_mesh_is_decomposed_and_cached(tmp_path, monkeypatch):
     second = load_mesh_object("mug.stl", path)
     assert len(second.convex_parts) == len(first.convex_parts)
     assert np.allclose(second.convex_parts[0].bounds, first.convex_parts[0].bounds)
+
+
+def reference_voxel_count(shape: str, params: dict, res: float) -> float:
+    """Expected voxel count from the analytic volume of primitives (reference)."""
+    if shape == "box":
+        return np.prod(params["size"]) / res**3
+    if shape == "cylinder":
+        return np.pi * params["radius"] ** 2 * params["height"] / res**3
+    if shape == "sphere":
+        return 4 / 3 * np.pi * params["radius"] ** 3 / res**3
+    raise ValueError(shape)
+
+
+@pytest.mark.parametrize("shape", ["box", "cylinder", "sphere"])
+def test_voxelisation_matches_known_volume(shape):
+    from cluttersearch.mapping.grid import VoxelGrid
+    from cluttersearch.world.voxelize import voxelize_solid
+
+    res = 0.005
+    built = build_shape(shape, PARAMS[shape])
+    grid = VoxelGrid.over_box((-0.2, -0.2, -0.01), (0.2, 0.2, 0.35), res)
+    pose = np.eye(4)
+    pose[:3, 3] = (0.0123, -0.0071, 0.0)
+    voxels = voxelize_solid(built.mesh, pose, grid)
+    assert len(voxels) == pytest.approx(reference_voxel_count(shape, PARAMS[shape], res),
+                                        rel=0.06)
+    centres = grid.centers(voxels)
+    assert centres[:, 2].min() > 0.0
+
+
+@pytest.mark.parametrize("shape", sorted(PARAMS))
+def test_every_shape_voxelises_to_its_volume(shape):
+    from cluttersearch.mapping.grid import VoxelGrid
+    from cluttersearch.world.voxelize import voxelize_solid
+
+    res = 0.004
+    built = build_shape(shape, PARAMS[shape])
+    grid = VoxelGrid.over_box((-0.2, -0.2, -0.01), (0.2, 0.2, 0.35), res)
+    voxels = voxelize_solid(built.mesh, np.eye(4), grid)
+    assert len(voxels) * res**3 == pytest.approx(built.mesh.volume, rel=0.25)

@@ -105,9 +105,10 @@ def integrate(belief: Belief, observation: Observation, segmentation: Segmentati
     voxel_labels = belief.labels.ravel()[flat]
     order = np.argsort(voxel_labels, kind="stable")
     flat, voxel_labels = flat[order], voxel_labels[order]
-    starts = np.flatnonzero(np.r_[True, voxel_labels[1:] != voxel_labels[:-1]]) if len(
-        flat) else np.zeros(0, int)
-    ends = np.r_[starts[1:], len(flat)]
+    starts = np.flatnonzero(np.r_[True, voxel_labels[1:] != voxel_labels[:-1]])
+    ends = np.r_[starts[1:], len(flat)].astype(np.int64)
+    if len(flat) == 0:  # an empty segmentation: no object voxels
+        starts = ends = np.zeros(0, np.int64)
     belief.object_voxels = {
         int(voxel_labels[a]): np.column_stack(np.unravel_index(flat[a:b], grid.shape))
         for a, b in zip(starts, ends, strict=True)}

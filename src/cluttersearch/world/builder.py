@@ -23,7 +23,7 @@ DENSITY = 500.0  # kg/m^3, default object density (scene-format.md)
 TABLE_MARGIN = 0.05  # metres of table beyond the workspace on every side
 TABLE_THICKNESS = 0.03
 FLOOR_Z = -0.75
-OBJECT_FRICTION = "0.9 0.01 0.0005"
+OBJECT_FRICTION = "0.9 0.01 0.002"  # sliding, torsional, rolling (condim 6)
 CAMERA_NAME = "head_camera"
 TOP_CAMERA_NAME = "top_camera"
 TOP_CAMERA_HEIGHT = 1.6  # metres above the table centre, looking straight down
@@ -150,7 +150,7 @@ def build_mjcf(scene: Scene, placed: list[PlacedObject], timestep: float = 0.002
       <geom contype="0" conaffinity="0" group="1"/>
     </default>
     <default class="collision">
-      <geom contype="1" conaffinity="3" group="3" friction="{OBJECT_FRICTION}" condim="4"
+      <geom contype="1" conaffinity="3" group="3" friction="{OBJECT_FRICTION}" condim="6"
             solref="0.004 1" solimp="0.95 0.99 0.001"/>
     </default>
     <default class="table">

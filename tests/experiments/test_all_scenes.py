@@ -1,0 +1,39 @@
+"""The suite-wide check (dm_control style): every built-in scene and every built agent run
+through the same checks: the episode ends with a recorded outcome, the record conforms to the
+documented fields, the move limit holds, and observations are finite."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from cluttersearch.agent import AGENTS
+from cluttersearch.experiments.episode import public, run_episode
+from cluttersearch.world.scene import load_scene
+from tests.conftest import SCENES
+
+STEP_KEYS = {"index", "primitive", "object", "object_is_target", "reward", "parameters",
+             "timing_s", "candidates_scored", "candidates_checked"}
+
+
+@pytest.mark.parametrize("agent", AGENTS)
+@pytest.mark.parametrize("name", ["A", "B", "C1", "C2", "C3", "D1", "D2", "D3"])
+def test_episode_conforms(name, agent):
+    scene = load_scene(SCENES / f"{name}.toml")
+    seen = []
+    record = public(run_episode(scene, agent, seed=0,
+                                on_decision=lambda d, obs: seen.append(obs)))
+    json.dumps(record)
+    assert record["scene"] == name and record["agent"] == agent and record["seed"] == 0
+    assert record["segmenter"] == "oracle"
+    assert record["success"] is (record["failure"] is None)
+    assert 0 <= record["actions"] <= scene.max_actions == record["max_actions"]
+    assert len(record["steps"]) == record["actions"]
+    for step in record["steps"]:
+        assert set(step) == STEP_KEYS
+        assert step["primitive"] in ("push", "slide", "pick")
+        assert all(math.isfinite(v) for v in step["reward"].values())
+    for obs in seen:
+        assert (obs.depth >= 0).all() and obs.rgb.shape == (*obs.depth.shape, 3)

@@ -1,0 +1,69 @@
+"""Object selection and the information reward on a two-box belief."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cluttersearch.mapping.belief import Belief, integrate
+from cluttersearch.mapping.grid import VoxelGrid
+from cluttersearch.mapping.shadows import compute_shadows
+from cluttersearch.planning import reward
+from cluttersearch.planning.primitives import Candidate
+from cluttersearch.planning.selection import ObjectSelector
+from tests.mapping.test_belief_and_shadows import box_scene_observation
+
+
+def two_boxes():
+    near = ((0.05, -0.03, 0.0), (0.09, 0.03, 0.15))
+    small = ((-0.15, 0.10, 0.0), (-0.11, 0.14, 0.09))
+    obs, seg = box_scene_observation([near, small], 320, 240)
+    grid = VoxelGrid.over_box((-0.25, -0.25, -0.02), (0.25, 0.25, 0.3), 0.01)
+    belief = integrate(Belief(grid), obs, seg)
+    return obs, belief, compute_shadows(belief, obs)
+
+
+def moved(label, dx, dy) -> Candidate:
+    T = np.eye(4)
+    T[:2, 3] = (dx, dy)
+    return Candidate("slide", label, T, [], {}, np.eye(4), True, np.zeros(2))
+
+
+def test_shadow_sampling_prefers_the_larger_shadow():
+    obs, belief, shadows = two_boxes()
+    selector = ObjectSelector(belief, shadows)
+    rng = np.random.default_rng(0)
+    picks = [selector.select(rng) for _ in range(400)]
+    assert picks.count(1) > 3 * picks.count(2) > 0
+
+
+def test_blocked_target_sends_most_picks_to_blockers():
+    obs, belief, shadows = two_boxes()
+    selector = ObjectSelector(belief, shadows, tau_greedy=0.9, blockers={2: 3.0})
+    rng = np.random.default_rng(1)
+    picks = [selector.select(rng) for _ in range(1000)]
+    assert 0.85 < picks.count(2) / 1000 < 0.97  # 0.9 greedy plus shadow samples of box 2
+
+
+def test_moving_the_occluder_away_reveals_its_shadow():
+    obs, belief, shadows = two_boxes()
+    ctx = reward.build_context(belief, shadows, obs)
+    stay = reward.information(ctx, moved(1, 0.0, 0.0))
+    away = reward.information(ctx, moved(1, 0.0, 0.25))
+    small = reward.information(ctx, moved(2, 0.0, -0.2))
+    assert stay == 0
+    assert away > small > 0
+    assert away <= np.count_nonzero(shadows.occluders == 1) + np.count_nonzero(
+        shadows.occluders == 0)
+
+
+def test_dispersion_and_direction_terms():
+    obs, belief, shadows = two_boxes()
+    ctx = reward.build_context(belief, shadows, obs)
+    apart = reward.dispersion(ctx, moved(2, -0.05, 0.05))
+    together = reward.dispersion(ctx, moved(2, 0.1, -0.1))
+    assert apart > reward.dispersion(ctx, moved(2, 0, 0)) > together
+    cand = moved(2, -0.05, 0.05)
+    cand.direction_reference = belief.object_centroid(2)[:2]
+    assert reward.direction(ctx, cand) > 0
+    terms = reward.combine(2000, 0.5, 0.1, 2)
+    assert terms.total == 1 + 0.5 + 0.3 - 10
