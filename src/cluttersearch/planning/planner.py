@@ -76,7 +76,8 @@ class ActionPlanner:
         c = self._hand_local[:, :3] @ pose[:3, :3].T + pose[:3, 3]
         return np.column_stack([c, self._hand_local[:, 3]])
 
-    def _seeds(self, pose: np.ndarray, current: np.ndarray) -> list[np.ndarray]:
+    def _seeds(self, pose: np.ndarray) -> list[np.ndarray]:
+        """IK seeds: READY_CONFIGURATION and a stretched variant, turned toward the pose."""
         aim = np.arctan2(pose[1, 3] - self.base[1], -(pose[0, 3] - self.base[0]))
         seeds = []
         for template in (iiwa7.READY_CONFIGURATION, np.array([0, -0.9, 0, 1.0, 0, -1.2, 0.0])):
@@ -89,7 +90,7 @@ class ActionPlanner:
                          ) -> tuple[list[np.ndarray] | None, str]:
         poses = [p for phase in candidate.phases for p in phase.poses]
         first = None
-        for seed in self._seeds(poses[0], current):
+        for seed in self._seeds(poses[0]):
             r = self.kin.solve(poses[0], seed)
             if r.ok:
                 first = r.q
@@ -186,6 +187,7 @@ class ActionPlanner:
                           result.notes)
 
     def _try_exact(self, cand, ctx, belief, current, result) -> Action | None:
+        """The action for one candidate if it is feasible and reachable, else None."""
         result.checked += 1
         occupied_all = (belief.labels > 0).astype(np.uint8)
         joint_phases, _ = self._feasible(cand, belief, occupied_all, current)

@@ -74,7 +74,8 @@ class RobotKinematics:
         self._jacp = np.zeros((3, self.model.nv))
         self._jacr = np.zeros((3, self.model.nv))
 
-    def set(self, q: np.ndarray, opening: float = 0.0) -> None:
+    def set(self, q: np.ndarray) -> None:
+        """Put the model at configuration q (7,) radians (fingers closed) and update poses."""
         self.data.qpos[:] = 0
         self.data.qpos[self._qadr] = q
         mujoco.mj_kinematics(self.model, self.data)

@@ -81,6 +81,7 @@ def place_objects(scene: Scene, rng: np.random.Generator | None) -> list[PlacedO
 
 
 def _inertial_xml(parts: list[trimesh.Trimesh], mass: float) -> str:
+    """<inertial> of a body made of convex parts of uniform density and total `mass` (kg)."""
     volumes = np.array([max(abs(p.volume), 1e-9) for p in parts])
     centres = np.array([p.center_mass if p.is_watertight else p.centroid for p in parts])
     com = (volumes[:, None] * centres).sum(0) / volumes.sum()
@@ -91,13 +92,10 @@ def _inertial_xml(parts: list[trimesh.Trimesh], mass: float) -> str:
             m * np.sum(p.extents**2) / 12.0)
         r = c - com
         inertia += local + m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
-    eig = np.linalg.eigvalsh(inertia)
-    eig = np.maximum(eig, 1e-7)
-    # diagonal approximation in the body frame keeps the XML simple; MuJoCo needs fullinertia
-    full = inertia + np.eye(3) * 1e-8
+    full = inertia + np.eye(3) * 1e-8  # keeps thin parts strictly positive definite
     return (f'<inertial pos="{com[0]:.6f} {com[1]:.6f} {com[2]:.6f}" mass="{mass:.6f}" '
             f'fullinertia="{full[0, 0]:.3e} {full[1, 1]:.3e} {full[2, 2]:.3e} {full[0, 1]:.3e} '
-            f'{full[0, 2]:.3e} {full[1, 2]:.3e}"/>') if eig.min() > 0 else ""
+            f'{full[0, 2]:.3e} {full[1, 2]:.3e}"/>')
 
 
 def build_mjcf(scene: Scene, placed: list[PlacedObject], timestep: float = 0.002
