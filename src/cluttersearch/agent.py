@@ -15,7 +15,7 @@ import numpy as np
 from .mapping.belief import Belief, SensorModel, integrate
 from .mapping.grid import VoxelGrid
 from .mapping.shadows import Shadows, compute_shadows
-from .perception.segmenters import make_segmenter
+from .perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
 from .perception.target import ColorTargetDetector
 from .planning.planner import ActionPlanner, PlannerConfig, PlanResult
 from .types import Action, Observation, Segmentation
@@ -45,7 +45,7 @@ def check_agent_name(name: str) -> None:
 
 @dataclass
 class AgentConfig:
-    segmenter: str = "oracle"
+    segmenter: str = DEFAULT_SEGMENTER
     resolution: float = 0.01  # metres, the authors' voxel size
     sensor: SensorModel = field(default_factory=SensorModel)
     detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
@@ -72,7 +72,8 @@ class BaselineAgent:
     def __init__(self, workspace, robot_base, config: AgentConfig | None = None):
         self.config = config or AgentConfig()
         self.workspace = workspace
-        self.segmenter = make_segmenter(self.config.segmenter)
+        self.segmenter = make_segmenter(self.config.segmenter, SegmenterContext(
+            workspace.lower, workspace.upper, robot_base))
         self.grid = VoxelGrid.over_box(workspace.lower, workspace.upper, self.config.resolution)
         self.planner = ActionPlanner(robot_base, workspace, self.config.planner)
 

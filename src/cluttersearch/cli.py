@@ -114,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="scene file or built-in scene name (A, B, C1-C3, D1-D3)")
         p.add_argument("--agent", default="baseline", help="agent name (built: baseline)")
         p.add_argument("--seed", type=int, default=0, help="trial seed (jitter, noise, planner)")
-        p.add_argument("--segmenter", default="oracle", help="segmenter name (built: oracle)")
+        p.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"),
+                       help="scenecut (class-agnostic, default) or oracle (ground truth)")
         p.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
         p.add_argument("--depth-noise", default=None, choices=("kinect", "none"),
                        help="override the scene's depth noise model")
@@ -135,6 +136,15 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--out", type=Path, required=True)
     render.add_argument("--seed", type=int, default=0)
     render.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
+    segment = sub.add_parser("segment", help="segmentation tools: eval")
+    segment_sub = segment.add_subparsers(dest="segment_command", required=True)
+    ev = segment_sub.add_parser("eval", help="compare a segmenter with the ground truth")
+    ev.add_argument("--scenes", nargs="*", default=None,
+                    help="scene files (default: the built-in scenes)")
+    ev.add_argument("--seeds", type=int, default=3, help="jitter seeds per scene")
+    ev.add_argument("--random", type=int, default=0, help="random clutter scenes to add")
+    ev.add_argument("--json", type=Path, default=None, help="write per-frame and overall figures")
+    ev.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     return parser
 
 
@@ -148,6 +158,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "run":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
                     args.depth_noise, overview=args.overview)
+    if args.command == "segment":
+        from .experiments.segment_eval import run_cli
+        from .world.scene import builtin_scene_dir
+
+        paths = args.scenes or sorted(str(p) for p in builtin_scene_dir().glob("*.toml"))
+        return run_cli(paths, args.seeds, args.random, args.json, args.segmenter)
     if args.command == "scene":
         if args.scene_command == "check":
             return cmd_scene_check(args.paths)

@@ -27,7 +27,7 @@ def test_episode_conforms(name, agent):
                                 on_decision=lambda d, obs: seen.append(obs)))
     json.dumps(record)
     assert record["scene"] == name and record["agent"] == agent and record["seed"] == 0
-    assert record["segmenter"] == "oracle"
+    assert record["segmenter"] == "scenecut"
     assert record["success"] is (record["failure"] is None)
     assert 0 <= record["actions"] <= scene.max_actions == record["max_actions"]
     assert len(record["steps"]) == record["actions"]

@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cluttersearch.perception.segmenters import OracleSegmenter, PerceptionError, make_segmenter
+from cluttersearch.perception.segmenters import (
+    OracleSegmenter,
+    PerceptionError,
+    SegmenterContext,
+    make_segmenter,
+)
 from cluttersearch.perception.target import ColorTargetDetector, rgb_to_hsv
 from cluttersearch.types import Observation, Segmentation
 
@@ -40,5 +45,5 @@ def test_oracle_needs_ground_truth_and_drops_no_return_pixels():
     real = Observation(obs.rgb, depth, np.eye(3), np.eye(4), np.zeros(7), None)
     with pytest.raises(PerceptionError, match="ground-truth"):
         OracleSegmenter().segment(real)
-    with pytest.raises(ValueError, match="available: oracle"):
-        make_segmenter("scenecut")
+    with pytest.raises(ValueError, match="available: scenecut, oracle"):
+        make_segmenter("sam", SegmenterContext((0, 0, 0), (1, 1, 1)))

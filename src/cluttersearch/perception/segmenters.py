@@ -7,6 +7,7 @@ class-agnostic segmenter can replace the `oracle` without touching the rest of t
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -44,10 +45,35 @@ class OracleSegmenter:
         return Segmentation(labels=labels, source=self.name)
 
 
-SEGMENTERS: dict[str, Callable[[], Segmenter]] = {"oracle": OracleSegmenter}
+@dataclass(frozen=True)
+class SegmenterContext:
+    """What a segmenter may know besides the image: the workspace box (table frame, metres)
+    and the robot's base, from which its own kinematic model gives the robot's shape."""
+
+    workspace_lower: tuple[float, float, float]
+    workspace_upper: tuple[float, float, float]
+    robot_base: tuple[float, float, float] | None = None
 
 
-def make_segmenter(name: str) -> Segmenter:
+def _scenecut(context: SegmenterContext) -> Segmenter:
+    from ..robot.collision import RobotSpheres
+    from ..robot.kinematics import RobotKinematics
+    from .scenecut import SceneCutSegmenter
+
+    spheres = None
+    if context.robot_base is not None:
+        spheres = RobotSpheres(RobotKinematics(context.robot_base)).at
+    return SceneCutSegmenter(context.workspace_lower, context.workspace_upper, spheres)
+
+
+SEGMENTERS: dict[str, Callable[[SegmenterContext], Segmenter]] = {
+    "scenecut": _scenecut,
+    "oracle": lambda context: OracleSegmenter(),
+}
+DEFAULT_SEGMENTER = "scenecut"
+
+
+def make_segmenter(name: str, context: SegmenterContext) -> Segmenter:
     if name not in SEGMENTERS:
         raise ValueError(f"unknown segmenter {name!r} (available: {', '.join(SEGMENTERS)})")
-    return SEGMENTERS[name]()
+    return SEGMENTERS[name](context)

@@ -1,0 +1,331 @@
+"""`scenecut`: class-agnostic RGB-D segmentation of unseen objects, in the spirit of SceneCut
+(Pham et al. 2017) as the paper used it, built from scipy / scikit-image building blocks.
+
+Pipeline, for one observation (no object models, no class labels):
+
+1. Geometry. Every valid pixel (depth > 0) becomes a world point. The table plane is fitted by
+   RANSAC (`fit_table_plane`: the lowest near-horizontal plane that holds at least 30 % of the
+   best plane's inliers, so a box top never wins even when clutter covers most of the table).
+   Foreground = valid pixels inside the workspace box, more than `table_tolerance` above the
+   plane, and not on the robot (points inside the robot's collision spheres, from its own
+   kinematic model at the observed joint state, grown by `robot_margin`). Pixels without depth
+   are never foreground, so they never become objects on their own.
+2. Boundary map. For every pair of 4-neighbouring pixels, a boundary strength in [0, 1]: the
+   largest of a depth discontinuity ((jump / (depth_jump + depth_jump_per_m * z))^2, clipped), a
+   surface-normal change (angle / normal_edge_deg, clipped; normals from a `normal_window`-pixel
+   smoothed neighbourhood) and a colour edge (colour_weight * distance in an opponent colour
+   space / colour_edge, clipped). Pairs touching background count as 1.
+3. Over-segmentation. Fine regions are the 4-connected foreground components whose pixels all
+   have boundary strength below `seed_threshold`; the remaining (boundary) foreground pixels
+   join their nearest fine region.
+4. Merge tree (UCM-like). Adjacent regions are merged greedily in order of their edge badness
+   b = mean boundary strength along their shared border + fraction of that border that is a
+   depth discontinuity + concavity (the LCCP criterion of Stein et al. 2014 on the regions'
+   centroids x and mean normals n: clip(-(n_a - n_b) . (x_a - x_b) / |x_a - x_b| / 0.1, 0, 1)).
+   Merges with b above `max_merge_badness` are never made, so the tree may be a forest.
+5. Tree cut. Each tree node R (a candidate object) has the energy
+       E(R) = N_R - Σ_e∈internal(R) (b_e - cut_badness) * L_e - objectness(R)
+   where N_R is its pixel count, internal(R) the merges inside it with border lengths L_e, and
+   objectness(R) = min_points_weight * max(0, min_points - N_R) + huge if R's 3-D extent
+   exceeds max_object_extent. The cut maximising the summed energy is found by dynamic
+   programming (best(R) = max(E(R), best(left) + best(right))). So a merge across a convex,
+   smooth border (b below cut_badness: one object of several colours) is kept, and a merge
+   across a depth jump or a concave crease (two touching objects, even of the same colour) is
+   cut.
+6. Segments with fewer than `min_points` pixels are dropped; the rest are labelled 1..K in
+   raster order of their first pixel. RANSAC uses a fixed seed: the output is deterministic.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ..types import Observation, Segmentation
+from .geometry import estimate_normals, fit_table_plane, organized_points, points_in_spheres
+
+
+@dataclass(frozen=True)
+class SceneCutParams:
+    table_tolerance: float = 0.012  # metres above the plane still counted as table
+    depth_jump: float = 0.012  # metres: a depth jump this large is a full boundary at 0 m
+    depth_jump_per_m: float = 0.012  # ... growing by this much per metre of range
+    normal_window: int = 9  # pixels
+    normal_edge_deg: float = 50.0  # normal change that is a full boundary
+    colour_edge: float = 60.0  # opponent-colour distance (0-255 units) that is a full edge
+    colour_weight: float = 0.6
+    seed_threshold: float = 0.3
+    min_seed_pixels: int = 12
+    max_merge_badness: float = 2.0
+    cut_badness: float = 0.55
+    min_points: int = 150  # pixels; smaller segments are dropped
+    min_points_weight: float = 2.0
+    max_object_extent: float = 0.40  # metres: no single object is larger
+    robot_margin: float = 0.015  # metres
+    ransac_seed: int = 0
+
+
+def _opponent(rgb: np.ndarray) -> np.ndarray:
+    c = rgb.astype(np.float64)
+    r, g, b = c[..., 0], c[..., 1], c[..., 2]
+    return np.stack([(r - g) / np.sqrt(2), (r + g - 2 * b) / np.sqrt(6),
+                     (r + g + b) / np.sqrt(3) * 0.5], axis=-1)
+
+
+class SceneCutSegmenter:
+    """See the module docstring. workspace_lower/upper: (3,) metres, table frame.
+    robot_spheres: callable q (7,) -> (S, 4) spheres of the robot, or None."""
+
+    name = "scenecut"
+
+    def __init__(self, workspace_lower, workspace_upper, robot_spheres=None,
+                 params: SceneCutParams | None = None):
+        self.lower = np.asarray(workspace_lower, dtype=np.float64)
+        self.upper = np.asarray(workspace_upper, dtype=np.float64)
+        self.robot_spheres = robot_spheres
+        self.params = params or SceneCutParams()
+
+    # -------------------------------------------------------------- stages
+    def foreground(self, observation: Observation, points: np.ndarray) -> np.ndarray:
+        """(H, W) bool object pixels: valid, in the workspace, above the table, not robot."""
+        p = self.params
+        valid = np.all(np.isfinite(points), axis=-1)
+        inside = valid & np.all((points >= self.lower) & (points <= self.upper), axis=-1)
+        if np.count_nonzero(inside) < 3:
+            return np.zeros(valid.shape, bool)
+        plane = fit_table_plane(points[inside], np.random.default_rng(p.ransac_seed))
+        if plane is None:
+            return np.zeros(valid.shape, bool)
+        height = np.where(inside, plane.height(np.where(inside[..., None], points, 0.0)), -1.0)
+        fg = inside & (height > p.table_tolerance)
+        if self.robot_spheres is not None and np.any(fg):
+            spheres = np.ascontiguousarray(self.robot_spheres(observation.joint_positions))
+            robot = points_in_spheres(np.ascontiguousarray(points[fg]), spheres, p.robot_margin)
+            fg[fg] = ~robot
+        return fg
+
+    def boundaries(self, depth: np.ndarray, rgb: np.ndarray, normals: np.ndarray,
+                   fg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Pair strengths of horizontal (H, W-1) and vertical (H-1, W) neighbours, and the
+        depth-discontinuity flags of each. depth (H, W) metres, rgb (H, W, 3) uint8,
+        normals (H, W, 3) of the foreground fg (H, W) bool."""
+        p = self.params
+        z = np.where(fg, depth.astype(np.float64), np.nan)
+        colour = _opponent(rgb)
+
+        def pair(za, zb, na, nb, ca, cb, fa, fb):
+            jump = np.abs(za - zb)
+            thr = p.depth_jump + p.depth_jump_per_m * np.fmin(za, zb)
+            disc = jump >= thr
+            d = np.clip(jump / thr, 0, 1) ** 2
+            cos = np.clip(np.sum(na * nb, axis=-1), -1, 1)
+            n = np.clip(np.rad2deg(np.arccos(cos)) / p.normal_edge_deg, 0, 1)
+            c = p.colour_weight * np.clip(np.linalg.norm(ca - cb, axis=-1) / p.colour_edge, 0, 1)
+            s = np.fmax(np.fmax(np.nan_to_num(d, nan=1.0), np.nan_to_num(n, nan=0.0)), c)
+            both = fa & fb
+            return np.where(both, s, 1.0), np.where(both, np.nan_to_num(disc, nan=True), True)
+
+        h, hd = pair(z[:, :-1], z[:, 1:], normals[:, :-1], normals[:, 1:],
+                     colour[:, :-1], colour[:, 1:], fg[:, :-1], fg[:, 1:])
+        v, vd = pair(z[:-1], z[1:], normals[:-1], normals[1:], colour[:-1],
+                     colour[1:], fg[:-1], fg[1:])
+        return h, v, hd, vd
+
+    def fine_regions(self, fg: np.ndarray, h: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(H, W) int32 over-segmentation of the foreground (0 elsewhere)."""
+        p = self.params
+        strength = np.zeros(fg.shape)
+        strength[:, :-1] = np.fmax(strength[:, :-1], h)
+        strength[:, 1:] = np.fmax(strength[:, 1:], h)
+        strength[:-1] = np.fmax(strength[:-1], v)
+        strength[1:] = np.fmax(strength[1:], v)
+        seeds, n = ndimage.label(fg & (strength < p.seed_threshold))
+        if n == 0:
+            return np.zeros(fg.shape, np.int32)
+        sizes = np.bincount(seeds.ravel(), minlength=n + 1)
+        small = sizes < p.min_seed_pixels
+        small[0] = True
+        seeds[small[seeds]] = 0
+        if not np.any(seeds):
+            return np.zeros(fg.shape, np.int32)
+        _, (iy, ix) = ndimage.distance_transform_edt(seeds == 0, return_indices=True)
+        regions = np.where(fg, seeds[iy, ix], 0)
+        _, regions = np.unique(regions, return_inverse=True)
+        return regions.reshape(fg.shape).astype(np.int32)
+
+    def segment(self, observation: Observation) -> Segmentation:
+        p = self.params
+        points = organized_points(observation)
+        fg_full = self.foreground(observation, points)
+        labels = np.zeros(fg_full.shape, np.int32)
+        if np.count_nonzero(fg_full) < p.min_points:
+            return Segmentation(labels, self.name)
+        # work on the foreground's bounding box (plus the normal window) only
+        rows, cols = np.flatnonzero(fg_full.any(axis=1)), np.flatnonzero(fg_full.any(axis=0))
+        pad = p.normal_window
+        crop = (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1),
+                slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
+        fg, points = fg_full[crop], points[crop]
+        normals = estimate_normals(np.where(fg[..., None], points, np.nan),
+                                   observation.camera_position, p.normal_window)
+        h, v, hd, vd = self.boundaries(observation.depth[crop], observation.rgb[crop], normals,
+                                       fg)
+        regions = self.fine_regions(fg, h, v)
+        n = int(regions.max())
+        if n == 0:
+            return Segmentation(labels, self.name)
+        assignment = self._cut(regions, n, points, normals, h, v, hd, vd)
+        segments = assignment[regions]
+        segments[regions == 0] = 0
+        sizes = np.bincount(segments.ravel())
+        keep = sizes >= p.min_points
+        keep[0] = False
+        segments[~keep[segments]] = 0
+        flat = segments.ravel()
+        order = {}
+        for s in flat[np.flatnonzero(flat)]:
+            if s not in order:
+                order[s] = len(order) + 1
+        lut = np.zeros(sizes.size, np.int32)
+        for s, k in order.items():
+            lut[s] = k
+        labels[crop] = lut[segments]
+        return Segmentation(labels, self.name)
+
+    # ---------------------------------------------------------- merge tree
+    def _cut(self, regions, n, points, normals, h, v, hd, vd) -> np.ndarray:
+        """Fine region id (1..n) -> segment id, from the merge tree and its optimal cut."""
+        p = self.params
+        # region statistics
+        flat = regions.ravel()
+        pts = points.reshape(-1, 3)
+        nrm = np.nan_to_num(normals.reshape(-1, 3))
+        mask = flat > 0
+        count = np.bincount(flat[mask], minlength=n + 1).astype(np.float64)
+        psum = np.stack([np.bincount(flat[mask], weights=pts[mask, k], minlength=n + 1)
+                         for k in range(3)], 1)
+        nsum = np.stack([np.bincount(flat[mask], weights=nrm[mask, k], minlength=n + 1)
+                         for k in range(3)], 1)
+        lo = np.full((n + 1, 3), np.inf)
+        hi = np.full((n + 1, 3), -np.inf)
+        for k in range(3):
+            np.minimum.at(lo[:, k], flat[mask], pts[mask, k])
+            np.maximum.at(hi[:, k], flat[mask], pts[mask, k])
+        # adjacency statistics between fine regions
+        pairs_a = np.concatenate([regions[:, :-1].ravel(), regions[:-1].ravel()])
+        pairs_b = np.concatenate([regions[:, 1:].ravel(), regions[1:].ravel()])
+        strength = np.concatenate([h.ravel(), v.ravel()])
+        disc = np.concatenate([hd.ravel(), vd.ravel()]).astype(np.float64)
+        ok = (pairs_a > 0) & (pairs_b > 0) & (pairs_a != pairs_b)
+        a = np.minimum(pairs_a[ok], pairs_b[ok]).astype(np.int64)
+        b = np.maximum(pairs_a[ok], pairs_b[ok]).astype(np.int64)
+        key = a * (n + 1) + b
+        uniq, inverse = np.unique(key, return_inverse=True)
+        length = np.bincount(inverse).astype(np.float64)
+        s_sum = np.bincount(inverse, weights=strength[ok])
+        d_sum = np.bincount(inverse, weights=disc[ok])
+        # clusters: id -> stats; edges: (min, max) -> [length, strength sum, disc sum]
+        size = {i: count[i] for i in range(1, n + 1)}
+        centroid_sum = {i: psum[i] for i in range(1, n + 1)}
+        normal_sum = {i: nsum[i] for i in range(1, n + 1)}
+        box_lo = {i: lo[i] for i in range(1, n + 1)}
+        box_hi = {i: hi[i] for i in range(1, n + 1)}
+        neighbours: dict[int, dict[int, np.ndarray]] = {i: {} for i in range(1, n + 1)}
+        for k, kk in enumerate(uniq):
+            i, j = int(kk // (n + 1)), int(kk % (n + 1))
+            stats = np.array([length[k], s_sum[k], d_sum[k]])
+            neighbours[i][j] = stats
+            neighbours[j][i] = stats
+
+        def badness(i, j, stats) -> float:
+            L, s, d = stats
+            xa, xb = centroid_sum[i] / size[i], centroid_sum[j] / size[j]
+            na, nb = normal_sum[i], normal_sum[j]
+            na = na / max(np.linalg.norm(na), 1e-9)
+            nb = nb / max(np.linalg.norm(nb), 1e-9)
+            dx = xa - xb
+            dist = np.linalg.norm(dx)
+            concave = 0.0
+            if dist > 1e-6:
+                concave = float(np.clip(-np.dot(na - nb, dx / dist) / 0.1, 0.0, 1.0))
+            return s / L + d / L + concave
+
+        heap = []
+        for i in neighbours:
+            for j, stats in neighbours[i].items():
+                if i < j:
+                    heap.append((badness(i, j, stats), i, j))
+        heapq.heapify(heap)
+        alive = set(range(1, n + 1))
+        children: dict[int, tuple[int, int, float, float]] = {}
+        next_id = n + 1
+        while heap:
+            bad, i, j = heapq.heappop(heap)
+            if i not in alive or j not in alive or j not in neighbours[i]:
+                continue
+            if bad > p.max_merge_badness:
+                break
+            L = neighbours[i][j][0]
+            c = next_id
+            next_id += 1
+            alive -= {i, j}
+            alive.add(c)
+            children[c] = (i, j, bad, L)
+            size[c] = size[i] + size[j]
+            centroid_sum[c] = centroid_sum[i] + centroid_sum[j]
+            normal_sum[c] = normal_sum[i] + normal_sum[j]
+            box_lo[c] = np.minimum(box_lo[i], box_lo[j])
+            box_hi[c] = np.maximum(box_hi[i], box_hi[j])
+            merged: dict[int, np.ndarray] = {}
+            for old in (i, j):
+                for x, stats in neighbours.pop(old).items():
+                    if x in (i, j):
+                        continue
+                    merged[x] = merged.get(x, 0) + stats
+                    del neighbours[x][old]
+            neighbours[c] = merged
+            for x, stats in merged.items():
+                neighbours[x][c] = stats
+                heapq.heappush(heap, (badness(min(x, c), max(x, c), stats), min(x, c),
+                                      max(x, c)))
+        # optimal cut by dynamic programming over the forest
+        best: dict[int, tuple[float, list[int]]] = {}
+
+        def energy_gain(node) -> float:
+            n_pix = size[node]
+            penalty = p.min_points_weight * max(0.0, p.min_points - n_pix)
+            if np.max(box_hi[node] - box_lo[node]) > p.max_object_extent:
+                penalty += 1e12
+            return n_pix - penalty
+
+        internal: dict[int, float] = {i: 0.0 for i in range(1, n + 1)}
+        for node in sorted(children):  # children ids are smaller than their parent's
+            i, j, bad, L = children[node]
+            internal[node] = internal[i] + internal[j] + (bad - p.cut_badness) * L
+        for node in range(1, next_id):
+            e = energy_gain(node) - internal[node]
+            if node in children:
+                i, j, _, _ = children[node]
+                split = best[i][0] + best[j][0]
+                best[node] = (e, [node]) if e >= split else (split, best[i][1] + best[j][1])
+            else:
+                best[node] = (e, [node])
+        assignment = np.zeros(n + 1, np.int64)
+
+        def leaves(node):
+            stack, out = [node], []
+            while stack:
+                x = stack.pop()
+                if x in children:
+                    stack += [children[x][0], children[x][1]]
+                else:
+                    out.append(x)
+            return out
+
+        for root in alive:
+            for segment in best[root][1]:
+                assignment[leaves(segment)] = segment
+        return assignment
