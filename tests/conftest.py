@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import cluttersearch  # noqa: F401  (chooses MuJoCo's GL backend before any test imports mujoco)
+
 SHARED_YCB = Path(__file__).resolve().parents[2] / "shared" / "objects" / "ycb"
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 

@@ -88,6 +88,8 @@ def test_empty_segmentation_is_a_recorded_failure(scene_a, monkeypatch):
     monkeypatch.setattr(segmenters.OracleSegmenter, "segment",
                         lambda self, obs: Segmentation(np.zeros(obs.depth.shape, np.int32),
                                                        "oracle"))
-    record = run_episode(scene_a, "baseline", seed=0)
+    from cluttersearch.agent import AgentConfig
+
+    record = run_episode(scene_a, "baseline", seed=0, config=AgentConfig(segmenter="oracle"))
     assert not record["success"] and record["actions"] == 0
     assert "no object segments" in record["failure"]

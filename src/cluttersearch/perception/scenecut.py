@@ -8,16 +8,18 @@ Pipeline, for one observation (no object models, no class labels):
    best plane's inliers, so a box top never wins even when clutter covers most of the table).
    Foreground = valid pixels inside the workspace box, more than `table_tolerance` above the
    plane, and not on the robot (points inside the robot's collision spheres, from its own
-   kinematic model at the observed joint state, grown by `robot_margin`). Pixels without depth
-   are never foreground, so they never become objects on their own.
+   kinematic model at the observed joint state, grown by `robot_margin`). Small holes in the
+   depth on smooth surfaces are bridged for connectivity (`fill_holes`); pixels without a
+   return are never labelled, so they never become objects on their own.
 2. Boundary map. For every pair of 4-neighbouring pixels, a boundary strength in [0, 1]: the
    largest of a depth discontinuity ((jump / (depth_jump + depth_jump_per_m * z))^2, clipped), a
    surface-normal change (angle / normal_edge_deg, clipped; normals from a `normal_window`-pixel
    smoothed neighbourhood) and a colour edge (colour_weight * distance in an opponent colour
    space / colour_edge, clipped). Pairs touching background count as 1.
-3. Over-segmentation. Fine regions are the 4-connected foreground components whose pixels all
-   have boundary strength below `seed_threshold`; the remaining (boundary) foreground pixels
-   join their nearest fine region.
+3. Over-segmentation. Seeds are the 4-connected components of the foreground pixels whose
+   boundary strength is below `seed_threshold`, eroded by `seed_erosion` pixels so that thin
+   bridges through gaps in a boundary do not join two objects; a watershed of the boundary map
+   from those seeds (scikit-image) grows them into fine regions that meet on boundary ridges.
 4. Merge tree (UCM-like). Adjacent regions are merged greedily in order of their edge badness
    b = mean boundary strength along their shared border + fraction of that border that is a
    depth discontinuity + concavity (the LCCP criterion of Stein et al. 2014 on the regions'
@@ -31,7 +33,8 @@ Pipeline, for one observation (no object models, no class labels):
    programming (best(R) = max(E(R), best(left) + best(right))). So a merge across a convex,
    smooth border (b below cut_badness: one object of several colours) is kept, and a merge
    across a depth jump or a concave crease (two touching objects, even of the same colour) is
-   cut.
+   cut. A colour edge alone scores at most colour_weight (0.5) < cut_badness (0.55): colour
+   shapes the over-segmentation, geometry decides the cut.
 6. Segments with fewer than `min_points` pixels are dropped; the rest are labelled 1..K in
    raster order of their first pixel. RANSAC uses a fixed seed: the output is deterministic.
 """
@@ -39,10 +42,11 @@ Pipeline, for one observation (no object models, no class labels):
 from __future__ import annotations
 
 import heapq
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
+from skimage.segmentation import watershed
 
 from ..types import Observation, Segmentation
 from .geometry import estimate_normals, fit_table_plane, organized_points, points_in_spheres
@@ -56,8 +60,9 @@ class SceneCutParams:
     normal_window: int = 9  # pixels
     normal_edge_deg: float = 50.0  # normal change that is a full boundary
     colour_edge: float = 60.0  # opponent-colour distance (0-255 units) that is a full edge
-    colour_weight: float = 0.6
+    colour_weight: float = 0.5  # below cut_badness: colour alone never cuts an object
     seed_threshold: float = 0.3
+    seed_erosion: int = 2  # pixels eroded from the seed mask, cutting thin bridges
     min_seed_pixels: int = 12
     max_merge_badness: float = 2.0
     cut_badness: float = 0.55
@@ -66,6 +71,8 @@ class SceneCutParams:
     max_object_extent: float = 0.40  # metres: no single object is larger
     robot_margin: float = 0.015  # metres
     ransac_seed: int = 0
+    hole_fill_passes: int = 1
+    hole_fill_min_valid: int = 5  # of the 8 neighbours
 
 
 def _opponent(rgb: np.ndarray) -> np.ndarray:
@@ -142,7 +149,10 @@ class SceneCutSegmenter:
         strength[:, 1:] = np.fmax(strength[:, 1:], h)
         strength[:-1] = np.fmax(strength[:-1], v)
         strength[1:] = np.fmax(strength[1:], v)
-        seeds, n = ndimage.label(fg & (strength < p.seed_threshold))
+        seed_mask = fg & (strength < p.seed_threshold)
+        if p.seed_erosion:
+            seed_mask = ndimage.binary_erosion(seed_mask, iterations=p.seed_erosion)
+        seeds, n = ndimage.label(seed_mask)
         if n == 0:
             return np.zeros(fg.shape, np.int32)
         sizes = np.bincount(seeds.ravel(), minlength=n + 1)
@@ -151,13 +161,41 @@ class SceneCutSegmenter:
         seeds[small[seeds]] = 0
         if not np.any(seeds):
             return np.zeros(fg.shape, np.int32)
-        _, (iy, ix) = ndimage.distance_transform_edt(seeds == 0, return_indices=True)
-        regions = np.where(fg, seeds[iy, ix], 0)
+        regions = watershed(strength, seeds, mask=fg)
         _, regions = np.unique(regions, return_inverse=True)
         return regions.reshape(fg.shape).astype(np.int32)
 
+    def fill_holes(self, observation: Observation) -> tuple[Observation, np.ndarray]:
+        """The observation with small holes in the depth bridged (for connectivity only: such
+        pixels are never labelled), and the (H, W) bool mask of the originally valid pixels.
+
+        A missing pixel is filled, hole_fill_passes times, with the mean of its valid 3x3
+        neighbours when at least hole_fill_min_valid are valid and agree within the depth-jump
+        threshold, so dropouts on smooth surfaces close while those along depth edges stay
+        open."""
+        p = self.params
+        depth = np.where(np.isfinite(observation.depth), observation.depth, 0.0).astype(
+            np.float64)
+        measured = depth > 0
+        if measured.all() or not measured.any():
+            return observation, measured
+        for _ in range(p.hole_fill_passes):
+            valid = depth > 0
+            count = ndimage.uniform_filter(valid.astype(np.float64), 3) * 9
+            total = ndimage.uniform_filter(depth, 3) * 9
+            high = ndimage.maximum_filter(np.where(valid, depth, -np.inf), 3)
+            low = ndimage.minimum_filter(np.where(valid, depth, np.inf), 3)
+            mean = total / np.maximum(count, 1e-9)
+            agree = (high - low) < p.depth_jump + p.depth_jump_per_m * low
+            fill = ~valid & (count > p.hole_fill_min_valid - 0.5) & agree
+            if not fill.any():
+                break
+            depth = np.where(fill, mean, depth)
+        return replace(observation, depth=depth.astype(np.float32)), measured
+
     def segment(self, observation: Observation) -> Segmentation:
         p = self.params
+        observation, measured = self.fill_holes(observation)
         points = organized_points(observation)
         fg_full = self.foreground(observation, points)
         labels = np.zeros(fg_full.shape, np.int32)
@@ -193,6 +231,7 @@ class SceneCutSegmenter:
         for s, k in order.items():
             lut[s] = k
         labels[crop] = lut[segments]
+        labels[~measured] = 0  # pixels without a return are never labelled
         return Segmentation(labels, self.name)
 
     # ---------------------------------------------------------- merge tree

@@ -1,0 +1,162 @@
+"""scenecut on synthetic frames with a known answer."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from cluttersearch.perception.metrics import score_segmentation
+from cluttersearch.perception.scenecut import SceneCutSegmenter
+from cluttersearch.robot import iiwa7
+from cluttersearch.robot.collision import RobotSpheres
+from cluttersearch.robot.kinematics import RobotKinematics
+from cluttersearch.sensing.camera import intrinsics_from_fov, look_at
+from cluttersearch.types import Observation
+from cluttersearch.world.scene import parse_scene
+from cluttersearch.world.sim import SimWorld
+from tests.conftest import scene_dict
+
+LOWER, UPPER = (-0.4, -0.6, -0.02), (0.4, 0.6, 0.5)
+
+
+def segmenter(base=(0.5, 0.0, 0.0)):
+    return SceneCutSegmenter(LOWER, UPPER, RobotSpheres(RobotKinematics(base)).at)
+
+
+def sim_frame(objects, target=None, noise="none"):
+    target = target or {"shape": "sphere", "radius": 0.03, "color": [200, 225, 76],
+                        "position": [0.1, 0.45]}
+    scene = parse_scene(scene_dict(objects=objects, target=target,
+                                   camera={"depth_noise": noise}))
+    world = SimWorld(scene, np.random.default_rng(0))
+    return world, world.observe()
+
+
+def boxes_frame(boxes, width=320, height=240):
+    """Analytic ray casting of coloured axis-aligned boxes on a table at z = 0.
+    boxes: (lo, hi, rgb, label). Returns an Observation with ground-truth labels."""
+    K = intrinsics_from_fov(width, height, 45.0)
+    T = look_at((0.85, 0.0, 0.75), (0.0, 0.0, 0.0))
+    u, v = np.meshgrid(np.arange(width), np.arange(height))
+    rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u, float)],
+                    -1) @ T[:3, :3].T
+    o = T[:3, 3]
+    t_table = -o[2] / rays[..., 2]
+    best = np.where(t_table > 0, t_table, np.inf)
+    labels = np.zeros((height, width), np.int32)
+    rgb = np.zeros((height, width, 3), np.uint8)
+    rgb[:] = (200, 180, 150)
+    shade = 0.6 + 0.4 * np.abs(rays[..., 2] / np.linalg.norm(rays, axis=-1))
+    for lo, hi, colour, label in boxes:
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta, tb = (lo - o) / rays, (hi - o) / rays
+        t0 = np.max(np.minimum(ta, tb), -1)
+        t1 = np.min(np.maximum(ta, tb), -1)
+        hit = (t0 < t1) & (t0 > 0) & (t0 < best)
+        best = np.where(hit, t0, best)
+        labels = np.where(hit, label, labels)
+        rgb[hit] = (np.array(colour) * shade[hit, None]).astype(np.uint8)
+    depth = np.where(np.isfinite(best), best, 0.0).astype(np.float32)
+    return Observation(rgb, depth, K, T, iiwa7.HOME_CONFIGURATION.copy(), labels)
+
+
+def n_segments(labels) -> int:
+    return len(np.unique(labels[labels > 0]))
+
+
+def test_two_touching_boxes_of_one_colour_are_split():
+    red = (190, 40, 40)
+    obs = boxes_frame([((-0.05, -0.10, 0.0), (0.03, 0.0, 0.15), red, 1),
+                       ((-0.10, 0.0, 0.0), (-0.02, 0.10, 0.12), red, 2)])
+    labels = segmenter().segment(obs).labels
+    assert n_segments(labels) == 2
+    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > 0.9
+
+
+def test_two_coloured_object_stays_whole():
+    obs = boxes_frame([((-0.05, -0.06, 0.0), (0.03, 0.06, 0.08), (40, 60, 190), 1),
+                       ((-0.05, -0.06, 0.08), (0.03, 0.06, 0.16), (230, 200, 30), 1)])
+    labels = segmenter().segment(obs).labels
+    assert n_segments(labels) == 1
+
+
+def test_box_in_front_of_a_cylinder_of_the_same_colour():
+    world, obs = sim_frame([
+        {"shape": "box", "size": [0.05, 0.08, 0.10], "color": [60, 140, 60],
+         "position": [0.06, 0.0]},
+        {"shape": "cylinder", "radius": 0.05, "height": 0.2, "color": [60, 140, 60],
+         "position": [-0.08, 0.0]}])
+    labels = segmenter().segment(obs).labels
+    assert n_segments(labels) == 3  # with the small target sphere
+    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > 0.85
+
+
+def test_empty_table_gives_no_segment():
+    obs = boxes_frame([])
+    assert n_segments(segmenter().segment(obs).labels) == 0
+
+
+def test_missing_depth_never_becomes_an_object():
+    world, obs = sim_frame([{"shape": "box", "size": [0.06, 0.12, 0.15],
+                             "color": [190, 40, 40], "position": [0.0, -0.1]}], noise="kinect")
+    rng = np.random.default_rng(0)
+    depth = obs.depth.copy()
+    depth[rng.random(depth.shape) < 0.3] = 0.0
+    holey = Observation(obs.rgb, depth, obs.K, obs.world_from_camera, obs.joint_positions,
+                        obs.ground_truth_labels)
+    labels = segmenter().segment(holey).labels
+    assert not np.any(labels[depth == 0])
+    assert score_segmentation(labels, np.where(depth > 0, obs.ground_truth_labels, 0)
+                              ).f_measure > 0.8
+
+
+def test_all_zero_depth_gives_an_empty_segmentation():
+    obs = boxes_frame([((-0.05, -0.1, 0.0), (0.03, 0.0, 0.15), (190, 40, 40), 1)])
+    empty = Observation(obs.rgb, np.zeros_like(obs.depth), obs.K, obs.world_from_camera,
+                        obs.joint_positions)
+    seg = segmenter().segment(empty)
+    assert seg.labels.shape == obs.depth.shape and not np.any(seg.labels)
+
+
+def test_never_marks_table_or_robot_pixels():
+    world, _ = sim_frame([{"shape": "box", "size": [0.06, 0.12, 0.15], "color": [190, 40, 40],
+                           "position": [0.0, -0.1]}])
+    # hold the arm over the table, in view of the camera
+    world.data.qpos[world._arm_qadr] = iiwa7.READY_CONFIGURATION
+    world.data.ctrl[world._arm_act] = iiwa7.READY_CONFIGURATION
+    mujoco.mj_forward(world.model, world.data)
+    obs = world.observe()
+    _, _, geom_ids = world.renderer.render(world.data)
+    robot_bodies = {b for b in range(world.model.nbody)
+                    if world.model.body(b).name.startswith(("iiwa", "hand", "finger"))}
+    robot = np.isin(world.model.geom_bodyid[np.maximum(geom_ids, 0)], list(robot_bodies)) & (
+        geom_ids >= 0)
+    assert robot.sum() > 1000  # the arm is in view
+    labels = segmenter().segment(obs).labels
+    assert not np.any(labels[robot])
+    background = obs.ground_truth_labels == 0
+    assert np.count_nonzero(labels[background]) <= 0.01 * np.count_nonzero(labels)
+
+
+def test_deterministic():
+    world, obs = sim_frame([{"shape": "box", "size": [0.06, 0.12, 0.15],
+                             "color": [190, 40, 40], "position": [0.0, -0.1]},
+                            {"shape": "cylinder", "radius": 0.04, "height": 0.12,
+                             "color": [40, 40, 190], "position": [-0.1, 0.1]}], noise="kinect")
+    a = segmenter().segment(obs).labels
+    b = segmenter().segment(obs).labels
+    assert np.array_equal(a, b) and n_segments(a) == 3  # with the small target sphere
+
+
+@pytest.mark.parametrize("name", ["C1", "D1"])
+def test_builtin_scene_quality(name):
+    from cluttersearch.world.scene import load_scene
+    from tests.conftest import SCENES
+
+    scene = load_scene(SCENES / f"{name}.toml")
+    world = SimWorld(scene, np.random.default_rng(0))
+    obs = world.observe()
+    labels = segmenter().segment(obs).labels
+    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > 0.85
