@@ -37,6 +37,26 @@ Pipeline, for one observation (no object models, no class labels):
    shapes the over-segmentation, geometry decides the cut.
 6. Segments with fewer than `min_points` pixels are dropped; the rest are labelled 1..K in
    raster order of their first pixel. RANSAC uses a fixed seed: the output is deterministic.
+
+Parameters (SceneCutParams, defaults tuned with `cluttersearch segment eval` on the built-in
+and random scenes):
+
+- table_tolerance = 0.012 m: points closer to the table plane are table.
+- depth_jump = 0.012 m, depth_jump_per_m = 0.012: the depth discontinuity threshold at range z
+  is depth_jump + depth_jump_per_m * z (Kinect noise grows with range).
+- normal_window = 9 px: the smoothing window of the normal estimate.
+- normal_edge_deg = 50: a normal change this large is a full boundary.
+- colour_edge = 60, colour_weight = 0.5: opponent-colour distance of a full colour edge, and the
+  largest boundary strength a colour edge may have.
+- seed_threshold = 0.3, seed_erosion = 2 px, min_seed_pixels = 12: the over-segmentation seeds.
+- max_merge_badness = 2.0: merges worse than this are never made (the tree becomes a forest).
+- cut_badness = 0.55: merges with lower badness are kept by the tree cut.
+- min_points = 150 px, min_points_weight = 2.0: the smallest object, and the energy penalty per
+  missing pixel below it (so fragments join their neighbours).
+- max_object_extent = 0.40 m: no segment is larger in any direction.
+- robot_margin = 0.015 m: growth of the robot's collision spheres.
+- ransac_seed = 0: the fixed seed of the table fit.
+- hole_fill_passes = 1, hole_fill_min_valid = 5: depth hole bridging (see fill_holes).
 """
 
 from __future__ import annotations
