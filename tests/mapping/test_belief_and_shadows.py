@@ -7,37 +7,15 @@ import numpy as np
 from cluttersearch.mapping.belief import Belief, integrate
 from cluttersearch.mapping.grid import VoxelGrid
 from cluttersearch.mapping.shadows import compute_shadows
-from cluttersearch.sensing.camera import intrinsics_from_fov, look_at
 from cluttersearch.types import Observation, Segmentation
+from tests.synthetic import render_boxes
 
 
 def box_scene_observation(boxes, width=160, height=120):
-    """A depth image rendered by exact ray-box intersection of axis-aligned boxes on a table
-    (z = 0). boxes: list of (lo, hi) corners. Labels: 1.. per box, 0 for the table."""
-    K = intrinsics_from_fov(width, height, 45.0)
-    T = look_at((0.6, 0.0, 0.5), (0.0, 0.0, 0.0))
-    u, v = np.meshgrid(np.arange(width), np.arange(height))
-    rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u, float)],
-                    -1) @ T[:3, :3].T
-    o = T[:3, 3]
-    best = np.full((height, width), np.inf)
-    labels = np.zeros((height, width), np.int32)
-    t_table = -o[2] / rays[..., 2]
-    best = np.where(t_table > 0, t_table, np.inf)
-    for label, (lo, hi) in enumerate(boxes, start=1):
-        lo, hi = np.asarray(lo), np.asarray(hi)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ta = (lo - o) / rays
-            tb = (hi - o) / rays
-        t0 = np.max(np.minimum(ta, tb), axis=-1)
-        t1 = np.min(np.maximum(ta, tb), axis=-1)
-        hit = (t0 < t1) & (t0 > 0) & (t0 < best)
-        best = np.where(hit, t0, best)
-        labels = np.where(hit, label, labels)
-    depth = np.where(np.isfinite(best), best, 0.0)  # t along unnormalised ray = z depth
-    obs = Observation(np.zeros((height, width, 3), np.uint8), depth.astype(np.float32), K, T,
-                      np.zeros(7), labels)
-    return obs, Segmentation(labels, "test")
+    """Boxes ((lo, hi) corners) seen from (0.6, 0, 0.5); labels 1.. per box, 0 for the table."""
+    obs = render_boxes([(lo, hi, (150, 150, 150), k) for k, (lo, hi) in enumerate(boxes, 1)],
+                       camera=(0.6, 0.0, 0.5), width=width, height=height)
+    return obs, Segmentation(obs.ground_truth_labels, "test")
 
 
 def test_integration_marks_box_occupied_and_space_in_front_free():

@@ -11,11 +11,11 @@ from cluttersearch.perception.scenecut import SceneCutSegmenter
 from cluttersearch.robot import iiwa7
 from cluttersearch.robot.collision import RobotSpheres
 from cluttersearch.robot.kinematics import RobotKinematics
-from cluttersearch.sensing.camera import intrinsics_from_fov, look_at
 from cluttersearch.types import Observation
 from cluttersearch.world.scene import parse_scene
 from cluttersearch.world.sim import SimWorld
 from tests.conftest import scene_dict
+from tests.synthetic import render_boxes
 
 LOWER, UPPER = (-0.4, -0.6, -0.02), (0.4, 0.6, 0.5)
 
@@ -33,33 +33,8 @@ def sim_frame(objects, target=None, noise="none"):
     return world, world.observe()
 
 
-def boxes_frame(boxes, width=320, height=240):
-    """Analytic ray casting of coloured axis-aligned boxes on a table at z = 0.
-    boxes: (lo, hi, rgb, label). Returns an Observation with ground-truth labels."""
-    K = intrinsics_from_fov(width, height, 45.0)
-    T = look_at((0.85, 0.0, 0.75), (0.0, 0.0, 0.0))
-    u, v = np.meshgrid(np.arange(width), np.arange(height))
-    rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u, float)],
-                    -1) @ T[:3, :3].T
-    o = T[:3, 3]
-    t_table = -o[2] / rays[..., 2]
-    best = np.where(t_table > 0, t_table, np.inf)
-    labels = np.zeros((height, width), np.int32)
-    rgb = np.zeros((height, width, 3), np.uint8)
-    rgb[:] = (200, 180, 150)
-    shade = 0.6 + 0.4 * np.abs(rays[..., 2] / np.linalg.norm(rays, axis=-1))
-    for lo, hi, colour, label in boxes:
-        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ta, tb = (lo - o) / rays, (hi - o) / rays
-        t0 = np.max(np.minimum(ta, tb), -1)
-        t1 = np.min(np.maximum(ta, tb), -1)
-        hit = (t0 < t1) & (t0 > 0) & (t0 < best)
-        best = np.where(hit, t0, best)
-        labels = np.where(hit, label, labels)
-        rgb[hit] = (np.array(colour) * shade[hit, None]).astype(np.uint8)
-    depth = np.where(np.isfinite(best), best, 0.0).astype(np.float32)
-    return Observation(rgb, depth, K, T, iiwa7.HOME_CONFIGURATION.copy(), labels)
+def boxes_frame(boxes):
+    return render_boxes(boxes)
 
 
 def n_segments(labels) -> int:

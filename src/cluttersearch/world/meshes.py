@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .shapes import ShapeMesh
+from .shapes import ShapeMesh, rest_on_origin
 
 log = logging.getLogger(__name__)
 
@@ -126,19 +126,6 @@ def convex_decomposition(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
     return parts
 
 
-def _rest(mesh: trimesh.Trimesh, parts: list[trimesh.Trimesh]) -> ShapeMesh:
-    lo, hi = mesh.bounds
-    offset = -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
-    mesh = mesh.copy()
-    mesh.apply_translation(offset)
-    out = []
-    for p in parts:
-        p = p.copy()
-        p.apply_translation(offset)
-        out.append(p)
-    return ShapeMesh(mesh, out)
-
-
 def load_mesh_object(mesh: str, mesh_path: Path | None,
                      scale: tuple[float, float, float] | None = None) -> ShapeMesh:
     """Load a scene object's mesh: "ycb:NAME", a file, or a pybullet-object-models folder."""
@@ -183,4 +170,4 @@ def load_mesh_object(mesh: str, mesh_path: Path | None,
                             "be in metres; use `scale`)")
     if parts is None:
         parts = convex_decomposition(visual)
-    return _rest(visual, parts)
+    return rest_on_origin(visual, parts)

@@ -29,7 +29,9 @@ class ShapeMesh:
     convex_parts: list[trimesh.Trimesh]
 
 
-def _rest_on_origin(mesh: trimesh.Trimesh, parts: list[trimesh.Trimesh]) -> ShapeMesh:
+def rest_on_origin(mesh: trimesh.Trimesh, parts: list[trimesh.Trimesh]) -> ShapeMesh:
+    """Translate mesh and parts together so the mesh's bounding box is centred in x and y and
+    its lowest point lies at z = 0 (the scene format's reference point)."""
     lo, hi = mesh.bounds
     offset = -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
     mesh = mesh.copy()
@@ -115,22 +117,22 @@ def build_shape(shape: str, params: dict) -> ShapeMesh:
     """Build a catalogue shape (see scene-format.md) resting on z = 0, centred in x and y."""
     if shape == "box":
         mesh = trimesh.creation.box(extents=params["size"])
-        return _rest_on_origin(mesh, [mesh])
+        return rest_on_origin(mesh, [mesh])
     if shape == "cylinder":
         mesh = trimesh.creation.cylinder(radius=params["radius"], height=params["height"],
                                          sections=SECTIONS)
-        return _rest_on_origin(mesh, [mesh])
+        return rest_on_origin(mesh, [mesh])
     if shape == "sphere":
         mesh = trimesh.creation.icosphere(subdivisions=3, radius=params["radius"])
-        return _rest_on_origin(mesh, [mesh])
+        return rest_on_origin(mesh, [mesh])
     if shape == "capsule":
         r, length = params["radius"], params["length"]
         mesh = trimesh.creation.capsule(height=max(length - 2 * r, 1e-4), radius=r,
                                         count=[SECTIONS, SECTIONS // 2])
         mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
-        return _rest_on_origin(mesh, [mesh])
+        return rest_on_origin(mesh, [mesh])
     if shape == "superquadric":
-        return _rest_on_origin(*_superquadric(params["size"], params["exponents"]))
+        return rest_on_origin(*_superquadric(params["size"], params["exponents"]))
     if shape == "bottle":
         r, h, nr, nh = (params[k] for k in ("radius", "height", "neck_radius", "neck_height"))
         body_h = max(h - nh, 0.01)
@@ -147,14 +149,14 @@ def build_shape(shape: str, params: dict) -> ShapeMesh:
         shoulder_part = trimesh.convex.convex_hull(np.array(cone_pts))
         neck = trimesh.creation.cylinder(radius=nr, height=nh, sections=SECTIONS)
         neck.apply_translation([0, 0, body_h + nh / 2])
-        return _rest_on_origin(mesh, [body, shoulder_part, neck])
+        return rest_on_origin(mesh, [body, shoulder_part, neck])
     if shape == "bowl":
         r, h = params["radius"], params["height"]
         s = np.linspace(0, 1, 4)
         z = h * s
         outer = 0.55 * r + 0.45 * r * np.sqrt(s)
         mesh, parts = _open_vessel(outer, z)
-        return _rest_on_origin(mesh, parts)
+        return rest_on_origin(mesh, parts)
     if shape in ("mug", "pitcher"):
         r, h = params["radius"], params["height"]
         if shape == "mug":
@@ -170,7 +172,7 @@ def build_shape(shape: str, params: dict) -> ShapeMesh:
             handle = _handle(rim_r, h, 0.25 * h, 0.85 * h)
             parts += handle
             mesh = trimesh.boolean.union([mesh, *handle], engine="manifold")
-        return _rest_on_origin(mesh, parts)
+        return rest_on_origin(mesh, parts)
     raise ValueError(f"unknown shape {shape!r}")
 
 
