@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from cluttersearch.perception.geometry import estimate_normals, organized_points
+from cluttersearch.perception.geometry import organized_points
 from cluttersearch.perception.segmenters import SegmenterContext, make_segmenter
 from cluttersearch.world.scene import find_scene, load_scene
 from cluttersearch.world.sim import SimWorld
@@ -34,7 +34,7 @@ def main() -> None:
         seg = make_segmenter("scenecut", context)
         oracle = make_segmenter("oracle", context)
         seg.segment(obs)  # warm-up (numba)
-        times, stages = [], {"points": [], "foreground": [], "normals": []}
+        times, stages = [], {"points": [], "foreground": []}
         for _ in range(args.repeats):
             t = time.perf_counter()
             seg.segment(obs)
@@ -45,10 +45,7 @@ def main() -> None:
             t = time.perf_counter()
             fg = seg.foreground(obs, points)
             stages["foreground"].append(time.perf_counter() - t)
-            t = time.perf_counter()
-            estimate_normals(np.where(fg[..., None], points, np.nan), obs.camera_position,
-                             seg.params.normal_window)
-            stages["normals"].append(time.perf_counter() - t)
+            del fg
         o = []
         for _ in range(args.repeats):
             t = time.perf_counter()
@@ -56,9 +53,11 @@ def main() -> None:
             o.append(time.perf_counter() - t)
         totals.append(np.median(times))
         oracle_totals.append(np.median(o))
-        parts = ", ".join(f"{k} {np.median(v) * 1000:.0f}" for k, v in stages.items())
-        print(f"{name}: scenecut median {np.median(times) * 1000:.0f} ms (of which, full-frame "
-              f"stages measured alone: {parts} ms); oracle {np.median(o) * 1000:.1f} ms")
+        rest = np.median(times) - np.median(stages["points"]) - np.median(stages["foreground"])
+        print(f"{name}: scenecut median {np.median(times) * 1000:.0f} ms = points "
+              f"{np.median(stages['points']) * 1000:.0f} + table/workspace/robot "
+              f"{np.median(stages['foreground']) * 1000:.0f} + boundaries, regions, tree and cut "
+              f"{rest * 1000:.0f} ms; oracle {np.median(o) * 1000:.1f} ms")
     median = float(np.median(totals))
     print(f"scenecut per 640x480 frame: median {median * 1000:.0f} ms over {len(totals)} scenes "
           f"(goal < 150 ms; the paper's SceneCut 7.3 s = {7.3 / median:.0f}x slower); "
