@@ -104,6 +104,31 @@ def cmd_scene_render(path: str, out: Path, seed: int, renderer: str) -> int:
     return 0
 
 
+def cmd_make_data(args) -> int:
+    from .completion.data import (
+        TEST_YCB,
+        TRAIN_YCB,
+        SynthesisConfig,
+        load_object_meshes,
+        make_dataset,
+        save_dataset,
+    )
+
+    names = {"train": list(TRAIN_YCB), "test": list(TEST_YCB), "none": []}[args.objects]
+    try:
+        objects = load_object_meshes(names + list(args.meshes))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    config = SynthesisConfig(resolution=args.resolution, occlusion=args.occlusion)
+    data = make_dataset(objects, args.examples, args.catalogue, config, args.seed,
+                        progress=print)
+    path = save_dataset(args.out, data)
+    print(f"wrote {len(data['partial'])} examples ({args.resolution}^3, occlusion "
+          f"{args.occlusion}, seed {args.seed}) to {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cluttersearch", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -145,6 +170,21 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--random", type=int, default=0, help="random clutter scenes to add")
     ev.add_argument("--json", type=Path, default=None, help="write per-frame and overall figures")
     ev.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
+    completion = sub.add_parser("completion", help="shape completion: make-data")
+    completion_sub = completion.add_subparsers(dest="completion_command", required=True)
+    make = completion_sub.add_parser("make-data", help="synthesize a completion dataset")
+    make.add_argument("--out", type=Path, required=True, help="output .npz file")
+    make.add_argument("--objects", default="train", choices=("train", "test", "none"),
+                      help="YCB set: the 12 training objects, the 8 unseen test objects, none")
+    make.add_argument("--meshes", nargs="*", default=[], help="extra mesh files or YCB names")
+    make.add_argument("--examples", type=int, default=20, help="examples per mesh")
+    make.add_argument("--catalogue", type=int, default=0,
+                      help="examples of random catalogue shapes (superquadrics and others)")
+    make.add_argument("--occlusion", default="random", choices=("random", "quadrant", "none"),
+                      help="random masks (training), one quadrant (benchmark), none "
+                           "(unoccluded baseline)")
+    make.add_argument("--resolution", type=int, default=32)
+    make.add_argument("--seed", type=int, default=0)
     return parser
 
 
@@ -164,6 +204,8 @@ def main(argv: list[str] | None = None) -> int:
 
         paths = args.scenes or sorted(str(p) for p in builtin_scene_dir().glob("*.toml"))
         return run_cli(paths, args.seeds, args.random, args.json, args.segmenter)
+    if args.command == "completion":
+        return cmd_make_data(args)
     if args.command == "scene":
         if args.scene_command == "check":
             return cmd_scene_check(args.paths)
