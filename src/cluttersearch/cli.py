@@ -129,6 +129,44 @@ def cmd_make_data(args) -> int:
     return 0
 
 
+def cmd_train(args) -> int:
+    try:
+        from .completion.train import TrainConfig, train
+    except ImportError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    config = TrainConfig(variant=args.variant, steps=args.steps, batch_size=args.batch,
+                         checkpoint_every=args.checkpoint_every, seed=args.seed)
+    record = train(args.data, args.out, config, resume=args.resume)
+    print(f"trained {record['variant']} for {record['steps']} steps in {record['seconds']} s; "
+          f"wrote {args.out}/model.onnx")
+    return 0
+
+
+def cmd_completion_eval(args) -> int:
+    from .completion.evaluate import box_plot, evaluate_sets
+
+    if not args.set:
+        print("error: give at least one --set NAME NPZ", file=sys.stderr)
+        return 2
+    result = evaluate_sets(dict(args.model), dict(args.set))
+    for set_name, methods in result["summary"].items():
+        print(f"set {set_name}:")
+        for m, s in methods.items():
+            print(f"  {m:8s} Chamfer mean {s['chamfer_mean']:.2e} median "
+                  f"{s['chamfer_median']:.2e} m^2, IoU {s['iou_mean']:.3f}")
+    for name, t in result["t_tests"].items():
+        print(f"paired t-test {name}: t = {t['t']:.2f}, p = {t['p']:.3g} (n = {t['n']})")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=1))
+        print(f"wrote {args.json}")
+    if args.plot:
+        box_plot(result, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cluttersearch", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -185,6 +223,22 @@ def build_parser() -> argparse.ArgumentParser:
                            "(unoccluded baseline)")
     make.add_argument("--resolution", type=int, default=32)
     make.add_argument("--seed", type=int, default=0)
+    tr = completion_sub.add_parser("train", help="train a completion network (needs [train])")
+    tr.add_argument("--data", type=Path, required=True, help="dataset from make-data")
+    tr.add_argument("--out", type=Path, required=True, help="run folder (checkpoint, export)")
+    tr.add_argument("--variant", default="free", choices=("recgan", "free"))
+    tr.add_argument("--steps", type=int, default=2000)
+    tr.add_argument("--batch", type=int, default=8)
+    tr.add_argument("--checkpoint-every", type=int, default=200)
+    tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    tr.add_argument("--seed", type=int, default=0)
+    ce = completion_sub.add_parser("eval", help="Chamfer/IoU of models and baselines")
+    ce.add_argument("--model", nargs=2, action="append", metavar=("NAME", "ONNX"), default=[],
+                    help="a method to evaluate, e.g. --model c runs/c/model.onnx")
+    ce.add_argument("--set", nargs=2, action="append", metavar=("NAME", "NPZ"), default=[],
+                    help="a benchmark set, e.g. --set seen data/bench-seen.npz")
+    ce.add_argument("--json", type=Path, default=None)
+    ce.add_argument("--plot", type=Path, default=None, help="box plot PNG (log scale)")
     return parser
 
 
@@ -205,6 +259,10 @@ def main(argv: list[str] | None = None) -> int:
         paths = args.scenes or sorted(str(p) for p in builtin_scene_dir().glob("*.toml"))
         return run_cli(paths, args.seeds, args.random, args.json, args.segmenter)
     if args.command == "completion":
+        if args.completion_command == "train":
+            return cmd_train(args)
+        if args.completion_command == "eval":
+            return cmd_completion_eval(args)
         return cmd_make_data(args)
     if args.command == "scene":
         if args.scene_command == "check":

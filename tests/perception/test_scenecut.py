@@ -135,3 +135,16 @@ def test_builtin_scene_quality(name):
     obs = world.observe()
     labels = segmenter().segment(obs).labels
     assert score_segmentation(labels, obs.ground_truth_labels).f_measure > 0.85
+
+
+def test_table_plane_is_found_under_clutter_covering_most_of_it():
+    from cluttersearch.perception.geometry import fit_table_plane
+
+    rng = np.random.default_rng(0)
+    table = np.column_stack([rng.uniform(-0.4, 0.4, 3000), rng.uniform(-0.6, 0.6, 3000),
+                             rng.normal(0.0, 0.002, 3000)])
+    tops = np.column_stack([rng.uniform(-0.3, 0.3, 7000), rng.uniform(-0.4, 0.4, 7000),
+                            rng.normal(0.12, 0.002, 7000)])  # a big flat box top, 70 %
+    plane = fit_table_plane(np.vstack([table, tops]), np.random.default_rng(1))
+    assert plane.normal[2] > 0.999
+    assert plane.height(np.array([0.0, 0.0, 0.0])) == pytest.approx(0.0, abs=0.003)

@@ -1,0 +1,53 @@
+"""Torch-free inference of a completion network exported to ONNX (onnxruntime), batched, with
+the paper's constraints enforced: every observed voxel stays occupied and no completed voxel
+lies in known free space."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+THRESHOLD = 0.5
+
+
+class WeightsMissing(FileNotFoundError):
+    pass
+
+
+def enforce_constraints(completed: np.ndarray, partial: np.ndarray, free: np.ndarray
+                        ) -> np.ndarray:
+    """(..., n, n, n) bool: partial ⊆ result and result ∩ free = ∅."""
+    return (completed | partial) & ~free
+
+
+class OnnxCompleter:
+    """model.onnx with inputs occupied, free ((B, 1, n, n, n) float32) and output probability."""
+
+    def __init__(self, path: str | Path, threads: int = 2):
+        path = Path(path)
+        if not path.exists():
+            raise WeightsMissing(f"{path}: no completion model there (train one with "
+                                 "`cluttersearch completion train`, or use a shipped one)")
+        try:
+            import onnxruntime as ort
+        except ImportError as exc:
+            raise ImportError("completion inference needs onnxruntime: "
+                              "pip install onnxruntime") from exc
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = threads
+        self.session = ort.InferenceSession(str(path), options,
+                                            providers=["CPUExecutionProvider"])
+        shape = self.session.get_inputs()[0].shape
+        self.resolution = int(shape[-1])
+
+    def probabilities(self, partial: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """partial, free: (B, n, n, n) bool -> (B, n, n, n) float32 probabilities."""
+        x = partial[:, None].astype(np.float32)
+        f = free[:, None].astype(np.float32)
+        return self.session.run(["probability"], {"occupied": x, "free": f})[0][:, 0]
+
+    def complete(self, partial: np.ndarray, free: np.ndarray,
+                 threshold: float = THRESHOLD) -> np.ndarray:
+        """(B, n, n, n) bool completed grids, constraints enforced."""
+        return enforce_constraints(self.probabilities(partial, free) >= threshold, partial, free)

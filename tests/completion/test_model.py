@@ -1,0 +1,102 @@
+"""The completion networks, training, ONNX export and torch-free inference."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch", reason="the [train] extra (PyTorch) is not installed")
+
+from cluttersearch.completion.data import SynthesisConfig, make_dataset, save_dataset  # noqa: E402
+from cluttersearch.completion.infer import (  # noqa: E402
+    OnnxCompleter,
+    WeightsMissing,
+    enforce_constraints,
+)
+from cluttersearch.completion.model import CompletionNet, weighted_bce  # noqa: E402
+from cluttersearch.completion.train import TrainConfig, train  # noqa: E402
+from cluttersearch.world.shapes import build_shape  # noqa: E402
+
+
+@pytest.mark.parametrize("use_free", [False, True])
+def test_output_shape_and_range(use_free):
+    net = CompletionNet(use_free)
+    x = torch.rand(2, 1, 32, 32, 32)
+    y = net(x, torch.rand(2, 1, 32, 32, 32) if use_free else None)
+    assert y.shape == (2, 1, 32, 32, 32)
+    assert float(y.min()) >= 0.0 and float(y.max()) <= 1.0
+
+
+def test_64_cubed_is_supported():
+    y = CompletionNet(True)(torch.zeros(1, 1, 64, 64, 64), torch.zeros(1, 1, 64, 64, 64))
+    assert y.shape == (1, 1, 64, 64, 64)
+
+
+def test_weighted_bce_weights_occupied_voxels():
+    target = torch.tensor([1.0, 0.0])
+    miss_occupied = weighted_bce(torch.tensor([0.1, 0.0]), target)
+    miss_empty = weighted_bce(torch.tensor([1.0, 0.9]), target)
+    assert float(miss_occupied) > float(miss_empty)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("completion")
+    box = build_shape("box", {"size": (0.06, 0.1, 0.14)}).mesh
+    data = make_dataset([("box", box)], 16, 16, SynthesisConfig(resolution=16), seed=0)
+    path = save_dataset(root / "train.npz", data)
+    record = train(path, root / "run", TrainConfig(variant="free", steps=40, batch_size=8,
+                                                    checkpoint_every=20, learning_rate=1e-3,
+                                                    adversarial_warmup=0.5))
+    return root, path, record
+
+
+def test_short_training_lowers_the_loss(tiny_run):
+    root, _, record = tiny_run
+    history = json.loads((root / "run" / "history.json").read_text())["history"]
+    first = np.mean([h["reconstruction"] for h in history[:5]])
+    warmed = np.mean([h["reconstruction"] for h in history[15:20]])  # end of the warm-up
+    assert warmed < 0.9 * first
+    assert record["steps"] == 40
+
+
+def test_resume_continues_from_the_checkpoint(tiny_run):
+    root, path, _ = tiny_run
+    record = train(path, root / "run", TrainConfig(variant="free", steps=45, batch_size=8,
+                                                    checkpoint_every=20, learning_rate=1e-3,
+                                                    adversarial_warmup=0.5), resume=True)
+    history = json.loads((root / "run" / "history.json").read_text())["history"]
+    assert record["steps"] == 45 and len(history) == 45
+
+
+def test_onnx_matches_torch(tiny_run):
+    root, path, _ = tiny_run
+    from safetensors.torch import load_file
+
+    net = CompletionNet(True)
+    net.load_state_dict(load_file(root / "run" / "model.safetensors"))
+    net.eval()
+    rng = np.random.default_rng(0)
+    partial = rng.random((3, 16, 16, 16)) < 0.1
+    free = rng.random((3, 16, 16, 16)) < 0.3
+    with torch.no_grad():
+        expected = net(torch.from_numpy(partial[:, None].astype(np.float32)),
+                       torch.from_numpy(free[:, None].astype(np.float32))).numpy()[:, 0]
+    got = OnnxCompleter(root / "run" / "model.onnx").probabilities(partial, free)
+    assert np.allclose(got, expected, atol=1e-5)
+
+
+def test_constraints_are_enforced():
+    rng = np.random.default_rng(1)
+    completed = rng.random((2, 8, 8, 8)) < 0.5
+    partial = rng.random((2, 8, 8, 8)) < 0.2
+    free = (rng.random((2, 8, 8, 8)) < 0.3) & ~partial
+    out = enforce_constraints(completed, partial, free)
+    assert np.all(out[partial]) and not np.any(out[free])
+
+
+def test_missing_weights_file_is_a_clear_error(tmp_path):
+    with pytest.raises(WeightsMissing, match="no completion model"):
+        OnnxCompleter(tmp_path / "nope.onnx")
