@@ -20,11 +20,10 @@ from .perception.target import ColorTargetDetector
 from .planning.planner import ActionPlanner, PlannerConfig, PlanResult
 from .types import Action, Observation, Segmentation
 
-AGENTS = ("baseline",)
+AGENTS = ("baseline", "completion")
 NOT_BUILT = {
     "memory": "volumetric memory is not built yet",
-    "completion": "shape completion is not built yet",
-    "full": "shape completion and memory are not built yet",
+    "full": "volumetric memory is not built yet",
     "oracle": "the ground-truth-geometry agent is not built yet",
 }
 
@@ -50,6 +49,13 @@ class AgentConfig:
     sensor: SensorModel = field(default_factory=SensorModel)
     detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
+    completion_model: str | None = None  # ONNX file; None = the shipped free-space model
+
+    def __post_init__(self) -> None:
+        if self.completion_model is None:
+            from .completion import WEIGHTS_DIR
+
+            self.completion_model = str(WEIGHTS_DIR / "c_free_occluded.onnx")
 
 
 @dataclass
@@ -69,6 +75,8 @@ class BaselineAgent:
 
     name = "baseline"
 
+    completer = None
+
     def __init__(self, workspace, robot_base, config: AgentConfig | None = None):
         self.config = config or AgentConfig()
         self.workspace = workspace
@@ -86,8 +94,15 @@ class BaselineAgent:
         t = time.perf_counter()
         belief = integrate(Belief(self.grid, self.config.sensor), observation, segmentation)
         timing["map"] = time.perf_counter() - t
+        if self.completer is not None:
+            t = time.perf_counter()
+            self.completer.complete(belief, observation, segmentation)
+            timing["complete"] = time.perf_counter() - t
         t = time.perf_counter()
         shadows = compute_shadows(belief, observation)
+        if self.completer is not None:  # completed voxels are no longer hidden space
+            keep = ~belief.completed[tuple(shadows.voxels.T)]
+            shadows = Shadows(shadows.voxels[keep], shadows.occluders[keep])
         timing["shadows"] = time.perf_counter() - t
         t = time.perf_counter()
         plan = self.planner.plan(belief, shadows, observation, rng)
@@ -95,6 +110,21 @@ class BaselineAgent:
         return Decision(plan.action, plan, segmentation, belief, shadows, timing)
 
 
+class CompletionAgent(BaselineAgent):
+    """The baseline with shape completion (paper section 4.2): each object's hidden geometry is
+    filled in by the free-space network before shadows, reward, collisions and grasps."""
+
+    name = "completion"
+
+    def __init__(self, workspace, robot_base, config: AgentConfig | None = None):
+        from .completion.completer import BeliefCompleter
+
+        super().__init__(workspace, robot_base, config)
+        self.completer = BeliefCompleter(self.config.completion_model)
+
+
 def make_agent(name: str, workspace, robot_base, config: AgentConfig | None = None):
     check_agent_name(name)
+    if name == "completion":
+        return CompletionAgent(workspace, robot_base, config)
     return BaselineAgent(workspace, robot_base, config)

@@ -100,3 +100,43 @@ def test_constraints_are_enforced():
 def test_missing_weights_file_is_a_clear_error(tmp_path):
     with pytest.raises(WeightsMissing, match="no completion model"):
         OnnxCompleter(tmp_path / "nope.onnx")
+
+
+def test_completer_fills_the_belief_within_the_constraints(tiny_run):
+    from cluttersearch.completion.completer import BeliefCompleter
+    from cluttersearch.mapping.belief import Belief, integrate
+    from cluttersearch.mapping.grid import VoxelGrid
+    from cluttersearch.mapping.shadows import compute_shadows
+    from cluttersearch.types import Segmentation
+    from tests.synthetic import render_boxes
+
+    root, _, _ = tiny_run
+    obs = render_boxes([((-0.05, -0.05, 0.0), (0.03, 0.05, 0.15), (190, 40, 40), 1)])
+    seg = Segmentation(obs.ground_truth_labels, "test")
+    grid = VoxelGrid.over_box((-0.4, -0.6, -0.02), (0.4, 0.6, 0.5), 0.01)
+    belief = integrate(Belief(grid), obs, seg)
+    observed = belief.object_voxels[1].copy()
+    free_before = belief.free.copy()
+    shadows_before = compute_shadows(belief, obs)
+    completer = BeliefCompleter(root / "run" / "model.onnx")
+    added = completer.complete(belief, obs, seg)
+    voxels = belief.object_voxels[1]
+    as_set = {tuple(v) for v in voxels}
+    assert all(tuple(v) in as_set for v in observed)  # observed voxels stay
+    assert not np.any(free_before[tuple(voxels.T)])  # nothing in known free space
+    assert added[1] == int(belief.completed.sum())
+    assert np.all(belief.labels[belief.completed] == 1)
+    assert belief.occupied[belief.completed].all()
+    assert len(shadows_before.voxels) > 0
+
+
+def test_shipped_weights_reproduce_their_stored_outputs():
+    from cluttersearch.completion import WEIGHTS_DIR
+
+    ref_path = WEIGHTS_DIR / "reference.npz"
+    ref = np.load(ref_path)
+    partial, free = ref["partial"].astype(bool), ref["free"].astype(bool)
+    for key, name in (("a", "a_recgan_unoccluded"), ("b", "b_recgan_occluded"),
+                      ("c", "c_free_occluded")):
+        got = OnnxCompleter(WEIGHTS_DIR / f"{name}.onnx").probabilities(partial, free)
+        assert np.allclose(got, ref[key], atol=1e-5), name

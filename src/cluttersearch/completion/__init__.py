@@ -1,6 +1,7 @@
-"""Shape completion with known free space (paper section 4.2).
+"""Shape completion with known free space (paper section 4.2): dataset synthesis (`data`),
+networks (`model`, needs the [train] extra), training (`train`), torch-free inference
+(`infer`), evaluation (`evaluate`) and the agent's completer (`completer`)."""
 
-Built so far: the object grid geometry and the dataset synthesis (`completion.data`,
-`cluttersearch completion make-data`). Not built yet: the network, its training, evaluation,
-the shipped weights and the `completion` agent.
-"""
+from pathlib import Path
+
+WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"

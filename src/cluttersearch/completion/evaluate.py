@@ -128,7 +128,7 @@ def box_plot(result: dict, path) -> None:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     data = [[r[f"{m}_chamfer"] for r in result["rows"] if np.isfinite(r[f"{m}_chamfer"])]
             for m in methods]
-    ax.boxplot(data, labels=methods, showfliers=False)
+    ax.boxplot(data, tick_labels=methods, showfliers=False)
     ax.set_yscale("log")
     ax.set_ylabel("Chamfer distance (m^2, eq. 1)")
     ax.set_title("shape completion on the quadrant-occluded benchmark")

@@ -22,7 +22,8 @@ def enforce_constraints(completed: np.ndarray, partial: np.ndarray, free: np.nda
 
 
 class OnnxCompleter:
-    """model.onnx with inputs occupied, free ((B, 1, n, n, n) float32) and output probability."""
+    """model.onnx with inputs occupied and (for the free-space network) free, (B, 1, n, n, n)
+    float32, and output probability."""
 
     def __init__(self, path: str | Path, threads: int = 2):
         path = Path(path)
@@ -40,12 +41,15 @@ class OnnxCompleter:
                                             providers=["CPUExecutionProvider"])
         shape = self.session.get_inputs()[0].shape
         self.resolution = int(shape[-1])
+        # networks without the free-space encoder export without the (unused) free input
+        self.inputs = {i.name for i in self.session.get_inputs()}
 
     def probabilities(self, partial: np.ndarray, free: np.ndarray) -> np.ndarray:
         """partial, free: (B, n, n, n) bool -> (B, n, n, n) float32 probabilities."""
-        x = partial[:, None].astype(np.float32)
-        f = free[:, None].astype(np.float32)
-        return self.session.run(["probability"], {"occupied": x, "free": f})[0][:, 0]
+        feed = {"occupied": partial[:, None].astype(np.float32)}
+        if "free" in self.inputs:
+            feed["free"] = free[:, None].astype(np.float32)
+        return self.session.run(["probability"], feed)[0][:, 0]
 
     def complete(self, partial: np.ndarray, free: np.ndarray,
                  threshold: float = THRESHOLD) -> np.ndarray:

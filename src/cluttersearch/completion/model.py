@@ -94,12 +94,14 @@ class Critic(nn.Module):
 
 
 def weighted_bce(prediction, target, occupied_weight: float = 0.85):
-    """3D-RecGAN's reconstruction loss: BCE weighted 0.85 on occupied, 0.15 on empty voxels."""
+    """3D-RecGAN's reconstruction loss: BCE weighted 0.85 on occupied, 0.15 on empty voxels,
+    summed over the voxels of a grid and averaged over the batch (as 3D-RecGAN does: with a
+    per-voxel mean the critic's gradient would outweigh it by the voxel count)."""
     eps = 1e-7
     p = prediction.clamp(eps, 1 - eps)
     loss = -(occupied_weight * target * torch.log(p)
              + (1 - occupied_weight) * (1 - target) * torch.log(1 - p))
-    return loss.mean()
+    return loss.flatten(1).sum(dim=1).mean()
 
 
 def gradient_penalty(critic, condition, real, fake):

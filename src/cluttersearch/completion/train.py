@@ -3,9 +3,8 @@
 Losses as in 3D-RecGAN: reconstruction = BCE weighted 0.85 on occupied and 0.15 on empty
 voxels; adversarial = WGAN-GP with lambda = 10 on a conditional critic; the generator minimises
 80 * reconstruction + 20 * adversarial (the authors' weights), after a warm-up of
-adversarial_warmup of the steps on reconstruction alone (without it the critic's unbounded
-scores swamp the reconstruction early on, measured: no decrease in 80 steps); Adam for both
-networks. A run
+adversarial_warmup of the steps on reconstruction alone (the critic is meaningless until the
+generator produces shapes); Adam for both networks. A run
 writes `checkpoint.pt` every checkpoint_every steps (so a run cut short loses at most one
 interval; `resume=True` continues it), a `history.json` of the losses, and at the end the
 weights as `model.safetensors` and an ONNX export `model.onnx` for torch-free inference.
@@ -37,7 +36,7 @@ class TrainConfig:
     reconstruction_weight: float = 80.0
     adversarial_weight: float = 20.0
     gp_lambda: float = 10.0
-    adversarial_warmup: float = 0.3  # of the steps trained on reconstruction alone
+    adversarial_warmup: float = 0.2  # of the steps trained on reconstruction alone
     checkpoint_every: int = 200
     seed: int = 0
     threads: int = 2

@@ -46,6 +46,8 @@ class Belief:
     log_odds: np.ndarray = field(init=False)
     observed: np.ndarray = field(init=False)
     labels: np.ndarray = field(init=False)
+    completed: np.ndarray = field(init=False)
+    """(nx, ny, nz) bool: voxels that shape completion (not the sensor) marks occupied."""
     object_voxels: dict[int, np.ndarray] = field(default_factory=dict)
     target_label: int = 0
     camera_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -55,11 +57,13 @@ class Belief:
         self.log_odds = np.zeros(self.grid.shape, np.float32)
         self.observed = np.zeros(self.grid.shape, bool)
         self.labels = np.zeros(self.grid.shape, np.int32)
+        self.completed = np.zeros(self.grid.shape, bool)
 
     @property
     def occupied(self) -> np.ndarray:
-        """(nx, ny, nz) bool."""
-        return self.observed & (self.log_odds > logit(self.sensor.occupancy_threshold))
+        """(nx, ny, nz) bool: sensed occupied, or completed by shape completion."""
+        sensed = self.observed & (self.log_odds > logit(self.sensor.occupancy_threshold))
+        return sensed | self.completed
 
     @property
     def free(self) -> np.ndarray:
@@ -98,6 +102,7 @@ def integrate(belief: Belief, observation: Observation, segmentation: Segmentati
     valid = depth > 0
     pixel_labels = np.ascontiguousarray(segmentation.labels[valid], dtype=np.int32)
     belief.labels[:] = 0
+    belief.completed[:] = False
     label_points(np.ascontiguousarray(points), pixel_labels, grid.origin, grid.resolution,
                  belief.labels)
     belief.labels[~belief.occupied] = 0
