@@ -40,7 +40,7 @@ class BeliefCompleter:
         points = backproject(observation.depth, observation.K, observation.world_from_camera)
         valid = np.isfinite(observation.depth) & (observation.depth > 0)
         pixel_labels = segmentation.labels[valid]
-        labels, grids, partials, frees = [], [], [], []
+        labels, centre_sets, partials, frees = [], [], [], []
         free_belief = belief.free
         for label in belief.object_voxels:
             pts = points[pixel_labels == label]
@@ -55,7 +55,7 @@ class BeliefCompleter:
             free[inside] = free_belief[i[:, 0], i[:, 1], i[:, 2]]
             free |= centres[:, 2] < self.table_z
             labels.append(label)
-            grids.append(grid)
+            centre_sets.append(centres)
             partials.append(grid.occupancy(pts))
             frees.append(free.reshape((self.n,) * 3))
         if not labels:
@@ -65,13 +65,15 @@ class BeliefCompleter:
         completed = self.network.complete(partial, free)
         added = {}
         occupied_free = belief.free
-        for label, grid, grid_completed in zip(labels, grids, completed, strict=True):
-            centres = grid.centers()[grid_completed]
-            idx = np.unique(g.index_of(centres), axis=0)
+        for label, centres_all, grid_completed in zip(labels, centre_sets, completed,
+                                                      strict=True):
+            centres = centres_all[grid_completed.ravel()]
+            idx = g.index_of(centres)
             idx = idx[g.inside(idx)]
             idx = idx[~occupied_free[idx[:, 0], idx[:, 1], idx[:, 2]]]  # never in known free
             own = belief.object_voxels[label]
-            merged = np.unique(np.vstack([own, idx]), axis=0)
+            flat = np.unique(np.ravel_multi_index(np.vstack([own, idx]).T, g.shape))
+            merged = np.column_stack(np.unravel_index(flat, g.shape))
             # a voxel another segment holds stays theirs
             other = belief.labels[merged[:, 0], merged[:, 1], merged[:, 2]]
             merged = merged[(other == 0) | (other == label)]
