@@ -35,9 +35,9 @@ def test_64_cubed_is_supported():
 
 
 def test_weighted_bce_weights_occupied_voxels():
-    target = torch.tensor([1.0, 0.0])
-    miss_occupied = weighted_bce(torch.tensor([0.1, 0.0]), target)
-    miss_empty = weighted_bce(torch.tensor([1.0, 0.9]), target)
+    target = torch.tensor([[1.0, 0.0]])  # (batch, voxels)
+    miss_occupied = weighted_bce(torch.tensor([[0.1, 0.0]]), target)
+    miss_empty = weighted_bce(torch.tensor([[1.0, 0.9]]), target)
     assert float(miss_occupied) > float(miss_empty)
 
 

@@ -45,10 +45,10 @@ def test_same_seed_same_actions(scene_a):
 
 
 def test_unbuilt_agents_are_rejected_with_a_reason():
-    for name in ("memory", "completion", "full", "oracle"):
+    for name in ("memory", "full", "oracle"):
         with pytest.raises(AgentNotAvailable, match="not built yet"):
             check_agent_name(name)
-    assert main(["run", "--scene", "A", "--agent", "completion", "--out", "/tmp/x"]) == 2
+    assert main(["run", "--scene", "A", "--agent", "memory", "--out", "/tmp/x"]) == 2
 
 
 def test_scene_check_command(tmp_path, capsys):
