@@ -25,7 +25,7 @@ def _format_step(step) -> str:
 def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,
          depth_noise: str | None, overview: bool) -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
-    from .experiments.episode import public, run_episode
+    from .experiments.episode import run_episode
     from .world.scene import SceneError, find_scene, load_scene
 
     try:
@@ -63,7 +63,6 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
                              f"scene {scene.name}, first observation (segmenter "
                              f"{decision.segmentation.source})")
         print(f"wrote {path}")
-    json.dumps(public(record))  # the record is JSON-clean
     return 0
 
 

@@ -243,13 +243,10 @@ class SceneCutSegmenter:
         keep[0] = False
         segments[~keep[segments]] = 0
         flat = segments.ravel()
-        order = {}
-        for s in flat[np.flatnonzero(flat)]:
-            if s not in order:
-                order[s] = len(order) + 1
+        ids, first = np.unique(flat, return_index=True)
+        keep_ids = ids[ids > 0][np.argsort(first[ids > 0], kind="stable")]  # raster order
         lut = np.zeros(sizes.size, np.int32)
-        for s, k in order.items():
-            lut[s] = k
+        lut[keep_ids] = np.arange(1, len(keep_ids) + 1, dtype=np.int32)
         labels[crop] = lut[segments]
         labels[~measured] = 0  # pixels without a return are never labelled
         return Segmentation(labels, self.name)
