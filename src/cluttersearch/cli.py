@@ -143,12 +143,28 @@ def cmd_train(args) -> int:
 
 
 def cmd_completion_eval(args) -> int:
-    from .completion.evaluate import box_plot, evaluate_sets
+    import tempfile
 
-    if not args.set:
-        print("error: give at least one --set NAME NPZ", file=sys.stderr)
+    from .completion.data import SynthesisConfig, load_object_meshes, make_dataset, save_dataset
+    from .completion.evaluate import box_plot, evaluate_sets
+    from .completion.infer import OnnxCompleter
+
+    sets = dict(args.set)
+    if args.objects:
+        try:
+            meshes = load_object_meshes(list(args.objects))
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        resolution = (OnnxCompleter(args.model[0][1]).resolution if args.model else 32)
+        data = make_dataset(meshes, args.examples, 0,
+                            SynthesisConfig(resolution=resolution, occlusion="quadrant"),
+                            args.seed)
+        sets["objects"] = str(save_dataset(Path(tempfile.mkdtemp()) / "objects.npz", data))
+    if not sets:
+        print("error: give at least one --set NAME NPZ or --objects MESH...", file=sys.stderr)
         return 2
-    result = evaluate_sets(dict(args.model), dict(args.set))
+    result = evaluate_sets(dict(args.model), sets)
     for set_name, methods in result["summary"].items():
         print(f"set {set_name}:")
         for m, s in methods.items():
@@ -236,6 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a method to evaluate, e.g. --model c runs/c/model.onnx")
     ce.add_argument("--set", nargs=2, action="append", metavar=("NAME", "NPZ"), default=[],
                     help="a benchmark set, e.g. --set seen data/bench-seen.npz")
+    ce.add_argument("--objects", nargs="*", default=[],
+                    help="mesh files or YCB names: a quadrant-occluded set is synthesized from "
+                         "them (--examples each, --seed) and evaluated as set 'objects'")
+    ce.add_argument("--examples", type=int, default=10)
+    ce.add_argument("--seed", type=int, default=3)
     ce.add_argument("--json", type=Path, default=None)
     ce.add_argument("--plot", type=Path, default=None, help="box plot PNG (log scale)")
     return parser

@@ -140,3 +140,17 @@ def test_shipped_weights_reproduce_their_stored_outputs():
                       ("c", "c_free_occluded")):
         got = OnnxCompleter(WEIGHTS_DIR / f"{name}.onnx").probabilities(partial, free)
         assert np.allclose(got, ref[key], atol=1e-5), name
+
+
+def test_completion_eval_on_any_meshes(tmp_path):
+    from cluttersearch.cli import main
+    from cluttersearch.completion import WEIGHTS_DIR
+
+    mesh = tmp_path / "cyl.stl"
+    build_shape("cylinder", {"radius": 0.04, "height": 0.12}).mesh.export(mesh)
+    out = tmp_path / "eval.json"
+    assert main(["completion", "eval", "--model", "c", str(WEIGHTS_DIR / "c_free_occluded.onnx"),
+                 "--objects", str(mesh), "--examples", "3", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert len(result["rows"]) == 3 and result["rows"][0]["object"] == "cyl"
+    assert {"visible", "prism", "c"} <= set(result["summary"]["objects"])
