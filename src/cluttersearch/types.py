@@ -6,7 +6,7 @@ on the +x side). Camera frames follow the OpenCV convention (x right, y down, z 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -65,13 +65,7 @@ class RewardTerms:
     total: float
 
     def as_dict(self) -> dict[str, float]:
-        return {
-            "information": self.information,
-            "dispersion": self.dispersion,
-            "direction": self.direction,
-            "collision": self.collision,
-            "total": self.total,
-        }
+        return asdict(self)
 
 
 @dataclass
@@ -116,17 +110,7 @@ class StepRecord:
     candidates_checked: int
 
     def as_dict(self) -> dict[str, Any]:
-        return {
-            "index": self.index,
-            "primitive": self.primitive,
-            "object": self.object,
-            "object_is_target": self.object_is_target,
-            "reward": self.reward,
-            "parameters": self.parameters,
-            "timing_s": self.timing_s,
-            "candidates_scored": self.candidates_scored,
-            "candidates_checked": self.candidates_checked,
-        }
+        return asdict(self)
 
 
 class World(Protocol):

@@ -64,13 +64,12 @@ class BeliefCompleter:
         free = np.array(frees) & ~partial
         completed = self.network.complete(partial, free)
         added = {}
-        occupied_free = belief.free
         for label, centres_all, grid_completed in zip(labels, centre_sets, completed,
                                                       strict=True):
             centres = centres_all[grid_completed.ravel()]
             idx = g.index_of(centres)
             idx = idx[g.inside(idx)]
-            idx = idx[~occupied_free[idx[:, 0], idx[:, 1], idx[:, 2]]]  # never in known free
+            idx = idx[~free_belief[idx[:, 0], idx[:, 1], idx[:, 2]]]  # never in known free
             own = belief.object_voxels[label]
             flat = np.unique(np.ravel_multi_index(np.vstack([own, idx]).T, g.shape))
             merged = np.column_stack(np.unravel_index(flat, g.shape))

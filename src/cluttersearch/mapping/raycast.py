@@ -26,6 +26,16 @@ def _axis_setup(p, d, lo, res, n):
 
 
 @numba.njit(cache=True, inline="always")
+def _direction(ax, ay, az, bx, by, bz):
+    """Unit direction from a to b and the distance between them (length 0: no direction)."""
+    dx, dy, dz = bx - ax, by - ay, bz - az
+    length = np.sqrt(dx * dx + dy * dy + dz * dz)
+    if length < 1e-9:
+        return 0.0, 0.0, 0.0, 0.0
+    return dx / length, dy / length, dz / length, length
+
+
+@numba.njit(cache=True, inline="always")
 def _clip(ox, oy, oz, dx, dy, dz, length, lo, hi):
     """[t0, t1] of o + t d, t in [0, length], inside the box lo..hi; t0 > t1 when none."""
     t0, t1 = 0.0, length
@@ -105,11 +115,9 @@ def carve_rays(origin_point, endpoints, grid_origin, res, shape):
     ox, oy, oz = origin_point[0], origin_point[1], origin_point[2]
     for r in numba.prange(endpoints.shape[0]):
         ex, ey, ez = endpoints[r, 0], endpoints[r, 1], endpoints[r, 2]
-        dx, dy, dz = ex - ox, ey - oy, ez - oz
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        if length < 1e-9:
+        dx, dy, dz, length = _direction(ox, oy, oz, ex, ey, ez)
+        if length == 0.0:
             continue
-        dx, dy, dz = dx / length, dy / length, dz / length
         ei = int(np.floor((ex - lo[0]) / res))
         ej = int(np.floor((ey - lo[1]) / res))
         ek = int(np.floor((ez - lo[2]) / res))
@@ -140,11 +148,9 @@ def first_occupied_toward(sources, target_point, occupied, grid_origin, res, sha
     tx, ty, tz = target_point[0], target_point[1], target_point[2]
     for r in numba.prange(n):
         sx, sy, sz = sources[r, 0], sources[r, 1], sources[r, 2]
-        dx, dy, dz = tx - sx, ty - sy, tz - sz
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        if length < 1e-9:
+        dx, dy, dz, length = _direction(sx, sy, sz, tx, ty, tz)
+        if length == 0.0:
             continue
-        dx, dy, dz = dx / length, dy / length, dz / length
         t0, t1 = _clip(sx, sy, sz, dx, dy, dz, length, lo, hi)
         if t0 > t1:
             continue

@@ -61,6 +61,8 @@ class ActionPlanner:
         self.workspace = workspace
         self.config = config
         self.base = np.asarray(base, dtype=np.float64)
+        self._obstacles_for: Belief | None = None  # the belief _obstacles was built from
+        self._obstacles: dict[int, np.ndarray] = {}
         self.motion = JointSpacePlanner(self.spheres, self.kin.lower, self.kin.upper,
                                         timeout_s=config.ompl_timeout_s)
         ready_pose = self.kin.tool_pose(iiwa7.READY_CONFIGURATION)
@@ -125,7 +127,7 @@ class ActionPlanner:
             picks = [make_pick(target, prisms[target], g, self.workspace, rng, True)
                      for g in prism_grasps(prisms[target], iiwa7.MAX_OPENING)]
             for cand in picks:
-                action = self._try_exact(cand, ctx, belief, current, result)
+                action = self._try_exact(cand, ctx, belief, occupied_all, current, result)
                 if action is not None:
                     return PlanResult(action, "target visible: pick", result.scored,
                                       result.checked, result.notes)
@@ -186,10 +188,9 @@ class ActionPlanner:
                           f"({result.checked} checked)", result.scored, result.checked,
                           result.notes)
 
-    def _try_exact(self, cand, ctx, belief, current, result) -> Action | None:
+    def _try_exact(self, cand, ctx, belief, occupied_all, current, result) -> Action | None:
         """The action for one candidate if it is feasible and reachable, else None."""
         result.checked += 1
-        occupied_all = (belief.labels > 0).astype(np.uint8)
         joint_phases, _ = self._feasible(cand, belief, occupied_all, current)
         if joint_phases is None:
             return None
@@ -206,7 +207,7 @@ class ActionPlanner:
         g = belief.grid
         obstacles = occupied_all
         if cand.start_check_excludes_object:
-            obstacles = reward.obstacles_except(belief, cand.label)
+            obstacles = self._obstacles_except(belief, cand.label)
         start = self.hand_spheres(cand.start_check)
         if np.any(start[:, 2] - start[:, 3] < 0.0) or np.any(
                 spheres_hit_voxels(start, obstacles, g.origin, g.resolution)):
@@ -214,7 +215,7 @@ class ActionPlanner:
         return self._solve_candidate(cand, current)
 
     def _score(self, cand: Candidate, ctx, belief: Belief, joint_phases) -> RewardTerms:
-        obstacles = reward.obstacles_except(belief, cand.label)
+        obstacles = self._obstacles_except(belief, cand.label)
         if joint_phases is None:
             sets = [self.hand_spheres(p) for phase in cand.phases for p in phase.poses]
         else:
@@ -222,6 +223,15 @@ class ActionPlanner:
         collisions = reward.count_colliding(sets, obstacles, belief)
         return reward.combine(reward.information(ctx, cand), reward.dispersion(ctx, cand),
                               reward.direction(ctx, cand), collisions, self.config.weights)
+
+    def _obstacles_except(self, belief: Belief, label: int) -> np.ndarray:
+        """reward.obstacles_except, computed once per label and belief."""
+        if self._obstacles_for is not belief:
+            self._obstacles_for = belief
+            self._obstacles = {}
+        if label not in self._obstacles:
+            self._obstacles[label] = reward.obstacles_except(belief, label)
+        return self._obstacles[label]
 
     def _blockers(self, belief: Belief, prism: Prism, picks: list[Candidate]) -> dict[int, float]:
         """label -> (gripper poses it blocks + target voxels it hides)."""

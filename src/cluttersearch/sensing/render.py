@@ -38,7 +38,6 @@ class MujocoRenderer:
         self._camera = camera
         self._option = mujoco.MjvOption()
         self._option.geomgroup[:] = VISIBLE_GROUPS
-        self._model = model
 
     def render(self, data):
         r = self._renderer
