@@ -34,7 +34,7 @@ def main() -> None:
     seg = make_segmenter("scenecut", SegmenterContext(ws.lower, ws.upper, scene.robot.base))
     grid = VoxelGrid.over_box(ws.lower, ws.upper, 0.01)
     completer = BeliefCompleter(args.model)
-    times, other = [], []
+    times, other, parts = [], [], []
     for _ in range(args.repeats + 1):
         t = time.perf_counter()
         segmentation = seg.segment(obs)
@@ -44,11 +44,14 @@ def main() -> None:
         t2 = time.perf_counter()
         other.append(t1 - t)
         times.append(t2 - t1)
-    times, other = times[1:], other[1:]
+        parts.append(completer.timings)
+    times, other, parts = times[1:], other[1:], parts[1:]
     objects = len(belief.object_voxels)
     print(f"scene {scene.name}: {objects} objects completed per call ({completer.n}^3 grids)")
     print(f"completion: median {np.median(times) * 1000:.1f} ms per scene (goal < 50 ms; the "
           f"paper 1670 ms on a GPU, {1.67 / np.median(times):.0f}x slower)")
+    print("  of which " + ", ".join(
+        f"{k} {np.median([p[k] for p in parts]) * 1000:.1f} ms" for k in parts[0]))
     print(f"segment + map in the same run: median {np.median(other) * 1000:.1f} ms "
           f"(completion adds {np.median(times) / np.median(other) * 100:.0f} %)")
 

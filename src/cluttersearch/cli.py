@@ -135,7 +135,8 @@ def cmd_train(args) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     config = TrainConfig(variant=args.variant, steps=args.steps, batch_size=args.batch,
-                         checkpoint_every=args.checkpoint_every, seed=args.seed)
+                         checkpoint_every=args.checkpoint_every, seed=args.seed,
+                         threads=args.threads)
     record = train(args.data, args.out, config, resume=args.resume)
     print(f"trained {record['variant']} for {record['steps']} steps in {record['seconds']} s; "
           f"wrote {args.out}/model.onnx")
@@ -182,6 +183,24 @@ def cmd_completion_eval(args) -> int:
     return 0
 
 
+def cmd_completion_ship(args) -> int:
+    from .completion.ship import ship
+
+    runs = {}
+    for item in args.run:
+        key, _, folder = item.partition("=")
+        runs[key] = Path(folder)
+    try:
+        card = ship(runs, args.reference)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for name, entry in card.items():
+        print(f"{name}: {entry['steps']} steps, {entry['seconds']:.0f} s, "
+              f"reconstruction {entry['final_reconstruction_loss']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cluttersearch", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -223,7 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--random", type=int, default=0, help="random clutter scenes to add")
     ev.add_argument("--json", type=Path, default=None, help="write per-frame and overall figures")
     ev.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
-    completion = sub.add_parser("completion", help="shape completion: make-data")
+    completion = sub.add_parser("completion",
+                                help="shape completion: make-data, train, eval, ship")
     completion_sub = completion.add_subparsers(dest="completion_command", required=True)
     make = completion_sub.add_parser("make-data", help="synthesize a completion dataset")
     make.add_argument("--out", type=Path, required=True, help="output .npz file")
@@ -247,6 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--checkpoint-every", type=int, default=200)
     tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--threads", type=int, default=2, help="PyTorch CPU threads")
     ce = completion_sub.add_parser("eval", help="Chamfer/IoU of models and baselines")
     ce.add_argument("--model", nargs=2, action="append", metavar=("NAME", "ONNX"), default=[],
                     help="a method to evaluate, e.g. --model c runs/c/model.onnx")
@@ -259,6 +280,13 @@ def build_parser() -> argparse.ArgumentParser:
     ce.add_argument("--seed", type=int, default=3)
     ce.add_argument("--json", type=Path, default=None)
     ce.add_argument("--plot", type=Path, default=None, help="box plot PNG (log scale)")
+    sh = completion_sub.add_parser(
+        "ship", help="copy trained runs into the package's weights, with model card and "
+        "reference outputs")
+    sh.add_argument("--run", action="append", default=[], required=True, metavar="KEY=DIR",
+                    help="a=DIR (recgan, unoccluded), b=DIR (recgan, occluded), c=DIR (free)")
+    sh.add_argument("--reference", type=Path, required=True,
+                    help="dataset whose first examples become the reference inputs")
     return parser
 
 
@@ -283,6 +311,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_train(args)
         if args.completion_command == "eval":
             return cmd_completion_eval(args)
+        if args.completion_command == "ship":
+            return cmd_completion_ship(args)
         return cmd_make_data(args)
     if args.command == "scene":
         if args.scene_command == "check":

@@ -27,24 +27,51 @@ def box():
 def test_partial_within_truth_and_free_outside(box, occlusion):
     rng = np.random.default_rng(0)
     for _ in range(3):
-        mask = obstacle_mask(occlusion, 96, rng)
-        ex = synthesize_example(box, random_rotation(rng), mask, SynthesisConfig())
+        ex = synthesize_example(box, random_rotation(rng), occlusion, SynthesisConfig(), rng)
         assert ex is not None
         assert ex.partial.any() and ex.free.any()
         assert not np.any(ex.partial & ~ex.gt)
         assert not np.any(ex.free & ex.gt)
-        if occlusion == "quadrant":
-            assert ex.occluded_fraction == pytest.approx(0.25)
+        if occlusion == "none":
+            assert ex.occluded_fraction == 0
+        else:  # the obstacle hides part of the object, never all of it
+            assert 0.05 < ex.occluded_fraction < 0.75
+
+
+def test_quadrant_mask_blocks_one_quadrant_of_the_silhouette():
+    silhouette = np.zeros((96, 96), bool)
+    silhouette[20:60, 30:50] = True  # bounding box centre: row 40, column 40
+    rng = np.random.default_rng(0)
+    for _ in range(8):
+        mask = obstacle_mask("quadrant", silhouette, rng)
+        assert (mask & silhouette).sum() == silhouette.sum() // 4
+        rows, cols = np.nonzero(mask)
+        # a rectangle from the silhouette's centre to two image edges
+        assert mask.sum() == (rows.max() - rows.min() + 1) * (cols.max() - cols.min() + 1)
+        assert rows.min() in (0, 40) and rows.max() in (39, 95)
+        assert cols.min() in (0, 40) and cols.max() in (39, 95)
+
+
+def test_random_mask_hides_the_drawn_share_of_the_silhouette():
+    silhouette = np.zeros((96, 96), bool)
+    silhouette[10:80, 25:70] = True
+    rng = np.random.default_rng(2)
+    shares = [(obstacle_mask("random", silhouette, rng) & silhouette).sum() / silhouette.sum()
+              for _ in range(20)]
+    assert min(shares) > 0.08 and max(shares) < 0.52
+    with pytest.raises(ValueError, match="unknown occlusion"):
+        obstacle_mask("half", silhouette, rng)
 
 
 def test_occlusion_hides_part_of_the_object(box):
     rotation = np.eye(3)
-    full = synthesize_example(box, rotation, obstacle_mask("none", 96, None), SynthesisConfig())
+    full = synthesize_example(box, rotation, "none", SynthesisConfig())
     masked = np.zeros((96, 96), bool)
     masked[:, :48] = True  # half the view blocked
     half = synthesize_example(box, rotation, masked, SynthesisConfig())
     assert half.partial.sum() < 0.8 * full.partial.sum()
     assert half.free.sum() < full.free.sum()
+    assert 0.2 < half.occluded_fraction < 0.8
 
 
 def test_partial_is_recentred_and_shifted_toward_the_camera():

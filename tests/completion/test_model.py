@@ -154,3 +154,20 @@ def test_completion_eval_on_any_meshes(tmp_path):
     result = json.loads(out.read_text())
     assert len(result["rows"]) == 3 and result["rows"][0]["object"] == "cyl"
     assert {"visible", "prism", "c"} <= set(result["summary"]["objects"])
+
+
+def test_ship_copies_weights_with_card_and_reference(tiny_run, tmp_path):
+    from cluttersearch.completion.ship import ship
+
+    root, data_path, _ = tiny_run
+    record = json.loads((root / "run" / "history.json").read_text())["record"]
+    card = ship({"c": root / "run"}, data_path, weights_dir=tmp_path)
+    entry = card["c_free_occluded"]
+    assert entry["steps"] == record["steps"] and entry["resolution"] == 16
+    assert json.loads((tmp_path / "model_card.json").read_text()) == card
+    ref = np.load(tmp_path / "reference.npz")
+    got = OnnxCompleter(tmp_path / "c_free_occluded.onnx").probabilities(
+        ref["partial"].astype(bool), ref["free"].astype(bool))
+    assert np.allclose(got, ref["c"], atol=1e-6)
+    with pytest.raises(FileNotFoundError, match="finished training run"):
+        ship({"a": tmp_path / "nothing"}, data_path, weights_dir=tmp_path)

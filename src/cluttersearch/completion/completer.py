@@ -12,12 +12,13 @@ authors' code does.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 
 from ..mapping.belief import Belief
-from ..sensing.camera import backproject
+from ..sensing.camera import backproject, valid_depth
 from ..types import Observation, Segmentation
 from . import WEIGHTS_DIR
 from .grid import grid_for_partial
@@ -32,56 +33,76 @@ class BeliefCompleter:
         self.network = OnnxCompleter(model_path)
         self.n = self.network.resolution
         self.table_z = table_z
+        axis = np.arange(self.n) + 0.5
+        # (n^3, 3) voxel centres of a grid with origin 0 and pitch 1, in ravel order
+        self._unit_centres = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"),
+                                      -1).reshape(-1, 3)
+        self.timings: dict[str, float] = {}
+        """seconds of the latest call: grids (build the inputs), network, write (belief)."""
 
     def complete(self, belief: Belief, observation: Observation, segmentation: Segmentation
                  ) -> dict[int, int]:
         """Complete every object of the belief in place; returns label -> added voxels."""
+        started = time.perf_counter()
         g = belief.grid
-        points = backproject(observation.depth, observation.K, observation.world_from_camera)
-        valid = np.isfinite(observation.depth) & (observation.depth > 0)
-        pixel_labels = segmentation.labels[valid]
-        labels, centre_sets, partials, frees = [], [], [], []
-        free_belief = belief.free
+        on_object = segmentation.labels > 0
+        points = backproject(observation.depth, observation.K, observation.world_from_camera,
+                             mask=on_object)
+        pixel_labels = segmentation.labels[on_object & valid_depth(observation.depth)]
+        order = np.argsort(pixel_labels, kind="stable")
+        present, starts, counts = np.unique(pixel_labels[order], return_index=True,
+                                            return_counts=True)
+        points_of = {int(label): points[order[a:a + c]]
+                     for label, a, c in zip(present, starts, counts, strict=True)}
+        labels, grids = [], []
         for label in belief.object_voxels:
-            pts = points[pixel_labels == label]
-            if len(pts) < MIN_POINTS:
+            pts = points_of.get(int(label))
+            if pts is None or len(pts) < MIN_POINTS:
                 continue
-            grid = grid_for_partial(pts, belief.camera_position, self.n)
-            centres = grid.centers().reshape(-1, 3)
-            idx = g.index_of(centres)
-            inside = g.inside(idx)
-            free = np.zeros(len(centres), bool)
-            i = idx[inside]
-            free[inside] = free_belief[i[:, 0], i[:, 1], i[:, 2]]
-            free |= centres[:, 2] < self.table_z
             labels.append(label)
-            centre_sets.append(centres)
-            partials.append(grid.occupancy(pts))
-            frees.append(free.reshape((self.n,) * 3))
+            grids.append(grid_for_partial(pts, belief.camera_position, self.n))
         if not labels:
             return {}
-        partial = np.array(partials)
-        free = np.array(frees) & ~partial
-        completed = self.network.complete(partial, free)
+        partial = np.array([grid.occupancy(points_of[int(label)])
+                            for label, grid in zip(labels, grids, strict=True)])
+        origins = np.array([grid.origin for grid in grids])
+        pitches = np.array([grid.pitch for grid in grids])
+        centres = origins[:, None, :] + self._unit_centres[None] * pitches[:, None, None]
+        flat, inside = self._belief_voxels(g, centres)  # (B, n^3) each
+        free_flat = belief.free.ravel()
+        free = (inside & free_flat[flat]) | (centres[..., 2] < self.table_z)
+        free = free.reshape(partial.shape) & ~partial
+        network_started = time.perf_counter()
+        completed = self.network.complete(partial, free).reshape(len(labels), -1)
+        network_done = time.perf_counter()
+        keep = completed & inside
+        keep &= ~free_flat[flat]  # never in known free space
+        labels_flat = belief.labels.ravel()
+        completed_flat = belief.completed.ravel()
         added = {}
-        for label, centres_all, grid_completed in zip(labels, centre_sets, completed,
-                                                      strict=True):
-            centres = centres_all[grid_completed.ravel()]
-            idx = g.index_of(centres)
-            idx = idx[g.inside(idx)]
-            idx = idx[~free_belief[idx[:, 0], idx[:, 1], idx[:, 2]]]  # never in known free
-            own = belief.object_voxels[label]
-            flat = np.unique(np.ravel_multi_index(np.vstack([own, idx]).T, g.shape))
-            merged = np.column_stack(np.unravel_index(flat, g.shape))
-            # a voxel another segment holds stays theirs
-            other = belief.labels[merged[:, 0], merged[:, 1], merged[:, 2]]
-            merged = merged[(other == 0) | (other == label)]
-            new = merged[belief.labels[merged[:, 0], merged[:, 1], merged[:, 2]] == 0]
-            belief.labels[new[:, 0], new[:, 1], new[:, 2]] = label
-            belief.completed[new[:, 0], new[:, 1], new[:, 2]] = True
-            belief.object_voxels[label] = merged
+        for b, label in enumerate(labels):
+            candidates = np.unique(flat[b][keep[b]])
+            new = candidates[labels_flat[candidates] == 0]  # another segment's voxel stays theirs
+            labels_flat[new] = label
+            completed_flat[new] = True
+            # the object's own voxels carry its label already (see mapping.belief.integrate)
+            belief.object_voxels[label] = np.vstack(
+                [belief.object_voxels[label], np.column_stack(np.unravel_index(new, g.shape))])
             added[label] = len(new)
+        self.timings = {"grids": network_started - started,
+                        "network": network_done - network_started,
+                        "write": time.perf_counter() - network_done}
         return added
+
+    @staticmethod
+    def _belief_voxels(g, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """centres (..., 3) metres -> flat belief index (clipped into the grid) and inside."""
+        idx = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
+        shape = np.asarray(g.shape)
+        inside = np.all((idx >= 0) & (idx < shape), axis=-1)
+        np.clip(idx, 0, shape - 1, out=idx)
+        flat = (idx[..., 0] * shape[1] + idx[..., 1]) * shape[2] + idx[..., 2]
+        return flat, inside
 
 
 __all__ = ["BeliefCompleter", "DEFAULT_MODEL", "enforce_constraints"]

@@ -1,9 +1,10 @@
 """Dataset synthesis for shape completion with occlusions (paper section 4.2).
 
 For each example: rotate the object's mesh uniformly at random in roll-pitch-yaw, look at it
-from a depth camera CAMERA_DISTANCE away at CAMERA_ELEVATION_DEG, block part of the view with an
-obstacle mask (one image quadrant for the benchmark set, a random half-plane covering 10-50 % of
-the view for training, none for the unoccluded set), and ray-cast the visible surface. Then:
+from a depth camera CAMERA_DISTANCE away at CAMERA_ELEVATION_DEG, place an obstacle mask over
+part of the object's silhouette (one quadrant of the object's view for the benchmark set, a
+random half-plane hiding 10-50 % of the silhouette for training, none for the unoccluded set;
+see `obstacle_mask`), and ray-cast the visible surface. Then:
 
 - partial: the voxels holding a visible surface point;
 - free: the voxels every unblocked ray passes before its hit (or through the whole grid when it
@@ -59,7 +60,8 @@ class SynthesisConfig:
 
 @dataclass
 class Example:
-    """partial, free, gt: (n, n, n) bool; grid: the example's grid (object-centred frame)."""
+    """partial, free, gt: (n, n, n) bool; grid: the example's grid (object-centred frame);
+    occluded_fraction: of the object's silhouette pixels, those the obstacle hides."""
 
     partial: np.ndarray
     free: np.ndarray
@@ -69,25 +71,36 @@ class Example:
     occluded_fraction: float
 
 
-def obstacle_mask(kind: str, size: int, rng: np.random.Generator) -> np.ndarray:
-    """(size, size) bool: pixels whose rays meet the obstacle."""
-    mask = np.zeros((size, size), bool)
+def obstacle_mask(kind: str, silhouette: np.ndarray, rng: np.random.Generator | None
+                  ) -> np.ndarray:
+    """(size, size) bool: pixels whose rays meet the obstacle, placed over the object's
+    silhouette ((size, size) bool, the pixels whose rays hit the object) so that it hides part
+    of the object (paper section 4.2: the mask occludes part of V_obj). "quadrant": the image
+    region beyond the centre of the silhouette's bounding box in one of the four diagonal
+    directions, so one quadrant of the object's view is blocked (the benchmark); "random": a
+    half-plane at a uniform angle covering 10-50 % of the silhouette (training); "none"."""
+    size = silhouette.shape[0]
+    mask = np.zeros(silhouette.shape, bool)
     if kind == "none":
         return mask
-    half = size // 2
+    if kind not in OCCLUSIONS:
+        raise ValueError(f"unknown occlusion {kind!r} (expected one of {OCCLUSIONS})")
+    rows, cols = np.nonzero(silhouette)
+    if len(rows) == 0:
+        return mask
     if kind == "quadrant":
         q = int(rng.integers(4))
-        rows = slice(0, half) if q < 2 else slice(half, size)
-        cols = slice(0, half) if q % 2 == 0 else slice(half, size)
-        mask[rows, cols] = True
+        mid_row = (int(rows.min()) + int(rows.max()) + 1) // 2
+        mid_col = (int(cols.min()) + int(cols.max()) + 1) // 2
+        row_span = slice(0, mid_row) if q < 2 else slice(mid_row, size)
+        col_span = slice(0, mid_col) if q % 2 == 0 else slice(mid_col, size)
+        mask[row_span, col_span] = True
         return mask
-    if kind != "random":
-        raise ValueError(f"unknown occlusion {kind!r} (expected one of {OCCLUSIONS})")
     angle = rng.uniform(0, 2 * np.pi)
     fraction = rng.uniform(0.1, 0.5)
-    v, u = np.mgrid[0:size, 0:size] - (size - 1) / 2
+    v, u = np.mgrid[0:size, 0:size].astype(np.float64)
     s = u * np.cos(angle) + v * np.sin(angle)
-    return s > np.quantile(s, 1 - fraction)
+    return s > np.quantile(s[silhouette], 1 - fraction)
 
 
 def _camera(config: SynthesisConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -100,10 +113,13 @@ def _camera(config: SynthesisConfig) -> tuple[np.ndarray, np.ndarray]:
     return position, np.column_stack([right, down, forward])
 
 
-def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray, mask: np.ndarray,
-                       config: SynthesisConfig, sample_seed: int = 0) -> Example | None:
-    """One example from a closed mesh, a (3, 3) rotation and an obstacle mask; None when too
-    little of the object is visible. sample_seed seeds the surface sampling."""
+def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray,
+                       occlusion: str | np.ndarray, config: SynthesisConfig,
+                       rng: np.random.Generator | None = None) -> Example | None:
+    """One example from a closed mesh and a (3, 3) rotation, occluded by an obstacle: a kind
+    of `obstacle_mask` (drawn from rng over the object's silhouette) or an explicit
+    (size, size) bool mask. None when too little of the object stays visible. rng also seeds
+    the surface sampling (seed 0 without one)."""
     posed = mesh.copy()
     posed.apply_translation(-posed.bounds.mean(axis=0))
     transform = np.eye(4)
@@ -118,13 +134,25 @@ def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray, mask: np.nda
     uu, vv = np.meshgrid(t, t)
     dirs = np.stack([uu, vv, np.ones_like(uu)], -1) @ R.T
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
+    all_dirs = dirs.reshape(-1, 3)
+    origins = np.repeat(camera[None], len(all_dirs), axis=0)
+    hits, hit_ray, _ = posed.ray.intersects_location(origins, all_dirs, multiple_hits=False)
+    silhouette = np.zeros(size * size, bool)
+    silhouette[hit_ray] = True
+    silhouette = silhouette.reshape(size, size)
+    if isinstance(occlusion, str):
+        mask = obstacle_mask(occlusion, silhouette, rng)
+    else:
+        mask = np.asarray(occlusion, bool)
     open_rays = ~mask.ravel()
-    ray_dirs = dirs.reshape(-1, 3)[open_rays]
-    origins = np.repeat(camera[None], len(ray_dirs), axis=0)
-    locations, index_ray, _ = posed.ray.intersects_location(origins, ray_dirs,
-                                                            multiple_hits=False)
+    ray_dirs = all_dirs[open_rays]
+    # the hits of open rays, re-indexed into ray_dirs
+    new_index = np.cumsum(open_rays) - 1
+    keep = open_rays[hit_ray]
+    locations, index_ray = hits[keep], new_index[hit_ray[keep]]
     if len(locations) < MIN_PARTIAL_POINTS:
         return None
+    sample_seed = int(rng.integers(2**31)) if rng is not None else 0
     grid = grid_for_partial(locations, camera, config.resolution)
     n = config.resolution
     inside = posed.contains(grid.centers().reshape(-1, 3)).reshape(n, n, n)
@@ -138,7 +166,8 @@ def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray, mask: np.nda
     free, _ = carve_rays(camera.astype(np.float64), np.ascontiguousarray(endpoints),
                          grid.origin.astype(np.float64), float(grid.pitch), (n, n, n))
     free = free.astype(bool) & ~gt
-    return Example(partial, free, gt, grid, camera, float(mask.mean()))
+    occluded = float((silhouette & mask).sum() / max(silhouette.sum(), 1))
+    return Example(partial, free, gt, grid, camera, occluded)
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:
@@ -204,9 +233,7 @@ def make_dataset(objects: list[tuple[str, trimesh.Trimesh]], examples_per_object
         for _attempt in range(20):
             name, mesh = job if job is not None else random_catalogue_mesh(rng)
             rotation = random_rotation(rng)
-            mask = obstacle_mask(config.occlusion, config.image_size, rng)
-            example = synthesize_example(mesh, rotation, mask, config,
-                                         int(rng.integers(2**31)))
+            example = synthesize_example(mesh, rotation, config.occlusion, config, rng)
             if example is not None:
                 break
         else:

@@ -4,9 +4,11 @@ a known-free-space encoder. Needs PyTorch: `pip install 'cluttersearch[train]'`.
 Generator at resolution n (32 by default, 64 supported): one encoder per input grid (occupied;
 and, with use_free, free), each five 3-D convolutions (four of kernel 4, stride 2, halving the
 grid down to n/16, and one of kernel 3 at that size), LeakyReLU 0.2; the bottlenecks are
-concatenated; the decoder has six layers (one convolution of kernel 3, four up-convolutions of
-kernel 4, stride 2, back to n, ReLU, and a final 1x1x1 convolution with a sigmoid), with skip
-connections from every encoder level to the decoder level of the same size. The conditional
+concatenated; the decoder has one convolution of kernel 3 and four up-convolutions of kernel 4,
+stride 2, back to n, with ReLU between them, the last one giving a single channel and a
+sigmoid (as 3D-RecGAN's decoder ends), with skip connections from every encoder level to the
+decoder level of the same size. (An earlier version ended with 8 channels and a 1x1x1
+convolution: that last up-convolution at n^3 cost over half of the inference time.) The conditional
 discriminator (a WGAN critic) sees the input occupancy and a completed or true grid.
 Input and output tensors: (B, 1, n, n, n) float32 in [0, 1].
 """
@@ -54,13 +56,14 @@ class CompletionNet(nn.Module):
         top = channels[-1]
         self.middle = nn.Sequential(nn.Conv3d(k * top, top, 3, padding=1), nn.ReLU())
         ups, c_in = [], top
-        for c_skip, c_out in zip(reversed(channels), list(reversed(channels))[1:] + [8],
-                                 strict=True):
+        outs = list(reversed(channels))[1:] + [1]
+        for i, (c_skip, c_out) in enumerate(zip(reversed(channels), outs, strict=True)):
+            last = i == len(outs) - 1  # no ReLU before the sigmoid
             ups.append(nn.Sequential(
-                nn.ConvTranspose3d(c_in + k * c_skip, c_out, 4, stride=2, padding=1), nn.ReLU()))
+                nn.ConvTranspose3d(c_in + k * c_skip, c_out, 4, stride=2, padding=1),
+                nn.Identity() if last else nn.ReLU()))
             c_in = c_out
         self.up = nn.ModuleList(ups)
-        self.head = nn.Conv3d(c_in, 1, 1)
 
     def forward(self, occupied, free=None):
         x, skips = self.occupied_encoder(occupied)
@@ -73,7 +76,7 @@ class CompletionNet(nn.Module):
         x = self.middle(x)
         for layer, skip in zip(self.up, reversed(skips), strict=True):
             x = layer(torch.cat([x, skip], 1))
-        return torch.sigmoid(self.head(x))
+        return torch.sigmoid(x)
 
 
 class Critic(nn.Module):
