@@ -1,4 +1,4 @@
-"""The `cluttersearch` command: demo, run, scene check, scene render."""
+"""The `cluttersearch` command: demo, run, experiment, scene, segment, completion."""
 
 from __future__ import annotations
 
@@ -63,6 +63,24 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
                              f"scene {scene.name}, first observation (segmenter "
                              f"{decision.segmentation.source})")
         print(f"wrote {path}")
+    return 0
+
+
+def cmd_experiment(args) -> int:
+    from .agent import AgentNotAvailable, check_agent_name
+    from .experiments.batch import markdown, run_batch
+    from .world.scene import SceneError
+
+    try:
+        for agent in args.agents:
+            check_agent_name(agent)
+        summary = run_batch(args.agents, args.scenes, list(range(args.seeds)), args.out,
+                            args.segmenter, args.completion_model, args.workers)
+    except (SceneError, AgentNotAvailable, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(markdown(summary), end="")
+    print(f"wrote {args.out / 'summary.json'} and {args.out / 'summary.md'}")
     return 0
 
 
@@ -224,6 +242,18 @@ def build_parser() -> argparse.ArgumentParser:
     episode_args(run)
     run.add_argument("--out", type=Path, required=True)
     run.add_argument("--overview", action="store_true", help="also write DIR/overview.png")
+    exp = sub.add_parser("experiment", help="agents x scenes x seeds, resumable, with a "
+                         "summary table")
+    exp.add_argument("--agents", nargs="+", default=["baseline"])
+    exp.add_argument("--scenes", nargs="+", default=["A", "B", "D1", "D2", "D3"],
+                     help="scene files or built-in names")
+    exp.add_argument("--seeds", type=int, default=5, help="trial seeds 0..N-1")
+    exp.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
+    exp.add_argument("--completion-model", default=None,
+                     help="ONNX weights for --agents completion (default: the shipped model)")
+    exp.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
+    exp.add_argument("--out", type=Path, required=True,
+                     help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")
     scene = sub.add_parser("scene", help="scene files: check, render")
     scene_sub = scene.add_subparsers(dest="scene_command", required=True)
     check = scene_sub.add_parser("check", help="validate scene files")
@@ -300,6 +330,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "run":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
                     args.depth_noise, overview=args.overview)
+    if args.command == "experiment":
+        return cmd_experiment(args)
     if args.command == "segment":
         from .experiments.segment_eval import run_cli
         from .world.scene import builtin_scene_dir

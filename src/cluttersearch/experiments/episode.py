@@ -8,6 +8,7 @@ rewritten after every action so that nothing already done is lost.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import time
@@ -31,6 +32,11 @@ def episode_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     """(world rng, agent rng): independent streams fixed by the trial seed."""
     world, agent = np.random.SeedSequence(seed).spawn(2)
     return np.random.default_rng(world), np.random.default_rng(agent)
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file (recorded for the completion model an episode used)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _write(path: Path | None, record: dict[str, Any]) -> None:
@@ -60,6 +66,9 @@ def run_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
         "success": False, "actions": 0, "failure": None, "max_actions": scene.max_actions,
         "renderer": world.renderer.name, "version": __version__, "steps": [],
     }
+    if agent_name == "completion":
+        record["completion_model"] = str(config.completion_model)
+        record["completion_model_sha256"] = file_sha256(config.completion_model)
     _write(path, record)
     observation = world.observe()
     last_decision = None

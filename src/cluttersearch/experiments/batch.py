@@ -1,0 +1,159 @@
+"""A grid of episodes (agents x scenes x seeds) with a summary table, resumable.
+
+Each episode is written to OUT/AGENT/SCENE/seedN/episode.json by `run_episode`. An episode
+whose file is finished (it has `wall_time_s`) and was run with the same agent, segmenter and
+completion model is not run again, so an interrupted batch continues where it stopped and no
+result already written is lost. Episodes run in `workers` separate processes (spawned, so
+each has its own MuJoCo and numba state); the same seed gives the same episode either way.
+The summary (`summary.json`, `summary.md`) lists, per agent and scene, the successes, the mean
+actions over successes, and every seed's actions or failure reason.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .episode import file_sha256
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    agent: str
+    scene: str  # file or built-in name
+    seed: int
+    segmenter: str
+    out_dir: Path
+    completion_model: str | None = None
+
+
+def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path:
+    return Path(out_root) / agent / scene_name / f"seed{seed}" / "episode.json"
+
+
+def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
+    """The stored record when it is complete and was made by the same configuration."""
+    if not path.exists():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None
+    if "wall_time_s" not in record:
+        return None
+    if (record.get("agent"), record.get("segmenter"), record.get("seed")) != (
+            job.agent, job.segmenter, job.seed):
+        return None
+    if job.agent == "completion" and (record.get("completion_model_sha256")
+                                      != file_sha256(job.completion_model)):
+        return None  # made with other completion weights
+    return record
+
+
+def run_job(job: EpisodeJob) -> dict[str, Any]:
+    """Run one episode (in a worker process) and return its public record."""
+    from ..agent import AgentConfig
+    from ..world.scene import find_scene, load_scene
+    from .episode import public, run_episode
+
+    scene = load_scene(find_scene(job.scene))
+    config = AgentConfig(segmenter=job.segmenter, completion_model=job.completion_model)
+    record = public(run_episode(scene, job.agent, job.seed, job.out_dir, config))
+    return record
+
+
+def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per agent, per scene: n, successes, mean actions over successes, per-seed results."""
+    table: dict[str, dict[str, Any]] = {}
+    for r in sorted(records, key=lambda r: (r["agent"], r["scene"], r["seed"])):
+        cell = table.setdefault(r["agent"], {}).setdefault(
+            r["scene"], {"n": 0, "successes": 0, "actions": [], "seeds": {}})
+        cell["n"] += 1
+        if r["success"]:
+            cell["successes"] += 1
+            cell["actions"].append(r["actions"])
+            cell["seeds"][str(r["seed"])] = r["actions"]
+        else:
+            cell["seeds"][str(r["seed"])] = f"F ({r['failure']})"
+    for scenes in table.values():
+        for cell in scenes.values():
+            acts = cell.pop("actions")
+            cell["mean_actions"] = round(sum(acts) / len(acts), 2) if acts else None
+    return table
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """The summary as a Markdown table: scene rows, agent columns."""
+    agents = sorted(summary)
+    scenes = sorted({s for a in agents for s in summary[a]})
+    lines = ["| scene | " + " | ".join(agents) + " |", "|---" * (len(agents) + 1) + "|"]
+    for scene in scenes:
+        cells = []
+        for agent in agents:
+            cell = summary[agent].get(scene)
+            if cell is None:
+                cells.append("")
+                continue
+            per_seed = ", ".join(str(v) if isinstance(v, int) else "F"
+                                 for _, v in sorted(cell["seeds"].items(),
+                                                    key=lambda kv: int(kv[0])))
+            mean = f"{cell['mean_actions']:.1f}" if cell["mean_actions"] is not None else "-"
+            cells.append(f"{cell['successes']}/{cell['n']}, {mean} ({per_seed})")
+        lines.append(f"| {scene} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def run_batch(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
+              segmenter: str = "scenecut", completion_model: str | None = None,
+              workers: int = 1, progress=print) -> dict[str, Any]:
+    """Run (or reuse) every episode of the grid; write and return the summary."""
+    from ..agent import AgentConfig
+    from ..world.scene import find_scene, load_scene
+
+    out_root = Path(out_root)
+    model = AgentConfig(completion_model=completion_model).completion_model
+    jobs, records = [], []
+    for scene_ref in scenes:
+        scene_name = load_scene(find_scene(scene_ref)).name  # fails early on a bad scene
+        for agent in agents:
+            for seed in seeds:
+                path = episode_path(out_root, agent, scene_name, seed)
+                job = EpisodeJob(agent, scene_ref, seed, segmenter, path.parent,
+                                 model if agent == "completion" else None)
+                done = _finished(path, job)
+                if done is not None:
+                    records.append(done)
+                else:
+                    jobs.append(job)
+    progress(f"{len(records)} episodes already done, {len(jobs)} to run")
+
+    def report(record):
+        result = "success" if record["success"] else f"failure ({record['failure']})"
+        progress(f"{record['agent']} {record['scene']} seed {record['seed']}: {result} after "
+                 f"{record['actions']} actions, {record['wall_time_s']:.0f} s")
+
+    if workers <= 1:
+        for job in jobs:
+            records.append(run_job(job))
+            report(records[-1])
+    else:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = {pool.submit(run_job, job): job for job in jobs}
+            for future in as_completed(futures):
+                records.append(future.result())
+                report(records[-1])
+    summary = summarize(records)
+    out_root.mkdir(parents=True, exist_ok=True)
+    (out_root / "summary.json").write_text(json.dumps(
+        {"segmenter": segmenter, "seeds": seeds, "completion_model": model,
+         "summary": summary}, indent=1))
+    (out_root / "summary.md").write_text(markdown(summary))
+    return summary

@@ -1,0 +1,45 @@
+"""Batches of episodes: the summary table, and resuming without re-running finished episodes."""
+
+from __future__ import annotations
+
+import json
+
+from cluttersearch.cli import main
+from cluttersearch.experiments.batch import markdown, summarize
+
+
+def _record(agent, scene, seed, success, actions, failure=None):
+    return {"agent": agent, "scene": scene, "seed": seed, "success": success,
+            "actions": actions, "failure": failure}
+
+
+def test_summary_counts_successes_and_keeps_every_seed():
+    records = [_record("baseline", "A", 0, True, 2), _record("baseline", "A", 1, True, 4),
+               _record("baseline", "A", 2, False, 9, "no feasible action: none")]
+    cell = summarize(records)["baseline"]["A"]
+    assert cell["n"] == 3 and cell["successes"] == 2 and cell["mean_actions"] == 3.0
+    assert cell["seeds"]["2"].startswith("F (no feasible action")
+    assert "| A | 2/3, 3.0 (2, 4, F) |" in markdown(summarize(records))
+
+
+def test_experiment_runs_once_and_resumes(tmp_path, capsys):
+    out = tmp_path / "exp"
+    args = ["experiment", "--agents", "baseline", "--scenes", "C1", "--seeds", "1",
+            "--out", str(out)]
+    assert main(args) == 0
+    episode = out / "baseline" / "C1" / "seed0" / "episode.json"
+    record = json.loads(episode.read_text())
+    summary = json.loads((out / "summary.json").read_text())["summary"]
+    assert summary["baseline"]["C1"]["n"] == 1
+    assert summary["baseline"]["C1"]["successes"] == int(record["success"])
+    stamp = episode.stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(args) == 0  # finished episodes are read back, not run again
+    assert "1 episodes already done, 0 to run" in capsys.readouterr().out
+    assert episode.stat().st_mtime_ns == stamp
+
+
+def test_experiment_rejects_an_unbuilt_agent(tmp_path, capsys):
+    assert main(["experiment", "--agents", "memory", "--scenes", "C1", "--out",
+                 str(tmp_path)]) == 2
+    assert "not available" in capsys.readouterr().err
