@@ -33,10 +33,6 @@ class BeliefCompleter:
         self.network = OnnxCompleter(model_path)
         self.n = self.network.resolution
         self.table_z = table_z
-        axis = np.arange(self.n) + 0.5
-        # (n^3, 3) voxel centres of a grid with origin 0 and pitch 1, in ravel order
-        self._unit_centres = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"),
-                                      -1).reshape(-1, 3)
         self.timings: dict[str, float] = {}
         """seconds of the latest call: grids (build the inputs), network, write (belief)."""
 
@@ -65,44 +61,43 @@ class BeliefCompleter:
             return {}
         partial = np.array([grid.occupancy(points_of[int(label)])
                             for label, grid in zip(labels, grids, strict=True)])
-        origins = np.array([grid.origin for grid in grids])
-        pitches = np.array([grid.pitch for grid in grids])
-        centres = origins[:, None, :] + self._unit_centres[None] * pitches[:, None, None]
-        flat, inside = self._belief_voxels(g, centres)  # (B, n^3) each
-        free_flat = belief.free.ravel()
-        free = (inside & free_flat[flat]) | (centres[..., 2] < self.table_z)
-        free = free.reshape(partial.shape) & ~partial
+        # a grid's voxel centres are separable: belief index per axis, (B, n) for x, y and z
+        origins = np.array([grid.origin for grid in grids])  # (B, 3)
+        pitches = np.array([grid.pitch for grid in grids])  # (B,)
+        axis = (np.arange(self.n) + 0.5)[None, :, None] * pitches[:, None, None]
+        centres = origins[:, None, :] + axis  # (B, n, 3): centre coordinate of index i per axis
+        index = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
+        shape = np.asarray(g.shape)
+        axis_inside = (index >= 0) & (index < shape)  # (B, n, 3)
+        np.clip(index, 0, shape - 1, out=index)
+        ix, iy, iz = (index[:, :, a] for a in range(3))
+        inside = (axis_inside[:, :, None, None, 0] & axis_inside[:, None, :, None, 1]
+                  & axis_inside[:, None, None, :, 2])  # (B, n, n, n)
+        free_belief = belief.free
+        in_free = free_belief[ix[:, :, None, None], iy[:, None, :, None], iz[:, None, None, :]]
+        in_free &= inside
+        below_table = (centres[:, :, 2] < self.table_z)[:, None, None, :]
+        free = (in_free | below_table) & ~partial
         network_started = time.perf_counter()
-        completed = self.network.complete(partial, free).reshape(len(labels), -1)
+        completed = self.network.complete(partial, free)
         network_done = time.perf_counter()
-        keep = completed & inside
-        keep &= ~free_flat[flat]  # never in known free space
-        labels_flat = belief.labels.ravel()
-        completed_flat = belief.completed.ravel()
+        keep = completed & inside & ~in_free  # never in known free space
         added = {}
         for b, label in enumerate(labels):
-            candidates = np.unique(flat[b][keep[b]])
-            new = candidates[labels_flat[candidates] == 0]  # another segment's voxel stays theirs
-            labels_flat[new] = label
-            completed_flat[new] = True
-            # the object's own voxels carry its label already (see mapping.belief.integrate)
-            belief.object_voxels[label] = np.vstack(
-                [belief.object_voxels[label], np.column_stack(np.unravel_index(new, g.shape))])
+            i, j, k = np.nonzero(keep[b])
+            flat = np.unique((ix[b, i] * shape[1] + iy[b, j]) * shape[2] + iz[b, k])
+            voxels = np.column_stack(np.unravel_index(flat, g.shape))
+            # another segment's voxel stays theirs; the object's own voxels carry its label
+            # already (see mapping.belief.integrate)
+            new = voxels[belief.labels[voxels[:, 0], voxels[:, 1], voxels[:, 2]] == 0]
+            belief.labels[new[:, 0], new[:, 1], new[:, 2]] = label
+            belief.completed[new[:, 0], new[:, 1], new[:, 2]] = True
+            belief.object_voxels[label] = np.vstack([belief.object_voxels[label], new])
             added[label] = len(new)
         self.timings = {"grids": network_started - started,
                         "network": network_done - network_started,
                         "write": time.perf_counter() - network_done}
         return added
-
-    @staticmethod
-    def _belief_voxels(g, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """centres (..., 3) metres -> flat belief index (clipped into the grid) and inside."""
-        idx = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
-        shape = np.asarray(g.shape)
-        inside = np.all((idx >= 0) & (idx < shape), axis=-1)
-        np.clip(idx, 0, shape - 1, out=idx)
-        flat = (idx[..., 0] * shape[1] + idx[..., 1]) * shape[2] + idx[..., 2]
-        return flat, inside
 
 
 __all__ = ["BeliefCompleter", "DEFAULT_MODEL", "enforce_constraints"]
