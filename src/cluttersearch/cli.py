@@ -68,13 +68,13 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
 
 def cmd_experiment(args) -> int:
     from .agent import AgentNotAvailable, check_agent_name
-    from .experiments.batch import markdown, run_batch
+    from .experiments.campaign import markdown, run_campaign
     from .world.scene import SceneError
 
     try:
         for agent in args.agents:
             check_agent_name(agent)
-        summary = run_batch(args.agents, args.scenes, list(range(args.seeds)), args.out,
+        summary = run_campaign(args.agents, args.scenes, list(range(args.seeds)), args.out,
                             args.segmenter, args.completion_model, args.workers)
     except (SceneError, AgentNotAvailable, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

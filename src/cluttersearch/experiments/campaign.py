@@ -1,4 +1,4 @@
-"""A grid of episodes (agents x scenes x seeds) with a summary table, resumable.
+"""A campaign: a grid of episodes (agents x scenes x seeds) with a summary table, resumable.
 
 Each episode is written to OUT/AGENT/SCENE/seedN/episode.json by `run_episode`. An episode
 whose file is finished (it has `wall_time_s`) and was run with the same agent, segmenter and
@@ -110,7 +110,7 @@ def markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_batch(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
+def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
               segmenter: str = "scenecut", completion_model: str | None = None,
               workers: int = 1, progress=print) -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary."""

@@ -1,11 +1,11 @@
-"""Batches of episodes: the summary table, and resuming without re-running finished episodes."""
+"""Campaigns of episodes: the summary table, and resuming without re-running finished episodes."""
 
 from __future__ import annotations
 
 import json
 
 from cluttersearch.cli import main
-from cluttersearch.experiments.batch import markdown, summarize
+from cluttersearch.experiments.campaign import markdown, summarize
 
 
 def _record(agent, scene, seed, success, actions, failure=None):
