@@ -2,7 +2,7 @@
 
 Each episode is written to OUT/AGENT/SCENE/seedN/episode.json by `run_episode`. An episode
 whose file is finished (it has `wall_time_s`) and was run with the same agent, segmenter and
-completion model is not run again, so an interrupted batch continues where it stopped and no
+completion model is not run again, so an interrupted campaign continues where it stopped and no
 result already written is lost. Episodes run in `workers` separate processes (spawned, so
 each has its own MuJoCo and numba state); the same seed gives the same episode either way.
 The summary (`summary.json`, `summary.md`) lists, per agent and scene, the successes, the mean
