@@ -183,7 +183,8 @@ def cmd_completion_eval(args) -> int:
     if not sets:
         print("error: give at least one --set NAME NPZ or --objects MESH...", file=sys.stderr)
         return 2
-    result = evaluate_sets(dict(args.model), sets)
+    result = evaluate_sets(dict(args.model), sets, args.threshold)
+    print(f"network output threshold {result['threshold']:.2f}")
     for set_name, methods in result["summary"].items():
         print(f"set {set_name}:")
         for m, s in methods.items():
@@ -310,6 +311,9 @@ def build_parser() -> argparse.ArgumentParser:
     ce.add_argument("--seed", type=int, default=3)
     ce.add_argument("--json", type=Path, default=None)
     ce.add_argument("--plot", type=Path, default=None, help="box plot PNG (log scale)")
+    ce.add_argument("--threshold", type=float, default=None,
+                    help="on the network output (default 0.85, calibrated to the loss's 0.85 "
+                    "weight: occupied when more likely than not; 0.5 is 3D-RecGAN's)")
     sh = completion_sub.add_parser(
         "ship", help="copy trained runs into the package's weights, with model card and "
         "reference outputs")

@@ -66,12 +66,15 @@ __all__ = ["ObjectGrid", "chamfer", "iou", "paired_t", "prism_completion", "voxe
 METHODS_BASELINE = ("visible", "prism")
 
 
-def evaluate_sets(models: dict[str, str], sets: dict[str, str], threshold: float = 0.5
-                  ) -> dict:
-    """models: method name -> model.onnx path; sets: set name -> dataset path (make-data).
-    Returns per-example rows, per-method summaries, per-object means and the t-tests."""
+def evaluate_sets(models: dict[str, str], sets: dict[str, str],
+                  threshold: float | None = None) -> dict:
+    """models: method name -> model.onnx path; sets: set name -> dataset path (make-data);
+    threshold: on the network output (default `infer.THRESHOLD`, 0.85: more likely occupied
+    than not). Returns per-example rows, per-method summaries, per-object means, t-tests."""
     from .data import load_dataset
-    from .infer import OnnxCompleter
+    from .infer import THRESHOLD, OnnxCompleter
+
+    threshold = THRESHOLD if threshold is None else threshold
 
     completers = {name: OnnxCompleter(path) for name, path in models.items()}
     rows = []
@@ -115,7 +118,7 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str], threshold: float
         sel = [r for r in rows if r["object"] == obj]
         objects[obj] = {m: float(np.mean([r[f"{m}_chamfer"] for r in sel])) for m in methods}
     return {"rows": rows, "summary": summary, "t_tests": tests, "objects": objects,
-            "methods": methods}
+            "methods": methods, "threshold": threshold}
 
 
 def box_plot(result: dict, path) -> None:
@@ -131,7 +134,8 @@ def box_plot(result: dict, path) -> None:
     ax.boxplot(data, tick_labels=methods, showfliers=False)
     ax.set_yscale("log")
     ax.set_ylabel("Chamfer distance (m^2, eq. 1)")
-    ax.set_title("shape completion on the quadrant-occluded benchmark")
+    ax.set_title("shape completion on the quadrant-occluded benchmark (threshold "
+                 f"{result.get('threshold', 0.5):.2f})")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -8,7 +8,21 @@ from pathlib import Path
 
 import numpy as np
 
-THRESHOLD = 0.5
+OCCUPIED_WEIGHT = 0.85  # the reconstruction loss's weight on occupied voxels (3D-RecGAN)
+
+
+def calibrated_threshold(occupancy_probability: float = 0.5,
+                         occupied_weight: float = OCCUPIED_WEIGHT) -> float:
+    """The network output that means `occupancy_probability`. A network trained with BCE
+    weighted w on occupied and 1 - w on empty voxels outputs, where a voxel is occupied with
+    probability q, p = w q / (w q + (1 - w) (1 - q)); so q = 0.5 ("more likely occupied than
+    not") is p = w = 0.85, and 3D-RecGAN's threshold p = 0.5 means q = 1 - w = 0.15."""
+    w, q = occupied_weight, occupancy_probability
+    return w * q / (w * q + (1 - w) * (1 - q))
+
+
+THRESHOLD = calibrated_threshold()  # 0.85: occupied when more likely than not
+RECGAN_THRESHOLD = 0.5  # 3D-RecGAN's convention, reported alongside
 
 
 class WeightsMissing(FileNotFoundError):

@@ -15,6 +15,8 @@ Input and output tensors: (B, 1, n, n, n) float32 in [0, 1].
 
 from __future__ import annotations
 
+from .infer import OCCUPIED_WEIGHT  # torch-free; the output threshold depends on it
+
 try:
     import torch
     from torch import nn
@@ -96,7 +98,7 @@ class Critic(nn.Module):
         return self.score(x.flatten(1)).squeeze(1)
 
 
-def weighted_bce(prediction, target, occupied_weight: float = 0.85):
+def weighted_bce(prediction, target, occupied_weight: float = OCCUPIED_WEIGHT):
     """3D-RecGAN's reconstruction loss: BCE weighted 0.85 on occupied, 0.15 on empty voxels,
     summed over the voxels of a grid and averaged over the batch (as 3D-RecGAN does: with a
     per-voxel mean the critic's gradient would outweigh it by the voxel count)."""
