@@ -67,3 +67,40 @@ def test_dispersion_and_direction_terms():
     assert reward.direction(ctx, cand) > 0
     terms = reward.combine(2000, 0.5, 0.1, 2)
     assert terms.total == 1 + 0.5 + 0.3 - 10
+
+
+def test_excluded_objects_are_never_selected():
+    obs, belief, shadows = two_boxes()
+    selector = ObjectSelector(belief, shadows, excluded=frozenset({1}))
+    rng = np.random.default_rng(2)
+    assert {selector.select(rng) for _ in range(200)} == {2}
+    assert ObjectSelector(belief, shadows, excluded=frozenset({1, 2})).select(rng) is None
+
+
+def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkeypatch):
+    from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+    from cluttersearch.world.scene import Workspace
+
+    obs, belief, shadows = two_boxes()
+    planner = ActionPlanner((0.5, 0.0, 0.0), Workspace(), PlannerConfig())
+    rounds = []
+
+    def one_object_per_round(selector, prisms, rng):
+        label = selector.select(rng)
+        return [] if label is None else [Candidate("push", label, np.eye(4), [], {},
+                                                   np.eye(4), False, np.zeros(2))]
+
+    def only_object_2_can_move(candidates, *args):
+        rounds.append({c.label for c in candidates})
+        return "push object 2" if rounds[-1] == {2} else None
+
+    monkeypatch.setattr(planner, "_sample_candidates", one_object_per_round)
+    monkeypatch.setattr(planner, "_best_feasible", only_object_2_can_move)
+    result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
+    assert rounds == [{1}, {2}]  # seed 0 draws box 1 (the larger shadow) first
+    assert result.action == "push object 2" and "objects [1] had none" in result.reason
+
+    rounds.clear()
+    monkeypatch.setattr(planner, "_best_feasible", lambda *args: None)
+    result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
+    assert result.action is None and "on objects [1, 2]" in result.reason

@@ -8,7 +8,10 @@ IK is solved along its whole path (each waypoint seeded by the previous) and its
 pose is checked against the belief; a feasible candidate gets its exact reward (arm and hand
 collisions) and goes back into the queue. When a candidate comes up with its exact reward,
 OMPL plans a collision-free path to its first pose; success makes it the action. When the
-target is visible, its grasps are tried first and the first feasible one is executed.
+target is visible, its grasps are tried first and the first feasible one is executed. When no
+candidate is feasible, the objects they acted on are excluded and new candidates are sampled
+for the others, up to selection_rounds rounds (denser beliefs, as with shape completion, leave
+some objects without any collision-free push or grasp).
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ class PlannerConfig:
     max_ik_checks: int = 40
     grasps_per_slide: int = 3
     ompl_timeout_s: float = 1.0
+    selection_rounds: int = 3  # when no candidate is feasible, resample without those objects
 
 
 @dataclass
@@ -133,7 +137,39 @@ class ActionPlanner:
                                       result.checked, result.notes)
             blockers = self._blockers(belief, prisms[target], picks)
             result.notes.append(f"target visible but not graspable; blockers {blockers}")
-        selector = ObjectSelector(belief, shadows, cfg.tau_greedy, blockers or None)
+        excluded: set[int] = set()
+        for round_index in range(cfg.selection_rounds):
+            remaining = {k: w for k, w in (blockers or {}).items() if k not in excluded}
+            selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
+                                      frozenset(excluded))
+            candidates = self._sample_candidates(selector, prisms, rng)
+            if not candidates:
+                break
+            result.scored += len(candidates)
+            # the first round's IK budget counts the target's picks too; later ones get their own
+            budget = cfg.max_ik_checks + (result.checked if round_index else 0)
+            action = self._best_feasible(candidates, ctx, belief, occupied_all, current, result,
+                                         budget)
+            if action is not None:
+                reason = "best feasible candidate"
+                if excluded:
+                    reason += f" (objects {sorted(excluded)} had none)"
+                return PlanResult(action, reason, result.scored, result.checked, result.notes)
+            tried = sorted({c.label for c in candidates})
+            result.notes.append(f"no feasible action on objects {tried}; sampling others")
+            excluded.update(tried)
+        if not excluded:
+            return PlanResult(None, "no movable object to act on")
+        return PlanResult(None, f"no feasible action among {result.scored} candidates "
+                          f"({result.checked} checked) on objects {sorted(excluded)}",
+                          result.scored, result.checked, result.notes)
+
+    def _sample_candidates(self, selector: ObjectSelector, prisms: dict[int, Prism],
+                           rng: np.random.Generator) -> list[Candidate]:
+        """The authors' samples: push_samples pushes, slide_samples slides (each over the
+        first grasps_per_slide grasps) and pick_samples pick-and-place moves, each of an
+        object drawn by the selector."""
+        cfg = self.config
         candidates: list[Candidate] = []
         for kind, count in (("push", cfg.push_samples), ("slide", cfg.slide_samples),
                             ("pick", cfg.pick_samples)):
@@ -155,18 +191,23 @@ class ActionPlanner:
                         candidates.append(make_slide(label, prism, g, self.workspace, sub))
                     else:
                         candidates.append(make_pick(label, prism, g, self.workspace, sub, False))
-        if not candidates:
-            return PlanResult(None, "no movable object to act on")
+        return candidates
+
+    def _best_feasible(self, candidates: list[Candidate], ctx, belief: Belief,
+                       occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
+                       check_budget: int) -> Action | None:
+        """Lazy best-first feasibility over the candidates (IK checks until result.checked
+        reaches check_budget); the first reachable candidate with its exact reward, or None."""
+        grid = belief.grid
         counter = itertools.count()
         queue = []
         for cand in candidates:
             terms = self._score(cand, ctx, belief, None)
             heapq.heappush(queue, (-terms.total, next(counter), False, cand, terms, None))
-        result.scored = len(candidates)
         while queue:
             _, _, exact, cand, terms, joint_phases = heapq.heappop(queue)
             if not exact:
-                if result.checked >= cfg.max_ik_checks:
+                if result.checked >= check_budget:
                     continue
                 result.checked += 1
                 joint_phases, why = self._feasible(cand, belief, occupied_all, current)
@@ -181,12 +222,8 @@ class ActionPlanner:
             if approach is None:
                 result.notes.append(f"{cand.primitive} on {cand.label}: {why}")
                 continue
-            return PlanResult(self._action(cand, terms, approach, joint_phases, belief),
-                              "best feasible candidate", result.scored, result.checked,
-                              result.notes)
-        return PlanResult(None, f"no feasible action among {result.scored} candidates "
-                          f"({result.checked} checked)", result.scored, result.checked,
-                          result.notes)
+            return self._action(cand, terms, approach, joint_phases, belief)
+        return None
 
     def _try_exact(self, cand, ctx, belief, occupied_all, current, result) -> Action | None:
         """The action for one candidate if it is feasible and reachable, else None."""

@@ -4,7 +4,8 @@ Sample a shadow voxel uniformly (skipping those below MIN_SHADOW_Z, as the autho
 and return the segment that occludes it. When the target is visible but its grasps are
 blocked, with probability tau_greedy choose one of the blocking objects instead, with
 probability proportional to the number of gripper poses it blocks plus the number of target
-voxels it hides.
+voxels it hides. Objects in `excluded` (those the planner found no feasible action for in this
+step) are never chosen.
 """
 
 from __future__ import annotations
@@ -25,15 +26,16 @@ class ObjectSelector:
     shadows: Shadows
     tau_greedy: float = 0.9
     blockers: dict[int, float] | None = None  # label -> weight, when the target is blocked
+    excluded: frozenset[int] = frozenset()  # objects already found without a feasible action
 
     def __post_init__(self) -> None:
         centres_z = self.belief.grid.centers(self.shadows.voxels)[:, 2] if len(
             self.shadows.voxels) else np.zeros(0)
-        known = np.isin(self.shadows.occluders, list(self.belief.object_voxels))
-        keep = (centres_z >= MIN_SHADOW_Z) & known & (self.shadows.occluders
-                                                      != self.belief.target_label)
+        allowed = [k for k in self.belief.object_voxels
+                   if k != self.belief.target_label and k not in self.excluded]
+        keep = (centres_z >= MIN_SHADOW_Z) & np.isin(self.shadows.occluders, allowed)
         self._occluders = self.shadows.occluders[keep]
-        self._objects = [k for k in self.belief.object_voxels if k != self.belief.target_label]
+        self._objects = allowed
 
     @property
     def has_shadow(self) -> bool:
