@@ -39,7 +39,7 @@ class OnnxCompleter:
     """model.onnx with inputs occupied and (for the free-space network) free, (B, 1, n, n, n)
     float32, and output probability."""
 
-    def __init__(self, path: str | Path, threads: int = 2):
+    def __init__(self, path: str | Path, threads: int = 1):
         path = Path(path)
         if not path.exists():
             raise WeightsMissing(f"{path}: no completion model there (train one with "
