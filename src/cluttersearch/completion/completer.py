@@ -83,16 +83,18 @@ class BeliefCompleter:
         network_done = time.perf_counter()
         keep = completed & inside & ~in_free  # never in known free space
         added = {}
+        labels_flat = belief.labels.reshape(-1)  # views: writes go into the belief
+        completed_flat = belief.completed.reshape(-1)
         for b, label in enumerate(labels):
             i, j, k = np.nonzero(keep[b])
             flat = np.unique((ix[b, i] * shape[1] + iy[b, j]) * shape[2] + iz[b, k])
-            voxels = np.column_stack(np.unravel_index(flat, g.shape))
             # another segment's voxel stays theirs; the object's own voxels carry its label
             # already (see mapping.belief.integrate)
-            new = voxels[belief.labels[voxels[:, 0], voxels[:, 1], voxels[:, 2]] == 0]
-            belief.labels[new[:, 0], new[:, 1], new[:, 2]] = label
-            belief.completed[new[:, 0], new[:, 1], new[:, 2]] = True
-            belief.object_voxels[label] = np.vstack([belief.object_voxels[label], new])
+            new = flat[labels_flat[flat] == 0]
+            labels_flat[new] = label
+            completed_flat[new] = True
+            belief.object_voxels[label] = np.vstack(
+                [belief.object_voxels[label], np.column_stack(np.unravel_index(new, g.shape))])
             added[label] = len(new)
         self.timings = {"grids": network_started - started,
                         "network": network_done - network_started,
