@@ -75,7 +75,7 @@ def cmd_experiment(args) -> int:
         for agent in args.agents:
             check_agent_name(agent)
         summary = run_campaign(args.agents, args.scenes, list(range(args.seeds)), args.out,
-                            args.segmenter, args.completion_model, args.workers)
+                               args.segmenter, args.completion_model, args.workers)
     except (SceneError, AgentNotAvailable, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -22,7 +22,6 @@ def calibrated_threshold(occupancy_probability: float = 0.5,
 
 
 THRESHOLD = calibrated_threshold()  # 0.85: occupied when more likely than not
-RECGAN_THRESHOLD = 0.5  # 3D-RecGAN's convention, reported alongside
 
 
 class WeightsMissing(FileNotFoundError):

@@ -20,8 +20,7 @@ SHIPPED = {"a": "a_recgan_unoccluded", "b": "b_recgan_occluded", "c": "c_free_oc
 REFERENCE_EXAMPLES = 2
 
 
-def ship(runs: dict[str, Path], reference_data: Path, weights_dir: Path = WEIGHTS_DIR,
-         notes: dict[str, str] | None = None) -> dict:
+def ship(runs: dict[str, Path], reference_data: Path, weights_dir: Path = WEIGHTS_DIR) -> dict:
     """runs: key of SHIPPED -> run folder of `completion train`; reference_data: a dataset
     whose first REFERENCE_EXAMPLES examples become the stored reference inputs. Returns the
     model card."""
@@ -48,8 +47,7 @@ def ship(runs: dict[str, Path], reference_data: Path, weights_dir: Path = WEIGHT
             "threads": config.get("threads"), "learning_rate": config["learning_rate"],
             "seed": config["seed"],
             "final_reconstruction_loss": round(float(record["final_reconstruction"]), 2),
-            "resolution": OnnxCompleter(onnx).resolution,
-            **({"notes": notes[key]} if notes and key in notes else {})}
+            "resolution": OnnxCompleter(onnx).resolution}
     card_path.write_text(json.dumps(card, indent=1) + "\n")
     data = load_dataset(reference_data)
     partial = data["partial"][:REFERENCE_EXAMPLES]
