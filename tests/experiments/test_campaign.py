@@ -43,3 +43,19 @@ def test_experiment_rejects_an_unbuilt_agent(tmp_path, capsys):
     assert main(["experiment", "--agents", "memory", "--scenes", "C1", "--out",
                  str(tmp_path)]) == 2
     assert "not available" in capsys.readouterr().err
+
+
+def test_an_episode_that_raises_is_a_failure_and_the_campaign_goes_on(tmp_path, monkeypatch):
+    from cluttersearch.experiments import campaign
+
+    def broken(job):
+        if job.seed == 0:
+            raise RuntimeError("mesh went missing")
+        return {**_record(job.agent, job.scene_name, job.seed, True, 2), "wall_time_s": 1.0}
+
+    monkeypatch.setattr(campaign, "run_job", broken)
+    summary = campaign.run_campaign(["baseline"], ["C1"], [0, 1], tmp_path, progress=lambda m: 0)
+    cell = summary["baseline"]["C1"]
+    assert cell["n"] == 2 and cell["successes"] == 1
+    assert cell["seeds"]["0"] == "F (crashed: RuntimeError: mesh went missing)"
+    assert (tmp_path / "summary.md").exists()

@@ -6,7 +6,9 @@ completion model is not run again, so an interrupted campaign continues where it
 result already written is lost. Episodes run in `workers` separate processes (spawned, so
 each has its own MuJoCo and numba state); the same seed gives the same episode either way.
 The summary (`summary.json`, `summary.md`) lists, per agent and scene, the successes, the mean
-actions over successes, and every seed's actions or failure reason.
+actions over successes, and every seed's actions or failure reason. An episode that raises
+(a bug, a broken mesh) is logged and counted as a failure "crashed: ..." and the campaign goes
+on; its file stays unfinished, so the next run tries it again.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ log = logging.getLogger(__name__)
 class EpisodeJob:
     agent: str
     scene: str  # file or built-in name
+    scene_name: str
     seed: int
     segmenter: str
     out_dir: Path
@@ -125,7 +128,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
         for agent in agents:
             for seed in seeds:
                 path = episode_path(out_root, agent, scene_name, seed)
-                job = EpisodeJob(agent, scene_ref, seed, segmenter, path.parent,
+                job = EpisodeJob(agent, scene_ref, scene_name, seed, segmenter, path.parent,
                                  model if agent == "completion" else None)
                 done = _finished(path, job)
                 if done is not None:
@@ -139,16 +142,29 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
         progress(f"{record['agent']} {record['scene']} seed {record['seed']}: {result} after "
                  f"{record['actions']} actions, {record['wall_time_s']:.0f} s")
 
+    def crashed(job: EpisodeJob, exc: BaseException) -> dict[str, Any]:
+        """An episode that raised: counted as a failure, and run again next time."""
+        log.exception("%s %s seed %d raised", job.agent, job.scene_name, job.seed)
+        return {"agent": job.agent, "scene": job.scene_name, "seed": job.seed,
+                "success": False, "actions": 0, "wall_time_s": 0.0,
+                "failure": f"crashed: {type(exc).__name__}: {exc}"}
+
     if workers <= 1:
         for job in jobs:
-            records.append(run_job(job))
+            try:
+                records.append(run_job(job))
+            except Exception as exc:  # one broken episode must not end the campaign
+                records.append(crashed(job, exc))
             report(records[-1])
     else:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(workers, mp_context=context) as pool:
             futures = {pool.submit(run_job, job): job for job in jobs}
             for future in as_completed(futures):
-                records.append(future.result())
+                try:
+                    records.append(future.result())
+                except Exception as exc:
+                    records.append(crashed(futures[future], exc))
                 report(records[-1])
     summary = summarize(records)
     out_root.mkdir(parents=True, exist_ok=True)
