@@ -41,7 +41,7 @@ def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path
     return Path(out_root) / agent / scene_name / f"seed{seed}" / "episode.json"
 
 
-def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
+def _finished(path: Path, job: EpisodeJob, model_sha256: str | None) -> dict[str, Any] | None:
     """The stored record when it is complete and was made by the same configuration."""
     if not path.exists():
         return None
@@ -55,7 +55,7 @@ def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
             job.agent, job.segmenter, job.seed):
         return None
     if job.agent == "completion" and (record.get("completion_model_sha256")
-                                      != file_sha256(job.completion_model)):
+                                      != model_sha256):
         return None  # made with other completion weights
     return record
 
@@ -122,6 +122,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
 
     out_root = Path(out_root)
     model = AgentConfig(completion_model=completion_model).completion_model
+    model_sha256 = file_sha256(model) if "completion" in agents else None  # hashed once
     jobs, records = [], []
     for scene_ref in scenes:
         scene_name = load_scene(find_scene(scene_ref)).name  # fails early on a bad scene
@@ -130,7 +131,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                 path = episode_path(out_root, agent, scene_name, seed)
                 job = EpisodeJob(agent, scene_ref, scene_name, seed, segmenter, path.parent,
                                  model if agent == "completion" else None)
-                done = _finished(path, job)
+                done = _finished(path, job, model_sha256)
                 if done is not None:
                     records.append(done)
                 else:
