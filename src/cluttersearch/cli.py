@@ -284,13 +284,16 @@ def build_parser() -> argparse.ArgumentParser:
     make.add_argument("--examples", type=int, default=20, help="examples per mesh")
     make.add_argument("--catalogue", type=int, default=0,
                       help="examples of random catalogue shapes (superquadrics and others)")
-    make.add_argument("--occlusion", default="random", choices=("random", "quadrant", "none"),
+    make.add_argument("--occlusion", default="random",
+                      choices=("random", "quadrant", "none", "clutter"),
                       help="random masks (training), one quadrant (benchmark), none "
-                           "(unoccluded baseline)")
+                           "(unoccluded baseline), clutter (random neighbouring objects on a "
+                           "table, as the agent sees them)")
     make.add_argument("--resolution", type=int, default=32)
     make.add_argument("--seed", type=int, default=0)
     tr = completion_sub.add_parser("train", help="train a completion network (needs [train])")
-    tr.add_argument("--data", type=Path, required=True, help="dataset from make-data")
+    tr.add_argument("--data", type=Path, nargs="+", required=True,
+                    help="datasets from make-data (several are trained on together)")
     tr.add_argument("--out", type=Path, required=True, help="run folder (checkpoint, export)")
     tr.add_argument("--variant", default="free", choices=("recgan", "free"))
     tr.add_argument("--steps", type=int, default=2000)

@@ -21,8 +21,9 @@ from ..mapping.belief import Belief
 from ..sensing.camera import backproject, valid_depth
 from ..types import Observation, Segmentation
 from . import WEIGHTS_DIR
-from .grid import grid_for_partial
+from .grid import grid_for_bounds
 from .infer import OnnxCompleter, enforce_constraints
+from .kernels import gather_free, slot_bounds, slot_occupancy, write_completed
 
 DEFAULT_MODEL = WEIGHTS_DIR / "c_free_occluded.onnx"
 MIN_POINTS = 20
@@ -45,57 +46,47 @@ class BeliefCompleter:
         points = backproject(observation.depth, observation.K, observation.world_from_camera,
                              mask=on_object)
         pixel_labels = segmentation.labels[on_object & valid_depth(observation.depth)]
-        order = np.argsort(pixel_labels, kind="stable")
-        present, starts, counts = np.unique(pixel_labels[order], return_index=True,
-                                            return_counts=True)
-        points_of = {int(label): points[order[a:a + c]]
-                     for label, a, c in zip(present, starts, counts, strict=True)}
-        labels, grids = [], []
-        for label in belief.object_voxels:
-            pts = points_of.get(int(label))
-            if pts is None or len(pts) < MIN_POINTS:
-                continue
-            labels.append(label)
-            grids.append(grid_for_partial(pts, belief.camera_position, self.n))
-        if not labels:
+        candidates = np.array(list(belief.object_voxels), np.int64)
+        if len(candidates) == 0 or len(pixel_labels) == 0:
             return {}
-        partial = np.array([grid.occupancy(points_of[int(label)])
-                            for label, grid in zip(labels, grids, strict=True)])
+        lut = np.full(max(int(pixel_labels.max()), int(candidates.max())) + 1, -1, np.int64)
+        lut[candidates] = np.arange(len(candidates))
+        slot = lut[pixel_labels]  # each point's index into candidates, -1 for none
+        counts, lo, hi = slot_bounds(points, slot, len(candidates))
+        chosen = np.flatnonzero(counts >= MIN_POINTS)
+        if len(chosen) == 0:
+            return {}
+        labels = [int(candidates[c]) for c in chosen]
+        grids = [grid_for_bounds(lo[c], hi[c], belief.camera_position, self.n) for c in chosen]
+        batch_of_slot = np.full(len(candidates), -1, np.int64)
+        batch_of_slot[chosen] = np.arange(len(chosen))
         # a grid's voxel centres are separable: belief index per axis, (B, n) for x, y and z
         origins = np.array([grid.origin for grid in grids])  # (B, 3)
         pitches = np.array([grid.pitch for grid in grids])  # (B,)
+        partial = slot_occupancy(points, np.where(slot >= 0, batch_of_slot[slot], -1),
+                                 origins, pitches, self.n)
         axis = (np.arange(self.n) + 0.5)[None, :, None] * pitches[:, None, None]
         centres = origins[:, None, :] + axis  # (B, n, 3): centre coordinate of index i per axis
         index = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
-        shape = np.asarray(g.shape)
+        shape = np.asarray(g.shape, np.int64)
         axis_inside = (index >= 0) & (index < shape)  # (B, n, 3)
         np.clip(index, 0, shape - 1, out=index)
-        ix, iy, iz = (index[:, :, a] for a in range(3))
-        inside = (axis_inside[:, :, None, None, 0] & axis_inside[:, None, :, None, 1]
-                  & axis_inside[:, None, None, :, 2])  # (B, n, n, n)
-        free_belief = belief.free
-        in_free = free_belief[ix[:, :, None, None], iy[:, None, :, None], iz[:, None, None, :]]
-        in_free &= inside
-        below_table = (centres[:, :, 2] < self.table_z)[:, None, None, :]
-        free = (in_free | below_table) & ~partial
+        below_table = centres[:, :, 2] < self.table_z  # (B, n) per z index
+        free, in_free = gather_free(belief.free, index, axis_inside, below_table, partial)
         network_started = time.perf_counter()
         completed = self.network.complete(partial, free)
         network_done = time.perf_counter()
-        keep = completed & inside & ~in_free  # never in known free space
-        added = {}
-        labels_flat = belief.labels.reshape(-1)  # views: writes go into the belief
-        completed_flat = belief.completed.reshape(-1)
-        for b, label in enumerate(labels):
-            i, j, k = np.nonzero(keep[b])
-            flat = np.unique((ix[b, i] * shape[1] + iy[b, j]) * shape[2] + iz[b, k])
-            # another segment's voxel stays theirs; the object's own voxels carry its label
-            # already (see mapping.belief.integrate)
-            new = flat[labels_flat[flat] == 0]
-            labels_flat[new] = label
-            completed_flat[new] = True
-            belief.object_voxels[label] = np.vstack(
-                [belief.object_voxels[label], np.column_stack(np.unravel_index(new, g.shape))])
-            added[label] = len(new)
+        # never in known free space; another segment's voxel stays theirs; the object's own
+        # voxels carry its label already (see mapping.belief.integrate)
+        new, counts = write_completed(completed & ~in_free, index, axis_inside, shape,
+                                      np.array(labels, np.int32), belief.labels.reshape(-1),
+                                      belief.completed.reshape(-1))
+        added, start = {}, 0
+        for label, count in zip(labels, counts, strict=True):
+            voxels = np.column_stack(np.unravel_index(new[start:start + count], g.shape))
+            belief.object_voxels[label] = np.vstack([belief.object_voxels[label], voxels])
+            added[label] = int(count)
+            start += count
         self.timings = {"grids": network_started - started,
                         "network": network_done - network_started,
                         "write": time.perf_counter() - network_done}

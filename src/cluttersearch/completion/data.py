@@ -4,12 +4,17 @@ For each example: rotate the object's mesh uniformly at random in roll-pitch-yaw
 from a depth camera CAMERA_DISTANCE away at CAMERA_ELEVATION_DEG, place an obstacle mask over
 part of the object's silhouette (one quadrant of the object's view for the benchmark set, a
 random half-plane hiding 10-50 % of the silhouette for training, none for the unoccluded set;
-see `obstacle_mask`), and ray-cast the visible surface. Then:
+see `obstacle_mask`), and ray-cast the visible surface. The "clutter" kind replaces the mask by
+the situation the agent meets: 1-4 random catalogue objects standing on a table plane (at the
+object's lowest point) beside it, the first between it and the camera (`clutter_neighbours`);
+rays that meet a neighbour first carve free space up to it, the neighbours' volumes and shadows
+stay unknown, and everything below the table is free, as in the agent's belief. Then:
 
 - partial: the voxels holding a visible surface point;
 - free: the voxels every unblocked ray passes before its hit (or through the whole grid when it
   misses the object), minus any voxel of the ground truth (a voxel the object touches is not
-  free); rays that meet the obstacle carve nothing inside the grid;
+  free); rays that meet the obstacle mask carve nothing inside the grid (the mask stands in
+  front of it); rays that meet a clutter neighbour carve up to it;
 - gt: the solid voxelisation (voxel centres inside the mesh, plus every voxel its surface
   touches, from dense surface samples), so partial is a subset of gt by construction.
 
@@ -46,13 +51,15 @@ TRAIN_YCB = ("002_master_chef_can", "003_cracker_box", "004_sugar_box", "005_tom
              "021_bleach_cleanser", "024_bowl", "025_mug", "035_power_drill", "061_foam_brick")
 TEST_YCB = ("022_windex_bottle", "072-a_toy_airplane", "007_tuna_fish_can", "009_gelatin_box",
             "011_banana", "016_pear", "048_hammer", "077_rubiks_cube")
-OCCLUSIONS = ("random", "quadrant", "none")
+OCCLUSIONS = ("random", "quadrant", "none", "clutter")
+CLUTTER_NEIGHBOURS = (1, 4)  # inclusive range of neighbouring objects in a "clutter" example
+CLUTTER_FRONT_DEG = 60.0  # the first neighbour stands within this azimuth of the camera
 
 
 @dataclass(frozen=True)
 class SynthesisConfig:
     resolution: int = DEFAULT_RESOLUTION
-    occlusion: str = "random"  # "random" (training), "quadrant" (benchmark), "none"
+    occlusion: str = "random"  # "random" (training), "quadrant" (benchmark), "none", "clutter"
     camera_distance: float = CAMERA_DISTANCE
     camera_elevation_deg: float = CAMERA_ELEVATION_DEG
     image_size: int = IMAGE_SIZE
@@ -113,6 +120,34 @@ def _camera(config: SynthesisConfig) -> tuple[np.ndarray, np.ndarray]:
     return position, np.column_stack([right, down, forward])
 
 
+def clutter_neighbours(target: trimesh.Trimesh, rng: np.random.Generator
+                       ) -> list[trimesh.Trimesh]:
+    """Random catalogue objects around `target` (posed, centred at the origin), standing on
+    the table plane z = target's lowest point, as objects do in a cluttered scene. Their
+    bounding circles (in x-y) touch the target's, plus a gap of 0-25 % of their radius; the
+    first stands within CLUTTER_FRONT_DEG of the camera's azimuth (+x), so it hides part of
+    the target, the others anywhere around it."""
+    table_z = float(target.bounds[0, 2])
+    target_radius = float(np.linalg.norm(target.vertices[:, :2], axis=1).max())
+    out = []
+    for k in range(int(rng.integers(CLUTTER_NEIGHBOURS[0], CLUTTER_NEIGHBOURS[1] + 1))):
+        _, mesh = random_catalogue_mesh(rng)
+        mesh = mesh.copy()
+        yaw = Rotation.from_euler("z", rng.uniform(-np.pi, np.pi)).as_matrix()
+        transform = np.eye(4)
+        transform[:3, :3] = yaw
+        mesh.apply_transform(transform)
+        centre_xy = mesh.bounds.mean(axis=0)[:2]
+        radius = float(np.linalg.norm(mesh.vertices[:, :2] - centre_xy, axis=1).max())
+        front = np.deg2rad(CLUTTER_FRONT_DEG)
+        azimuth = rng.uniform(-front, front) if k == 0 else rng.uniform(-np.pi, np.pi)
+        distance = target_radius + radius * (1 + rng.uniform(0.0, 0.25))
+        offset = distance * np.array([np.cos(azimuth), np.sin(azimuth)]) - centre_xy
+        mesh.apply_translation([offset[0], offset[1], table_z - mesh.bounds[0, 2]])
+        out.append(mesh)
+    return out
+
+
 def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray,
                        occlusion: str | np.ndarray, config: SynthesisConfig,
                        rng: np.random.Generator | None = None) -> Example | None:
@@ -140,7 +175,18 @@ def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray,
     silhouette = np.zeros(size * size, bool)
     silhouette[hit_ray] = True
     silhouette = silhouette.reshape(size, size)
-    if isinstance(occlusion, str):
+    clutter = isinstance(occlusion, str) and occlusion == "clutter"
+    if clutter:
+        if rng is None:
+            raise ValueError("clutter occlusion needs an rng to draw the neighbours")
+        table_z = float(posed.bounds[0, 2])
+        blocker, blocked_at = _first_neighbour_hits(clutter_neighbours(posed, rng), camera,
+                                                    all_dirs, table_z)
+        target_distance = np.full(len(all_dirs), np.inf)
+        target_distance[hit_ray] = np.linalg.norm(hits - camera, axis=1)
+        blocked_distance = np.linalg.norm(blocked_at - camera, axis=1)
+        mask = (blocked_distance < target_distance).reshape(size, size)
+    elif isinstance(occlusion, str):
         mask = obstacle_mask(occlusion, silhouette, rng)
     else:
         mask = np.asarray(occlusion, bool)
@@ -163,11 +209,52 @@ def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray,
     far = camera + ray_dirs * (config.camera_distance + 2 * radius + grid.edge)
     endpoints = far.copy()
     endpoints[index_ray] = locations
+    if clutter:  # open rays end on the table; blocked rays end on the neighbour (or table)
+        endpoints = _clip_to_table(camera, endpoints, table_z)
+        endpoints = np.vstack([endpoints, blocked_at[mask.ravel()]])
     free, _ = carve_rays(camera.astype(np.float64), np.ascontiguousarray(endpoints),
                          grid.origin.astype(np.float64), float(grid.pitch), (n, n, n))
     free = free.astype(bool) & ~gt
+    if clutter:  # a neighbour's surface is not free; below the table is (as at run time)
+        free &= ~grid.occupancy(blocked_at[mask.ravel() & blocker])
+        free |= (grid.centers()[..., 2] < table_z) & ~gt
     occluded = float((silhouette & mask).sum() / max(silhouette.sum(), 1))
     return Example(partial, free, gt, grid, camera, occluded)
+
+
+def _clip_to_table(camera: np.ndarray, endpoints: np.ndarray, table_z: float) -> np.ndarray:
+    """(N, 3) ray end points moved up to where the ray from camera meets the plane z = table_z
+    when they lie below it."""
+    out = endpoints.copy()
+    below = out[:, 2] < table_z
+    direction = out[below] - camera
+    t = (table_z - camera[2]) / direction[:, 2]
+    out[below] = camera + t[:, None] * direction
+    return out
+
+
+def _first_neighbour_hits(neighbours: list[trimesh.Trimesh], camera: np.ndarray,
+                          directions: np.ndarray, table_z: float
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """For (N, 3) unit ray directions from camera: (N,) bool, the ray meets a neighbour, and
+    (N, 3) where it ends, the nearest neighbour hit, else the table plane (rays toward it),
+    else infinitely far (coordinates inf)."""
+    t_table = np.full(len(directions), np.inf)
+    down = directions[:, 2] < -1e-9
+    t_table[down] = (table_z - camera[2]) / directions[down, 2]
+    t_hit = np.full(len(directions), np.inf)
+    if neighbours:
+        scene = trimesh.util.concatenate(neighbours)
+        origins = np.repeat(camera[None], len(directions), axis=0)
+        points, rays, _ = scene.ray.intersects_location(origins, directions,
+                                                        multiple_hits=False)
+        t_hit[rays] = np.linalg.norm(points - camera, axis=1)
+    blocker = t_hit < t_table
+    t = np.minimum(t_hit, t_table)
+    with np.errstate(invalid="ignore"):
+        ends = camera + t[:, None] * directions
+    ends[~np.isfinite(t)] = np.inf
+    return blocker, ends
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:

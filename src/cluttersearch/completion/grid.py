@@ -58,7 +58,13 @@ class ObjectGrid:
 def grid_for_partial(partial_points: np.ndarray, camera_position: np.ndarray,
                      n: int = DEFAULT_RESOLUTION) -> ObjectGrid:
     """The grid for an object seen as partial_points ((N, 3) metres, world frame)."""
-    lo, hi = partial_points.min(axis=0), partial_points.max(axis=0)
+    return grid_for_bounds(partial_points.min(axis=0), partial_points.max(axis=0),
+                           camera_position, n)
+
+
+def grid_for_bounds(lo: np.ndarray, hi: np.ndarray, camera_position: np.ndarray,
+                    n: int = DEFAULT_RESOLUTION) -> ObjectGrid:
+    """The grid for an object whose partial points span lo..hi ((3,) metres, world frame)."""
     cube = max(float(np.max(hi - lo)), MIN_EDGE)
     edge = cube * (1 + 2 * ENLARGE)
     centre = (lo + hi) / 2

@@ -49,15 +49,29 @@ def _batches(n: int, batch: int, rng: np.random.Generator):
             yield order[k:k + batch]
 
 
-def train(data_path: str | Path, out_dir: str | Path, config: TrainConfig,
+def _load_datasets(paths: list[Path]) -> dict[str, np.ndarray]:
+    """The examples of several make-data files, concatenated (same resolution)."""
+    parts = [load_dataset(p) for p in paths]
+    shapes = {p: d["partial"].shape[1:] for p, d in zip(paths, parts, strict=True)}
+    if len(set(shapes.values())) > 1:
+        raise ValueError("datasets of different grid sizes: "
+                         + ", ".join(f"{p} {s}" for p, s in shapes.items()))
+    return {k: np.concatenate([d[k] for d in parts]) for k in ("partial", "free", "gt")}
+
+
+def train(data_path: str | Path | list, out_dir: str | Path, config: TrainConfig,
           resume: bool = False, progress=print) -> dict:
-    """Train one variant on a dataset written by make-data; returns the final record."""
+    """Train one variant on one dataset written by make-data, or several together; returns
+    the final record."""
     if config.variant not in VARIANTS:
         raise ValueError(f"unknown variant {config.variant!r} (expected {', '.join(VARIANTS)})")
     torch.set_num_threads(config.threads)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    data = load_dataset(data_path)
+    paths = [Path(p) for p in (data_path if isinstance(data_path, list | tuple)
+                               else [data_path])]
+    data = _load_datasets(paths)
+    data_path = " ".join(str(p) for p in paths)  # as recorded in the checkpoint and history
     partial = torch.from_numpy(data["partial"][:, None].astype(np.float32))
     free = torch.from_numpy(data["free"][:, None].astype(np.float32))
     gt = torch.from_numpy(data["gt"][:, None].astype(np.float32))
