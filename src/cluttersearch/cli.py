@@ -146,6 +146,24 @@ def cmd_make_data(args) -> int:
     return 0
 
 
+def cmd_scene_data(args) -> int:
+    from .completion.data import save_dataset
+    from .completion.scenes import scene_dataset
+    from .world.meshes import MeshLoadError
+    from .world.scene import SceneError, find_scene
+
+    try:
+        paths = [find_scene(name) for name in args.scenes]
+        data = scene_dataset(paths, args.seeds, args.resolution, args.segmenter, progress=print)
+    except (SceneError, MeshLoadError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    path = save_dataset(args.out, data)
+    print(f"wrote {len(data['partial'])} examples ({data['meta']['skipped_segments']} segments "
+          f"left out: under half on one object) to {path}")
+    return 0
+
+
 def cmd_train(args) -> int:
     try:
         from .completion.train import TrainConfig, train
@@ -317,6 +335,15 @@ def build_parser() -> argparse.ArgumentParser:
     ce.add_argument("--threshold", type=float, default=None,
                     help="on the network output (default 0.85, calibrated to the loss's 0.85 "
                     "weight: occupied when more likely than not; 0.5 is 3D-RecGAN's)")
+    sd = completion_sub.add_parser(
+        "scene-data", help="a benchmark of the agent's own network inputs: the first frame of "
+        "simulated scenes, with the simulator's ground truth")
+    sd.add_argument("--out", type=Path, required=True, help="output .npz file")
+    sd.add_argument("--scenes", nargs="+", default=["A", "B", "D1", "D2", "D3"],
+                    help="scene files or built-in names")
+    sd.add_argument("--seeds", type=int, default=5, help="jitter seeds 0..N-1 per scene")
+    sd.add_argument("--resolution", type=int, default=32)
+    sd.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     sh = completion_sub.add_parser(
         "ship", help="copy trained runs into the package's weights, with model card and "
         "reference outputs")
@@ -352,6 +379,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_completion_eval(args)
         if args.completion_command == "ship":
             return cmd_completion_ship(args)
+        if args.completion_command == "scene-data":
+            return cmd_scene_data(args)
         return cmd_make_data(args)
     if args.command == "scene":
         if args.scene_command == "check":

@@ -7,7 +7,9 @@ import pytest
 
 from cluttersearch.cli import main
 from cluttersearch.completion.data import (
+    CLUTTER_FRONT_DEG,
     SynthesisConfig,
+    clutter_neighbours,
     load_dataset,
     make_dataset,
     obstacle_mask,
@@ -36,6 +38,59 @@ def test_partial_within_truth_and_free_outside(box, occlusion):
             assert ex.occluded_fraction == 0
         else:  # the obstacle hides part of the object, never all of it
             assert 0.05 < ex.occluded_fraction < 0.75
+
+
+def test_clutter_neighbours_stand_on_the_table_beside_the_object(box):
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        target = box.copy()
+        target.apply_transform(np.vstack([np.column_stack([random_rotation(rng), np.zeros(3)]),
+                                          [0, 0, 0, 1]]))
+        target.apply_translation(-target.bounds.mean(axis=0))
+        neighbours = clutter_neighbours(target, rng)
+        assert 1 <= len(neighbours) <= 4
+        target_radius = np.linalg.norm(target.vertices[:, :2], axis=1).max()
+        for k, mesh in enumerate(neighbours):
+            assert mesh.bounds[0, 2] == pytest.approx(target.bounds[0, 2])  # same table
+            centre = mesh.bounds.mean(axis=0)[:2]
+            radius = np.linalg.norm(mesh.vertices[:, :2] - centre, axis=1).max()
+            # bounding circles touch, with a gap of at most a quarter of the neighbour's
+            assert target_radius + radius - 1e-9 <= np.linalg.norm(centre)
+            assert np.linalg.norm(centre) <= target_radius + 1.25 * radius + 1e-9
+            if k == 0:  # the first stands toward the camera (+x)
+                azimuth = np.degrees(np.arctan2(centre[1], centre[0]))
+                assert abs(azimuth) <= CLUTTER_FRONT_DEG + 1e-6
+
+
+def test_clutter_examples_keep_the_constraints_and_the_table():
+    rng = np.random.default_rng(5)
+    config = SynthesisConfig(resolution=24, occlusion="clutter")
+    mesh = build_shape("cylinder", {"radius": 0.04, "height": 0.15}).mesh
+    free_clutter, free_alone, hidden = [], [], []
+    for _ in range(6):
+        rotation = random_rotation(rng)
+        ex = synthesize_example(mesh, rotation, "clutter", config, rng)
+        alone = synthesize_example(mesh, rotation, "none", config, rng)
+        if ex is None:
+            continue
+        assert ex.partial.any()
+        assert not np.any(ex.partial & ~ex.gt) and not np.any(ex.free & ex.gt)
+        # everything below the table (the object's lowest point) is free, unless object
+        posed = mesh.copy()
+        posed.apply_translation(-posed.bounds.mean(axis=0))
+        posed.vertices = posed.vertices @ rotation.T
+        table_z = posed.bounds[0, 2] - posed.bounds.mean(axis=0)[2]
+        below = ex.grid.centers()[..., 2] < table_z - 1e-9
+        assert np.all(ex.free[below & ~ex.gt])
+        free_clutter.append(ex.free[~below].sum())
+        free_alone.append(alone.free[~below].sum())
+        hidden.append(ex.occluded_fraction)
+    assert len(hidden) >= 4
+    # the neighbours' volumes and shadows are not free, so less is known free above the table
+    assert np.mean(free_clutter) < np.mean(free_alone)
+    assert max(hidden) > 0.05  # some neighbour hides part of the object
+    with pytest.raises(ValueError, match="needs an rng"):
+        synthesize_example(mesh, np.eye(3), "clutter", config)
 
 
 def test_quadrant_mask_blocks_one_quadrant_of_the_silhouette():

@@ -13,6 +13,7 @@ authors' code does.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,12 +22,69 @@ from ..mapping.belief import Belief
 from ..sensing.camera import backproject, valid_depth
 from ..types import Observation, Segmentation
 from . import WEIGHTS_DIR
-from .grid import grid_for_bounds
+from .grid import ObjectGrid, grid_for_bounds
 from .infer import OnnxCompleter, enforce_constraints
 from .kernels import gather_free, slot_bounds, slot_occupancy, write_completed
 
 DEFAULT_MODEL = WEIGHTS_DIR / "c_free_occluded.onnx"
 MIN_POINTS = 20
+
+
+@dataclass
+class ObjectInputs:
+    """The network inputs of a frame's objects. labels: (B,) segment labels; grids: their
+    ObjectGrids; partial, free: (B, n, n, n) bool network inputs; in_free: (B, n, n, n) bool,
+    known free in the belief (free also holds everything below the table); index (B, n, 3)
+    int64 and axis_inside (B, n, 3) bool: belief voxel of each grid index per axis (see
+    completion.kernels)."""
+
+    labels: list[int]
+    grids: list[ObjectGrid]
+    partial: np.ndarray
+    free: np.ndarray
+    in_free: np.ndarray
+    index: np.ndarray
+    axis_inside: np.ndarray
+
+
+def object_inputs(belief: Belief, observation: Observation, segmentation: Segmentation,
+                  n: int, table_z: float = 0.0) -> ObjectInputs | None:
+    """Each belief object's grid, with its depth points as partial and the belief's free
+    voxels plus everything below table_z (metres) as free; objects with fewer than MIN_POINTS
+    points are left out. None when no object qualifies."""
+    g = belief.grid
+    on_object = segmentation.labels > 0
+    points = backproject(observation.depth, observation.K, observation.world_from_camera,
+                         mask=on_object)
+    pixel_labels = segmentation.labels[on_object & valid_depth(observation.depth)]
+    candidates = np.array(list(belief.object_voxels), np.int64)
+    if len(candidates) == 0 or len(pixel_labels) == 0:
+        return None
+    lut = np.full(max(int(pixel_labels.max()), int(candidates.max())) + 1, -1, np.int64)
+    lut[candidates] = np.arange(len(candidates))
+    slot = lut[pixel_labels]  # each point's index into candidates, -1 for none
+    counts, lo, hi = slot_bounds(points, slot, len(candidates))
+    chosen = np.flatnonzero(counts >= MIN_POINTS)
+    if len(chosen) == 0:
+        return None
+    labels = [int(candidates[c]) for c in chosen]
+    grids = [grid_for_bounds(lo[c], hi[c], belief.camera_position, n) for c in chosen]
+    batch_of_slot = np.full(len(candidates), -1, np.int64)
+    batch_of_slot[chosen] = np.arange(len(chosen))
+    origins = np.array([grid.origin for grid in grids])  # (B, 3)
+    pitches = np.array([grid.pitch for grid in grids])  # (B,)
+    partial = slot_occupancy(points, np.where(slot >= 0, batch_of_slot[slot], -1),
+                             origins, pitches, n)
+    # a grid's voxel centres are separable: belief index per axis, (B, n) for x, y and z
+    axis = (np.arange(n) + 0.5)[None, :, None] * pitches[:, None, None]
+    centres = origins[:, None, :] + axis  # (B, n, 3): centre coordinate of index i per axis
+    index = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
+    shape = np.asarray(g.shape, np.int64)
+    axis_inside = (index >= 0) & (index < shape)  # (B, n, 3)
+    np.clip(index, 0, shape - 1, out=index)
+    below_table = centres[:, :, 2] < table_z  # (B, n) per z index
+    free, in_free = gather_free(belief.free, index, axis_inside, below_table, partial)
+    return ObjectInputs(labels, grids, partial, free, in_free, index, axis_inside)
 
 
 class BeliefCompleter:
@@ -41,48 +99,21 @@ class BeliefCompleter:
                  ) -> dict[int, int]:
         """Complete every object of the belief in place; returns label -> added voxels."""
         started = time.perf_counter()
-        g = belief.grid
-        on_object = segmentation.labels > 0
-        points = backproject(observation.depth, observation.K, observation.world_from_camera,
-                             mask=on_object)
-        pixel_labels = segmentation.labels[on_object & valid_depth(observation.depth)]
-        candidates = np.array(list(belief.object_voxels), np.int64)
-        if len(candidates) == 0 or len(pixel_labels) == 0:
+        inputs = object_inputs(belief, observation, segmentation, self.n, self.table_z)
+        if inputs is None:
             return {}
-        lut = np.full(max(int(pixel_labels.max()), int(candidates.max())) + 1, -1, np.int64)
-        lut[candidates] = np.arange(len(candidates))
-        slot = lut[pixel_labels]  # each point's index into candidates, -1 for none
-        counts, lo, hi = slot_bounds(points, slot, len(candidates))
-        chosen = np.flatnonzero(counts >= MIN_POINTS)
-        if len(chosen) == 0:
-            return {}
-        labels = [int(candidates[c]) for c in chosen]
-        grids = [grid_for_bounds(lo[c], hi[c], belief.camera_position, self.n) for c in chosen]
-        batch_of_slot = np.full(len(candidates), -1, np.int64)
-        batch_of_slot[chosen] = np.arange(len(chosen))
-        # a grid's voxel centres are separable: belief index per axis, (B, n) for x, y and z
-        origins = np.array([grid.origin for grid in grids])  # (B, 3)
-        pitches = np.array([grid.pitch for grid in grids])  # (B,)
-        partial = slot_occupancy(points, np.where(slot >= 0, batch_of_slot[slot], -1),
-                                 origins, pitches, self.n)
-        axis = (np.arange(self.n) + 0.5)[None, :, None] * pitches[:, None, None]
-        centres = origins[:, None, :] + axis  # (B, n, 3): centre coordinate of index i per axis
-        index = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
-        shape = np.asarray(g.shape, np.int64)
-        axis_inside = (index >= 0) & (index < shape)  # (B, n, 3)
-        np.clip(index, 0, shape - 1, out=index)
-        below_table = centres[:, :, 2] < self.table_z  # (B, n) per z index
-        free, in_free = gather_free(belief.free, index, axis_inside, below_table, partial)
         network_started = time.perf_counter()
-        completed = self.network.complete(partial, free)
+        completed = self.network.complete(inputs.partial, inputs.free)
         network_done = time.perf_counter()
         # never in known free space; another segment's voxel stays theirs; the object's own
         # voxels carry its label already (see mapping.belief.integrate)
-        new, counts = write_completed(completed & ~in_free, index, axis_inside, shape,
-                                      np.array(labels, np.int32), belief.labels.reshape(-1),
-                                      belief.completed.reshape(-1))
+        g = belief.grid
+        new, counts = write_completed(completed & ~inputs.in_free, inputs.index,
+                                      inputs.axis_inside, np.asarray(g.shape, np.int64),
+                                      np.array(inputs.labels, np.int32),
+                                      belief.labels.reshape(-1), belief.completed.reshape(-1))
         added, start = {}, 0
-        for label, count in zip(labels, counts, strict=True):
+        for label, count in zip(inputs.labels, counts, strict=True):
             voxels = np.column_stack(np.unravel_index(new[start:start + count], g.shape))
             belief.object_voxels[label] = np.vstack([belief.object_voxels[label], voxels])
             added[label] = int(count)
@@ -93,4 +124,5 @@ class BeliefCompleter:
         return added
 
 
-__all__ = ["BeliefCompleter", "DEFAULT_MODEL", "enforce_constraints"]
+__all__ = ["BeliefCompleter", "DEFAULT_MODEL", "ObjectInputs", "enforce_constraints",
+           "object_inputs"]

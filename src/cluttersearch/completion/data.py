@@ -120,6 +120,15 @@ def _camera(config: SynthesisConfig) -> tuple[np.ndarray, np.ndarray]:
     return position, np.column_stack([right, down, forward])
 
 
+def solid_grid(posed: trimesh.Trimesh, grid: ObjectGrid, sample_seed: int = 0) -> np.ndarray:
+    """(n, n, n) bool ground truth of a posed closed mesh (same frame as grid): voxel centres
+    inside it, plus every voxel its surface touches (from SURFACE_SAMPLES surface samples)."""
+    n = grid.n
+    inside = posed.contains(grid.centers().reshape(-1, 3)).reshape(n, n, n)
+    samples, _ = trimesh.sample.sample_surface(posed, SURFACE_SAMPLES, seed=sample_seed)
+    return inside | grid.occupancy(samples)
+
+
 def clutter_neighbours(target: trimesh.Trimesh, rng: np.random.Generator
                        ) -> list[trimesh.Trimesh]:
     """Random catalogue objects around `target` (posed, centred at the origin), standing on
@@ -201,10 +210,7 @@ def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray,
     sample_seed = int(rng.integers(2**31)) if rng is not None else 0
     grid = grid_for_partial(locations, camera, config.resolution)
     n = config.resolution
-    inside = posed.contains(grid.centers().reshape(-1, 3)).reshape(n, n, n)
-    samples, _ = trimesh.sample.sample_surface(posed, SURFACE_SAMPLES, seed=sample_seed)
-    surface = grid.occupancy(samples)
-    gt = inside | surface | grid.occupancy(locations)
+    gt = solid_grid(posed, grid, sample_seed) | grid.occupancy(locations)
     partial = grid.occupancy(locations)
     far = camera + ray_dirs * (config.camera_distance + 2 * radius + grid.edge)
     endpoints = far.copy()

@@ -104,8 +104,9 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
                                  "iou_mean": float(np.mean([r[f"{m}_iou"] for r in sel]))}
                              for m in methods}
     tests = {}
-    pairs = [(a, b) for a, b in (("a", "b"), ("b", "c")) if a in models and b in models]
-    pairs += [("c", base) for base in METHODS_BASELINE if "c" in models]
+    pairs = [(a, b) for a, b in (("a", "b"), ("b", "c"), ("c", "d"), ("b", "d"))
+             if a in models and b in models]
+    pairs += [(m, base) for m in ("c", "d") for base in METHODS_BASELINE if m in models]
     for a, b in pairs:
         x = np.array([r[f"{a}_chamfer"] for r in rows])
         y = np.array([r[f"{b}_chamfer"] for r in rows])

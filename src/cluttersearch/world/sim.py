@@ -122,6 +122,16 @@ class SimWorld:
             out.append(ObjectState(obj.label, obj.spec.name, obj.spec.is_target, pos, bottom))
         return out
 
+    def world_from_object(self, label: int) -> np.ndarray:
+        """(4, 4) float64: the current pose of object `label`'s body (its shape frame)."""
+        for obj, body in zip(self.objects, self._body_ids, strict=True):
+            if obj.label == label:
+                pose = np.eye(4)
+                pose[:3, :3] = self.data.xmat[body].reshape(3, 3)
+                pose[:3, 3] = self.data.xpos[body]
+                return pose
+        raise KeyError(f"no object with label {label}")
+
     def _reset_arm(self) -> None:
         self.data.qpos[self._arm_qadr] = iiwa7.HOME_CONFIGURATION
         self.data.ctrl[self._arm_act] = iiwa7.HOME_CONFIGURATION

@@ -1,0 +1,95 @@
+"""A completion benchmark made of the agent's own inputs: the first frame of simulated scenes.
+
+For every scene and jitter seed, the simulator's first observation is segmented and mapped as
+the agent does it, and `completer.object_inputs` gives each object's grid, partial and free
+input, exactly what the network sees in an episode (neighbours, their shadows, segmentation
+errors and depth noise included). The ground truth is the simulator's mesh of the object that
+holds most of the segment's pixels, at its current pose, voxelised in the same grid
+(`data.solid_grid`), less the voxels centred below the table top, which the input marks
+free (the bottom face touches them). Segments with under half of their pixels on one object
+are left out and counted. Unlike synthesized data, partial need not lie within the
+ground truth (segmentation and depth noise). The result has make-data's format, so
+`cluttersearch completion eval --set scenes FILE` evaluates on it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..mapping.belief import Belief, integrate
+from ..mapping.grid import VoxelGrid
+from ..perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
+from ..world.scene import load_scene
+from ..world.sim import SimWorld
+from .completer import object_inputs
+from .data import SynthesisConfig, solid_grid
+from .grid import DEFAULT_RESOLUTION
+
+BELIEF_RESOLUTION = 0.01  # metres, the agent's default
+MIN_PURITY = 0.5  # of a segment's pixels on its majority object
+TABLE_Z = 0.0  # metres, the table top of the built-in scenes (the completer's default)
+
+
+def scene_dataset(scene_paths: list[Path], seeds: int, resolution: int = DEFAULT_RESOLUTION,
+                  segmenter: str = DEFAULT_SEGMENTER, progress=None) -> dict[str, Any]:
+    """Examples from the first frame of each scene with jitter seeds 0..seeds-1."""
+    partial, free, gt, records, skipped = [], [], [], [], 0
+    for path in scene_paths:
+        scene = load_scene(path)
+        ws = scene.workspace
+        seg = make_segmenter(segmenter, SegmenterContext(ws.lower, ws.upper, scene.robot.base))
+        grid = VoxelGrid.over_box(ws.lower, ws.upper, BELIEF_RESOLUTION)
+        for seed in range(seeds):
+            world = SimWorld(scene, np.random.default_rng(seed))
+            try:
+                obs = world.observe()
+                segmentation = seg.segment(obs)
+                belief = integrate(Belief(grid), obs, segmentation)
+                inputs = object_inputs(belief, obs, segmentation, resolution, TABLE_Z)
+                if inputs is None:
+                    continue
+                truth_labels = obs.ground_truth_labels
+                names = {o.label: o.spec.name for o in world.objects}
+                meshes = {o.label: o.shape.mesh for o in world.objects}
+                for b, label in enumerate(inputs.labels):
+                    owners = truth_labels[segmentation.labels == label]
+                    owners = owners[owners > 0]
+                    if len(owners) == 0:
+                        skipped += 1
+                        continue
+                    values, counts = np.unique(owners, return_counts=True)
+                    owner = int(values[np.argmax(counts)])
+                    purity = counts.max() / np.count_nonzero(segmentation.labels == label)
+                    if purity < MIN_PURITY or owner not in meshes:
+                        skipped += 1
+                        continue
+                    posed = meshes[owner].copy()
+                    posed.apply_transform(world.world_from_object(owner))
+                    grid_b = inputs.grids[b]
+                    partial.append(inputs.partial[b])
+                    free.append(inputs.free[b])
+                    truth = solid_grid(posed, grid_b, sample_seed=seed)
+                    # voxels centred below the table are free by the input's convention
+                    truth &= ~(grid_b.centers()[..., 2] < TABLE_Z)
+                    gt.append(truth)
+                    records.append({"object": names[owner], "scene": scene.name, "seed": seed,
+                                    "segment": label, "purity": round(float(purity), 4),
+                                    "grid_origin": grid_b.origin.round(6).tolist(),
+                                    "pitch": grid_b.pitch,
+                                    "camera": belief.camera_position.round(6).tolist()})
+            finally:
+                world.close()
+            if progress:
+                progress(f"{scene.name} seed {seed}: {len(records)} examples so far")
+    if not records:
+        raise ValueError("no object of these scenes gave an example")
+    config = asdict(SynthesisConfig(resolution=resolution, occlusion="scenes"))
+    return {"partial": np.array(partial, np.uint8), "free": np.array(free, np.uint8),
+            "gt": np.array(gt, np.uint8),
+            "meta": {"seed": None, "config": config, "scenes": [str(p) for p in scene_paths],
+                     "seeds": seeds, "segmenter": segmenter, "skipped_segments": skipped,
+                     "examples": records}}

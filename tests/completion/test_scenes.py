@@ -1,0 +1,37 @@
+"""The in-scene completion benchmark: the agent's own inputs with the simulator's truth."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cluttersearch.cli import main
+from cluttersearch.completion.data import load_dataset
+from cluttersearch.completion.scenes import scene_dataset
+from cluttersearch.world.scene import find_scene
+
+
+def test_scene_examples_are_the_agents_inputs_with_true_shapes():
+    data = scene_dataset([find_scene("A")], seeds=1, resolution=16)
+    examples = data["meta"]["examples"]
+    assert len(examples) == len(data["partial"]) >= 2  # scene A: the target and one other
+    assert {e["scene"] for e in examples} == {"A"}
+    for k, e in enumerate(examples):
+        partial, free, gt = data["partial"][k], data["free"][k], data["gt"][k]
+        assert partial.shape == (16, 16, 16)
+        assert e["purity"] >= 0.5
+        # the visible surface lies on the true object (up to depth noise and voxel edges)
+        assert (partial & gt).sum() >= 0.5 * partial.sum()
+        # the true object hides in unknown space: little of it is in the free input (some, at
+        # its boundary, where a 1 cm belief voxel carved free holds finer grid voxel centres)
+        assert (free & gt).sum() <= 0.2 * gt.sum()
+        assert gt.sum() > partial.sum()  # the truth is solid, the view a surface
+
+
+def test_scene_data_command_writes_an_evaluable_set(tmp_path):
+    out = tmp_path / "scenes.npz"
+    assert main(["completion", "scene-data", "--out", str(out), "--scenes", "A", "--seeds", "1",
+                 "--resolution", "16"]) == 0
+    data = load_dataset(out)
+    assert data["meta"]["seeds"] == 1 and len(data["meta"]["examples"]) == len(data["gt"])
+    assert np.any(data["gt"])
+    assert main(["completion", "scene-data", "--out", str(out), "--scenes", "no_such"]) == 2
