@@ -201,7 +201,7 @@ def cmd_completion_eval(args) -> int:
     if not sets:
         print("error: give at least one --set NAME NPZ or --objects MESH...", file=sys.stderr)
         return 2
-    result = evaluate_sets(dict(args.model), sets, args.threshold)
+    result = evaluate_sets(dict(args.model), sets, args.threshold, args.constraints)
     print(f"network output threshold {result['threshold']:.2f}")
     for set_name, methods in result["summary"].items():
         print(f"set {set_name}:")
@@ -335,6 +335,9 @@ def build_parser() -> argparse.ArgumentParser:
     ce.add_argument("--threshold", type=float, default=None,
                     help="on the network output (default 0.85, calibrated to the loss's 0.85 "
                     "weight: occupied when more likely than not; 0.5 is 3D-RecGAN's)")
+    ce.add_argument("--constraints", action="store_true",
+                    help="score the networks after the agent's constraints (observed voxels "
+                    "kept, nothing in known free space) instead of their raw output")
     sd = completion_sub.add_parser(
         "scene-data", help="a benchmark of the agent's own network inputs: the first frame of "
         "simulated scenes, with the simulator's ground truth")

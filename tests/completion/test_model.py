@@ -132,12 +132,14 @@ def test_completer_fills_the_belief_within_the_constraints(tiny_run):
 
 def test_shipped_weights_reproduce_their_stored_outputs():
     from cluttersearch.completion import WEIGHTS_DIR
+    from cluttersearch.completion.ship import SHIPPED
 
     ref_path = WEIGHTS_DIR / "reference.npz"
     ref = np.load(ref_path)
     partial, free = ref["partial"].astype(bool), ref["free"].astype(bool)
-    for key, name in (("a", "a_recgan_unoccluded"), ("b", "b_recgan_occluded"),
-                      ("c", "c_free_occluded")):
+    for key, name in SHIPPED.items():
+        if key not in ref and key == "d":  # pragma: no cover - before d was shipped
+            continue
         got = OnnxCompleter(WEIGHTS_DIR / f"{name}.onnx").probabilities(partial, free)
         assert np.allclose(got, ref[key], atol=1e-5), name
 
@@ -154,6 +156,30 @@ def test_completion_eval_on_any_meshes(tmp_path):
     result = json.loads(out.read_text())
     assert len(result["rows"]) == 3 and result["rows"][0]["object"] == "cyl"
     assert {"visible", "prism", "c"} <= set(result["summary"]["objects"])
+
+
+def test_eval_with_constraints_scores_the_constrained_output(tmp_path):
+    from cluttersearch.completion import WEIGHTS_DIR
+    from cluttersearch.completion.data import SynthesisConfig, make_dataset, save_dataset
+    from cluttersearch.completion.evaluate import chamfer, evaluate_sets
+    from cluttersearch.completion.infer import THRESHOLD, enforce_constraints
+
+    mesh = build_shape("box", {"size": (0.05, 0.1, 0.15)}).mesh
+    data = make_dataset([("box", mesh)], 3, 0, SynthesisConfig(occlusion="quadrant"), seed=1)
+    path = save_dataset(tmp_path / "set.npz", data)
+    model = WEIGHTS_DIR / "b_recgan_occluded.onnx"  # blind to free space, so it fills some
+    raw = evaluate_sets({"b": str(model)}, {"s": str(path)})
+    constrained = evaluate_sets({"b": str(model)}, {"s": str(path)}, constraints=True)
+    assert constrained["constraints"] and not raw["constraints"]
+    partial, free = data["partial"].astype(bool), data["free"].astype(bool)
+    output = OnnxCompleter(model).probabilities(partial, free) >= THRESHOLD
+    fixed = enforce_constraints(output, partial, free)
+    assert np.any(output != fixed)  # the constraints change something on this set
+    for k, row in enumerate(constrained["rows"]):
+        pitch = data["meta"]["examples"][k]["pitch"]
+        assert row["b_chamfer"] == pytest.approx(chamfer(fixed[k], data["gt"][k] > 0, pitch))
+        assert raw["rows"][k]["b_chamfer"] == pytest.approx(
+            chamfer(output[k], data["gt"][k] > 0, pitch))
 
 
 def test_ship_copies_weights_with_card_and_reference(tiny_run, tmp_path):

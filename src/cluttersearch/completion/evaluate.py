@@ -67,12 +67,14 @@ METHODS_BASELINE = ("visible", "prism")
 
 
 def evaluate_sets(models: dict[str, str], sets: dict[str, str],
-                  threshold: float | None = None) -> dict:
+                  threshold: float | None = None, constraints: bool = False) -> dict:
     """models: method name -> model.onnx path; sets: set name -> dataset path (make-data);
     threshold: on the network output (default `infer.THRESHOLD`, 0.85: more likely occupied
-    than not). Returns per-example rows, per-method summaries, per-object means, t-tests."""
+    than not); constraints: score the networks' outputs after the agent's constraints
+    (observed voxels kept, nothing in the free input), else the raw output as the paper does.
+    Returns per-example rows, per-method summaries, per-object means, t-tests."""
     from .data import load_dataset
-    from .infer import THRESHOLD, OnnxCompleter
+    from .infer import THRESHOLD, OnnxCompleter, enforce_constraints
 
     threshold = THRESHOLD if threshold is None else threshold
 
@@ -88,6 +90,8 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
             chunks = [completer.probabilities(partial[k:k + 16], free[k:k + 16]) >= threshold
                       for k in range(0, len(partial), 16)]
             outputs[name] = np.concatenate(chunks)
+            if constraints:
+                outputs[name] = enforce_constraints(outputs[name], partial, free)
         for k, record in enumerate(data["meta"]["examples"]):
             row = {"set": set_name, "object": record["object"], "index": k}
             for name, grids in outputs.items():
@@ -119,7 +123,7 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
         sel = [r for r in rows if r["object"] == obj]
         objects[obj] = {m: float(np.mean([r[f"{m}_chamfer"] for r in sel])) for m in methods}
     return {"rows": rows, "summary": summary, "t_tests": tests, "objects": objects,
-            "methods": methods, "threshold": threshold}
+            "methods": methods, "threshold": threshold, "constraints": constraints}
 
 
 def box_plot(result: dict, path) -> None:

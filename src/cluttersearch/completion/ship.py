@@ -16,7 +16,8 @@ from . import WEIGHTS_DIR
 from .data import load_dataset
 from .infer import OnnxCompleter
 
-SHIPPED = {"a": "a_recgan_unoccluded", "b": "b_recgan_occluded", "c": "c_free_occluded"}
+SHIPPED = {"a": "a_recgan_unoccluded", "b": "b_recgan_occluded", "c": "c_free_occluded",
+           "d": "d_free_clutter"}
 REFERENCE_EXAMPLES = 2
 
 
@@ -41,7 +42,8 @@ def ship(runs: dict[str, Path], reference_data: Path, weights_dir: Path = WEIGHT
         shutil.copyfile(onnx, weights_dir / f"{SHIPPED[key]}.onnx")
         config = record["config"]
         card[SHIPPED[key]] = {
-            "variant": record["variant"], "training_data": Path(record["data"]).name,
+            "variant": record["variant"],
+            "training_data": " + ".join(Path(p).name for p in record["data"].split()),
             "examples": record["examples"], "steps": record["steps"],
             "seconds": record["seconds"], "batch_size": config["batch_size"],
             "threads": config.get("threads"), "learning_rate": config["learning_rate"],
