@@ -50,12 +50,17 @@ class AgentConfig:
     detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     completion_model: str | None = None  # ONNX file; None = the shipped free-space model
+    completion_threshold: float | None = None  # on the network output; None = infer.THRESHOLD
 
     def __post_init__(self) -> None:
         if self.completion_model is None:
             from .completion import WEIGHTS_DIR
 
             self.completion_model = str(WEIGHTS_DIR / "c_free_occluded.onnx")
+        if self.completion_threshold is None:
+            from .completion.infer import THRESHOLD
+
+            self.completion_threshold = THRESHOLD
 
 
 @dataclass
@@ -120,7 +125,8 @@ class CompletionAgent(BaselineAgent):
         from .completion.completer import BeliefCompleter
 
         super().__init__(workspace, robot_base, config)
-        self.completer = BeliefCompleter(self.config.completion_model)
+        self.completer = BeliefCompleter(self.config.completion_model,
+                                         threshold=self.config.completion_threshold)
 
 
 def make_agent(name: str, workspace, robot_base, config: AgentConfig | None = None):

@@ -75,7 +75,8 @@ def cmd_experiment(args) -> int:
         for agent in args.agents:
             check_agent_name(agent)
         summary = run_campaign(args.agents, args.scenes, list(range(args.seeds)), args.out,
-                               args.segmenter, args.completion_model, args.workers)
+                               args.segmenter, args.completion_model, args.workers,
+                               completion_threshold=args.completion_threshold)
     except (SceneError, AgentNotAvailable, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -270,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     exp.add_argument("--completion-model", default=None,
                      help="ONNX weights for --agents completion (default: the shipped model)")
+    exp.add_argument("--completion-threshold", type=float, default=None,
+                     help="on the network output for --agents completion (default 0.85: "
+                     "occupied when more likely than not; higher completes less)")
     exp.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
     exp.add_argument("--out", type=Path, required=True,
                      help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")

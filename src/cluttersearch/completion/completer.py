@@ -23,7 +23,7 @@ from ..sensing.camera import backproject, valid_depth
 from ..types import Observation, Segmentation
 from . import WEIGHTS_DIR
 from .grid import ObjectGrid, grid_for_bounds
-from .infer import OnnxCompleter, enforce_constraints
+from .infer import THRESHOLD, OnnxCompleter, enforce_constraints
 from .kernels import gather_free, slot_bounds, slot_occupancy, write_completed
 
 DEFAULT_MODEL = WEIGHTS_DIR / "c_free_occluded.onnx"
@@ -88,8 +88,10 @@ def object_inputs(belief: Belief, observation: Observation, segmentation: Segmen
 
 
 class BeliefCompleter:
-    def __init__(self, model_path: str | Path = DEFAULT_MODEL, table_z: float = 0.0):
+    def __init__(self, model_path: str | Path = DEFAULT_MODEL, table_z: float = 0.0,
+                 threshold: float = THRESHOLD):
         self.network = OnnxCompleter(model_path)
+        self.threshold = threshold  # on the network output (see infer.calibrated_threshold)
         self.n = self.network.resolution
         self.table_z = table_z
         self.timings: dict[str, float] = {}
@@ -103,7 +105,7 @@ class BeliefCompleter:
         if inputs is None:
             return {}
         network_started = time.perf_counter()
-        completed = self.network.complete(inputs.partial, inputs.free)
+        completed = self.network.complete(inputs.partial, inputs.free, self.threshold)
         network_done = time.perf_counter()
         # never in known free space; another segment's voxel stays theirs; the object's own
         # voxels carry its label already (see mapping.belief.integrate)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..completion.infer import THRESHOLD
 from .episode import file_sha256
 
 log = logging.getLogger(__name__)
@@ -35,6 +36,7 @@ class EpisodeJob:
     segmenter: str
     out_dir: Path
     completion_model: str | None = None
+    completion_threshold: float | None = None
 
 
 def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path:
@@ -57,6 +59,9 @@ def _finished(path: Path, job: EpisodeJob, model_sha256: str | None) -> dict[str
     if job.agent == "completion" and (record.get("completion_model_sha256")
                                       != model_sha256):
         return None  # made with other completion weights
+    if job.agent == "completion" and (record.get("completion_threshold", THRESHOLD)
+                                      != job.completion_threshold):
+        return None  # made with another threshold
     return record
 
 
@@ -67,7 +72,8 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
     from .episode import public, run_episode
 
     scene = load_scene(find_scene(job.scene))
-    config = AgentConfig(segmenter=job.segmenter, completion_model=job.completion_model)
+    config = AgentConfig(segmenter=job.segmenter, completion_model=job.completion_model,
+                         completion_threshold=job.completion_threshold)
     record = public(run_episode(scene, job.agent, job.seed, job.out_dir, config))
     return record
 
@@ -115,13 +121,16 @@ def markdown(summary: dict[str, Any]) -> str:
 
 def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
               segmenter: str = "scenecut", completion_model: str | None = None,
-              workers: int = 1, progress=print) -> dict[str, Any]:
+              workers: int = 1, progress=print, completion_threshold: float | None = None
+              ) -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary."""
     from ..agent import AgentConfig
     from ..world.scene import find_scene, load_scene
 
     out_root = Path(out_root)
-    model = AgentConfig(completion_model=completion_model).completion_model
+    defaults = AgentConfig(completion_model=completion_model,
+                           completion_threshold=completion_threshold)
+    model, threshold = defaults.completion_model, defaults.completion_threshold
     model_sha256 = file_sha256(model) if "completion" in agents else None  # hashed once
     jobs, records = [], []
     for scene_ref in scenes:
@@ -129,8 +138,10 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
         for agent in agents:
             for seed in seeds:
                 path = episode_path(out_root, agent, scene_name, seed)
+                completion = agent == "completion"
                 job = EpisodeJob(agent, scene_ref, scene_name, seed, segmenter, path.parent,
-                                 model if agent == "completion" else None)
+                                 model if completion else None,
+                                 threshold if completion else None)
                 done = _finished(path, job, model_sha256)
                 if done is not None:
                     records.append(done)
@@ -171,6 +182,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     out_root.mkdir(parents=True, exist_ok=True)
     (out_root / "summary.json").write_text(json.dumps(
         {"segmenter": segmenter, "seeds": seeds, "completion_model": model,
+         "completion_threshold": threshold,
          "summary": summary}, indent=1))
     (out_root / "summary.md").write_text(markdown(summary))
     return summary

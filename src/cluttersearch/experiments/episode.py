@@ -69,6 +69,7 @@ def run_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
     if agent_name == "completion":
         record["completion_model"] = str(config.completion_model)
         record["completion_model_sha256"] = file_sha256(config.completion_model)
+        record["completion_threshold"] = config.completion_threshold
     _write(path, record)
     observation = world.observe()
     last_decision = None
