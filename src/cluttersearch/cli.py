@@ -211,6 +211,10 @@ def cmd_completion_eval(args) -> int:
                   f"{s['chamfer_median']:.2e} m^2, IoU {s['iou_mean']:.3f}")
     for name, t in result["t_tests"].items():
         print(f"paired t-test {name}: t = {t['t']:.2f}, p = {t['p']:.3g} (n = {t['n']})")
+    if len(result["t_tests_per_set"]) > 1:
+        for set_name, tests in result["t_tests_per_set"].items():
+            print(f"set {set_name}: " + "; ".join(f"{name} t = {t['t']:.2f}, p = {t['p']:.2g}"
+                                                  for name, t in tests.items()))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=1))

@@ -138,8 +138,6 @@ def test_shipped_weights_reproduce_their_stored_outputs():
     ref = np.load(ref_path)
     partial, free = ref["partial"].astype(bool), ref["free"].astype(bool)
     for key, name in SHIPPED.items():
-        if key not in ref and key == "d":  # pragma: no cover - before d was shipped
-            continue
         got = OnnxCompleter(WEIGHTS_DIR / f"{name}.onnx").probabilities(partial, free)
         assert np.allclose(got, ref[key], atol=1e-5), name
 
@@ -197,3 +195,24 @@ def test_ship_copies_weights_with_card_and_reference(tiny_run, tmp_path):
     assert np.allclose(got, ref["c"], atol=1e-6)
     with pytest.raises(FileNotFoundError, match="finished training run"):
         ship({"a": tmp_path / "nothing"}, data_path, weights_dir=tmp_path)
+
+
+def test_eval_reports_t_tests_per_set(tmp_path):
+    from scipy.stats import ttest_rel
+
+    from cluttersearch.completion import WEIGHTS_DIR
+    from cluttersearch.completion.data import SynthesisConfig, make_dataset, save_dataset
+    from cluttersearch.completion.evaluate import evaluate_sets
+
+    mesh = build_shape("cylinder", {"radius": 0.03, "height": 0.1}).mesh
+    sets = {}
+    for seed, name in ((1, "one"), (2, "two")):
+        data = make_dataset([("cyl", mesh)], 4, 0, SynthesisConfig(occlusion="quadrant"), seed)
+        sets[name] = str(save_dataset(tmp_path / f"{name}.npz", data))
+    result = evaluate_sets({"c": str(WEIGHTS_DIR / "c_free_occluded.onnx")}, sets)
+    for name in sets:
+        rows = [r for r in result["rows"] if r["set"] == name]
+        test = result["t_tests_per_set"][name]["c vs prism"]
+        expected = ttest_rel([r["c_chamfer"] for r in rows], [r["prism_chamfer"] for r in rows])
+        assert test["n"] == 4 and test["t"] == pytest.approx(expected.statistic)
+    assert result["t_tests"]["c vs prism"]["n"] == 8  # and over both sets together

@@ -59,3 +59,40 @@ def test_an_episode_that_raises_is_a_failure_and_the_campaign_goes_on(tmp_path, 
     assert cell["n"] == 2 and cell["successes"] == 1
     assert cell["seeds"]["0"] == "F (crashed: RuntimeError: mesh went missing)"
     assert (tmp_path / "summary.md").exists()
+
+
+def test_completion_episodes_are_rerun_for_other_weights_or_threshold(tmp_path, monkeypatch):
+    from cluttersearch.experiments import campaign
+    from cluttersearch.experiments.episode import file_sha256
+
+    ran = []
+
+    def fake(job):
+        ran.append((job.completion_model, job.completion_threshold))
+        return {**_record(job.agent, job.scene_name, job.seed, True, 2), "wall_time_s": 1.0,
+                "segmenter": job.segmenter, "completion_model": job.completion_model,
+                "completion_model_sha256": file_sha256(job.completion_model),
+                "completion_threshold": job.completion_threshold}
+
+    def fake_and_store(job):
+        record = fake(job)
+        path = job.out_dir / "episode.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(record))
+        return record
+
+    monkeypatch.setattr(campaign, "run_job", fake_and_store)
+    quiet = {"progress": lambda m: 0}
+    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, **quiet)
+    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, **quiet)
+    assert len(ran) == 1  # same weights and threshold: read back
+    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_threshold=0.95,
+                          **quiet)
+    assert len(ran) == 2 and ran[-1][1] == 0.95
+    other = tmp_path / "other.onnx"
+    other.write_bytes(b"not the same weights")
+    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_model=str(other),
+                          completion_threshold=0.95, **quiet)
+    assert len(ran) == 3 and ran[-1][0] == str(other)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["completion_threshold"] == 0.95

@@ -107,22 +107,31 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
                                                                     for r in sel])),
                                  "iou_mean": float(np.mean([r[f"{m}_iou"] for r in sel]))}
                              for m in methods}
-    tests = {}
     pairs = [(a, b) for a, b in (("a", "b"), ("b", "c"), ("c", "d"), ("b", "d"))
              if a in models and b in models]
     pairs += [(m, base) for m in ("c", "d") for base in METHODS_BASELINE if m in models]
-    for a, b in pairs:
-        x = np.array([r[f"{a}_chamfer"] for r in rows])
-        y = np.array([r[f"{b}_chamfer"] for r in rows])
-        ok = np.isfinite(x) & np.isfinite(y)
-        t, p = paired_t(x[ok], y[ok])
-        tests[f"{a} vs {b}"] = {"t": t, "p": p, "n": int(ok.sum()),
-                                "mean_difference": float(np.mean(x[ok] - y[ok]))}
+
+    def t_tests(selected: list[dict]) -> dict:
+        out = {}
+        for a, b in pairs:
+            x = np.array([r[f"{a}_chamfer"] for r in selected])
+            y = np.array([r[f"{b}_chamfer"] for r in selected])
+            ok = np.isfinite(x) & np.isfinite(y)
+            if ok.sum() < 2:
+                continue
+            t, p = paired_t(x[ok], y[ok])
+            out[f"{a} vs {b}"] = {"t": t, "p": p, "n": int(ok.sum()),
+                                  "mean_difference": float(np.mean(x[ok] - y[ok]))}
+        return out
+
+    tests = t_tests(rows)
+    tests_per_set = {name: t_tests([r for r in rows if r["set"] == name]) for name in sets}
     objects = {}
     for obj in sorted({r["object"] for r in rows}):
         sel = [r for r in rows if r["object"] == obj]
         objects[obj] = {m: float(np.mean([r[f"{m}_chamfer"] for r in sel])) for m in methods}
-    return {"rows": rows, "summary": summary, "t_tests": tests, "objects": objects,
+    return {"rows": rows, "summary": summary, "t_tests": tests,
+            "t_tests_per_set": tests_per_set, "objects": objects,
             "methods": methods, "threshold": threshold, "constraints": constraints}
 
 
