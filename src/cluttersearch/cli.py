@@ -174,7 +174,13 @@ def cmd_train(args) -> int:
     config = TrainConfig(variant=args.variant, steps=args.steps, batch_size=args.batch,
                          checkpoint_every=args.checkpoint_every, seed=args.seed,
                          threads=args.threads)
-    record = train(args.data, args.out, config, resume=args.resume)
+    from .completion.data import DatasetError
+
+    try:
+        record = train(args.data, args.out, config, resume=args.resume)
+    except DatasetError as exc:  # a missing or malformed dataset, or datasets that do not match
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     print(f"trained {record['variant']} for {record['steps']} steps in {record['seconds']} s; "
           f"wrote {args.out}/model.onnx")
     return 0
@@ -183,9 +189,15 @@ def cmd_train(args) -> int:
 def cmd_completion_eval(args) -> int:
     import tempfile
 
-    from .completion.data import SynthesisConfig, load_object_meshes, make_dataset, save_dataset
+    from .completion.data import (
+        DatasetError,
+        SynthesisConfig,
+        load_object_meshes,
+        make_dataset,
+        save_dataset,
+    )
     from .completion.evaluate import box_plot, evaluate_sets
-    from .completion.infer import OnnxCompleter
+    from .completion.infer import OnnxCompleter, WeightsMissing
 
     sets = dict(args.set)
     if args.objects:
@@ -202,7 +214,11 @@ def cmd_completion_eval(args) -> int:
     if not sets:
         print("error: give at least one --set NAME NPZ or --objects MESH...", file=sys.stderr)
         return 2
-    result = evaluate_sets(dict(args.model), sets, args.threshold, args.constraints)
+    try:
+        result = evaluate_sets(dict(args.model), sets, args.threshold, args.constraints)
+    except (DatasetError, WeightsMissing) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     print(f"network output threshold {result['threshold']:.2f}")
     for set_name, methods in result["summary"].items():
         print(f"set {set_name}:")

@@ -165,3 +165,37 @@ def test_make_data_command(tmp_path, box):
     assert [e["object"] for e in data["meta"]["examples"]][:3] == ["box"] * 3
     assert main(["completion", "make-data", "--out", str(out), "--objects", "none",
                  "--meshes", "no_such_mesh"]) == 2
+
+
+def test_a_bad_dataset_file_is_a_clear_error(tmp_path, box):
+    from cluttersearch.completion.data import DatasetError, save_dataset
+
+    with pytest.raises(DatasetError, match="no such dataset file"):
+        load_dataset(tmp_path / "nope.npz")
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"this is not a zip archive")
+    with pytest.raises(DatasetError, match="junk.npz: not a readable"):
+        load_dataset(junk)
+    other = tmp_path / "other.npz"
+    np.savez(other, partial=np.zeros((1, 4, 4, 4), np.uint8))
+    with pytest.raises(DatasetError, match="missing free, gt, meta"):
+        load_dataset(other)
+    data = make_dataset([("box", box)], 2, 0, SynthesisConfig(resolution=8), seed=0)
+    data["gt"] = data["gt"][:1]
+    with pytest.raises(DatasetError, match="inconsistent arrays"):
+        load_dataset(save_dataset(tmp_path / "cut.npz", data))
+    assert main(["completion", "eval", "--set", "s", str(tmp_path / "nope.npz")]) == 2
+
+
+def test_training_on_datasets_of_different_sizes_is_refused(tmp_path, box):
+    pytest.importorskip("torch", reason="training needs the [train] extra")
+    from cluttersearch.completion.data import save_dataset
+
+    paths = []
+    for n in (8, 16):
+        data = make_dataset([("box", box)], 2, 0, SynthesisConfig(resolution=n), seed=0)
+        paths.append(str(save_dataset(tmp_path / f"d{n}.npz", data)))
+    assert main(["completion", "train", "--data", *paths, "--out", str(tmp_path / "run"),
+                 "--steps", "1", "--batch", "2"]) == 2
+    assert main(["completion", "train", "--data", str(tmp_path / "none.npz"), "--out",
+                 str(tmp_path / "run")]) == 2

@@ -355,7 +355,30 @@ def save_dataset(path: str | Path, data: dict[str, Any]) -> Path:
     return path
 
 
+class DatasetError(ValueError):
+    """A completion dataset file that is missing or not in make-data's format."""
+
+
 def load_dataset(path: str | Path) -> dict[str, Any]:
-    with np.load(path) as f:
-        return {"partial": f["partial"].astype(bool), "free": f["free"].astype(bool),
-                "gt": f["gt"].astype(bool), "meta": json.loads(str(f["meta"]))}
+    """A file of save_dataset: partial, free, gt (N, n, n, n) bool and the meta dict."""
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetError(f"{path}: no such dataset file (make one with `cluttersearch "
+                           "completion make-data` or `scene-data`)")
+    try:
+        with np.load(path) as f:
+            missing = [k for k in ("partial", "free", "gt", "meta") if k not in f.files]
+            if missing:
+                raise DatasetError(f"{path}: not a completion dataset (missing "
+                                   f"{', '.join(missing)})")
+            data = {"partial": f["partial"].astype(bool), "free": f["free"].astype(bool),
+                    "gt": f["gt"].astype(bool), "meta": json.loads(str(f["meta"]))}
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, DatasetError):
+            raise
+        raise DatasetError(f"{path}: not a readable .npz dataset ({exc})") from exc
+    shapes = {k: data[k].shape for k in ("partial", "free", "gt")}
+    n = len(data["meta"].get("examples", []))
+    if len(set(shapes.values())) != 1 or data["partial"].ndim != 4 or shapes["gt"][0] != n:
+        raise DatasetError(f"{path}: inconsistent arrays {shapes} for {n} example records")
+    return data

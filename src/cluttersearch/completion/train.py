@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .data import load_dataset
+from .data import DatasetError, load_dataset
 from .model import CompletionNet, Critic, gradient_penalty, torch, weighted_bce
 
 VARIANTS = {"recgan": False, "free": True}  # name -> uses the free-space encoder
@@ -54,7 +54,7 @@ def _load_datasets(paths: list[Path]) -> dict[str, np.ndarray]:
     parts = [load_dataset(p) for p in paths]
     shapes = {p: d["partial"].shape[1:] for p, d in zip(paths, parts, strict=True)}
     if len(set(shapes.values())) > 1:
-        raise ValueError("datasets of different grid sizes: "
+        raise DatasetError("datasets of different grid sizes: "
                          + ", ".join(f"{p} {s}" for p, s in shapes.items()))
     return {k: np.concatenate([d[k] for d in parts]) for k in ("partial", "free", "gt")}
 
@@ -77,7 +77,7 @@ def train(data_path: str | Path | list, out_dir: str | Path, config: TrainConfig
     gt = torch.from_numpy(data["gt"][:, None].astype(np.float32))
     n = len(partial)
     if n < config.batch_size:
-        raise ValueError(f"{data_path}: {n} examples, fewer than one batch of "
+        raise DatasetError(f"{data_path}: {n} examples, fewer than one batch of "
                          f"{config.batch_size}")
     torch.manual_seed(config.seed)
     generator = CompletionNet(VARIANTS[config.variant])
