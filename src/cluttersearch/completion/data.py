@@ -134,8 +134,9 @@ def clutter_neighbours(target: trimesh.Trimesh, rng: np.random.Generator
     """Random catalogue objects around `target` (posed, centred at the origin), standing on
     the table plane z = target's lowest point, as objects do in a cluttered scene. Their
     bounding circles (in x-y) touch the target's, plus a gap of 0-25 % of their radius; the
-    first stands within CLUTTER_FRONT_DEG of the camera's azimuth (+x), so it hides part of
-    the target, the others anywhere around it."""
+    first stands within CLUTTER_FRONT_DEG of the camera's azimuth (+x), between the target
+    and the camera (it hides part of the target when tall enough for the camera's elevation;
+    in train-clutter the median hidden share is small), the others anywhere around it."""
     table_z = float(target.bounds[0, 2])
     target_radius = float(np.linalg.norm(target.vertices[:, :2], axis=1).max())
     out = []
