@@ -23,7 +23,8 @@ def _format_step(step) -> str:
 
 
 def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,
-         depth_noise: str | None, overview: bool) -> int:
+         depth_noise: str | None, overview: bool, completion_model: str | None = None,
+         completion_threshold: float | None = None) -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
     from .experiments.episode import run_episode
     from .world.scene import SceneError, find_scene, load_scene
@@ -34,7 +35,11 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
     except (SceneError, AgentNotAvailable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    config = AgentConfig(segmenter=segmenter)
+    if completion_model is not None and not Path(completion_model).is_file():
+        print(f"error: {completion_model}: no such completion model file", file=sys.stderr)
+        return 2
+    config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
+                         completion_threshold=completion_threshold)
     print(f"scene {scene.name} ({len(scene.objects)} objects + target, move limit "
           f"{scene.max_actions}), agent {agent}, segmenter {segmenter}, seed {seed}")
     snapshots = {}
@@ -274,6 +279,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
         p.add_argument("--depth-noise", default=None, choices=("kinect", "none"),
                        help="override the scene's depth noise model")
+        p.add_argument("--completion-model", default=None,
+                       help="ONNX weights for --agent completion (default: the shipped c)")
+        p.add_argument("--completion-threshold", type=float, default=None,
+                       help="on the network output for --agent completion (default 0.85)")
 
     demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
     episode_args(demo, "D1")
@@ -387,10 +396,13 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     if args.command == "demo":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
-                    args.depth_noise, overview=True)
+                    args.depth_noise, overview=True, completion_model=args.completion_model,
+                    completion_threshold=args.completion_threshold)
     if args.command == "run":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
-                    args.depth_noise, overview=args.overview)
+                    args.depth_noise, overview=args.overview,
+                    completion_model=args.completion_model,
+                    completion_threshold=args.completion_threshold)
     if args.command == "experiment":
         return cmd_experiment(args)
     if args.command == "segment":

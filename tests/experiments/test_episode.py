@@ -93,3 +93,23 @@ def test_empty_segmentation_is_a_recorded_failure(scene_a, monkeypatch):
     record = run_episode(scene_a, "baseline", seed=0, config=AgentConfig(segmenter="oracle"))
     assert not record["success"] and record["actions"] == 0
     assert "no object segments" in record["failure"]
+
+
+def test_completion_agent_retrieves_the_target_and_records_its_model(scene_a, tmp_path):
+    from cluttersearch.agent import AgentConfig
+    from cluttersearch.completion import WEIGHTS_DIR
+    from cluttersearch.experiments.episode import file_sha256
+
+    record = run_episode(scene_a, "completion", seed=0, out_dir=tmp_path)
+    assert record["success"], record["failure"]
+    default = WEIGHTS_DIR / "c_free_occluded.onnx"
+    assert record["completion_model"] == str(default)
+    assert record["completion_model_sha256"] == file_sha256(default)
+    assert record["completion_threshold"] == pytest.approx(0.85)
+    assert all("complete" in step["timing_s"] for step in record["steps"])
+    other = str(WEIGHTS_DIR / "b_recgan_occluded.onnx")
+    record = run_episode(scene_a, "completion", seed=0,
+                         config=AgentConfig(completion_model=other, completion_threshold=0.9))
+    assert record["completion_model"] == other and record["completion_threshold"] == 0.9
+    assert main(["run", "--scene", "A", "--agent", "completion", "--completion-model",
+                 str(tmp_path / "none.onnx"), "--out", str(tmp_path / "x")]) == 2
