@@ -384,7 +384,8 @@ def build_parser() -> argparse.ArgumentParser:
         "ship", help="copy trained runs into the package's weights, with model card and "
         "reference outputs")
     sh.add_argument("--run", action="append", default=[], required=True, metavar="KEY=DIR",
-                    help="a=DIR (recgan, unoccluded), b=DIR (recgan, occluded), c=DIR (free)")
+                    help="a=DIR (recgan, unoccluded), b=DIR (recgan, occluded), c=DIR (free), "
+                    "d=DIR (free, occluded + clutter), e=DIR (recgan, occluded + clutter)")
     sh.add_argument("--reference", type=Path, required=True,
                     help="dataset whose first examples become the reference inputs")
     return parser

@@ -107,9 +107,9 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
                                                                     for r in sel])),
                                  "iou_mean": float(np.mean([r[f"{m}_iou"] for r in sel]))}
                              for m in methods}
-    pairs = [(a, b) for a, b in (("a", "b"), ("b", "c"), ("c", "d"), ("b", "d"))
-             if a in models and b in models]
-    pairs += [(m, base) for m in ("c", "d") for base in METHODS_BASELINE if m in models]
+    pairs = [(a, b) for a, b in (("a", "b"), ("b", "c"), ("c", "d"), ("b", "d"), ("b", "e"),
+                                 ("d", "e")) if a in models and b in models]
+    pairs += [(m, base) for m in ("c", "d", "e") for base in METHODS_BASELINE if m in models]
 
     def t_tests(selected: list[dict]) -> dict:
         out = {}

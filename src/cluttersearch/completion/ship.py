@@ -17,7 +17,7 @@ from .data import load_dataset
 from .infer import OnnxCompleter
 
 SHIPPED = {"a": "a_recgan_unoccluded", "b": "b_recgan_occluded", "c": "c_free_occluded",
-           "d": "d_free_clutter"}
+           "d": "d_free_clutter", "e": "e_recgan_clutter"}
 REFERENCE_EXAMPLES = 2
 
 
