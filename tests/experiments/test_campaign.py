@@ -67,21 +67,17 @@ def test_completion_episodes_are_rerun_for_other_weights_or_threshold(tmp_path, 
 
     ran = []
 
-    def fake(job):
+    def fake_episode(job):  # records and stores an episode as run_episode does
         ran.append((job.completion_model, job.completion_threshold))
-        return {**_record(job.agent, job.scene_name, job.seed, True, 2), "wall_time_s": 1.0,
-                "segmenter": job.segmenter, "completion_model": job.completion_model,
-                "completion_model_sha256": file_sha256(job.completion_model),
-                "completion_threshold": job.completion_threshold}
-
-    def fake_and_store(job):
-        record = fake(job)
-        path = job.out_dir / "episode.json"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(record))
+        record = {**_record(job.agent, job.scene_name, job.seed, True, 2), "wall_time_s": 1.0,
+                  "segmenter": job.segmenter, "completion_model": job.completion_model,
+                  "completion_model_sha256": file_sha256(job.completion_model),
+                  "completion_threshold": job.completion_threshold}
+        job.out_dir.mkdir(parents=True, exist_ok=True)
+        (job.out_dir / "episode.json").write_text(json.dumps(record))
         return record
 
-    monkeypatch.setattr(campaign, "run_job", fake_and_store)
+    monkeypatch.setattr(campaign, "run_job", fake_episode)
     quiet = {"progress": lambda m: 0}
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, **quiet)
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, **quiet)
