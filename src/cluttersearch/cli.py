@@ -26,6 +26,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
          depth_noise: str | None, overview: bool, completion_model: str | None = None,
          completion_threshold: float | None = None) -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
+    from .completion.infer import WeightsMissing
     from .experiments.episode import run_episode
     from .world.scene import SceneError, find_scene, load_scene
 
@@ -34,9 +35,6 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
         scene = load_scene(find_scene(scene_path))
     except (SceneError, AgentNotAvailable) as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
-    if completion_model is not None and not Path(completion_model).is_file():
-        print(f"error: {completion_model}: no such completion model file", file=sys.stderr)
         return 2
     config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
                          completion_threshold=completion_threshold)
@@ -52,7 +50,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
         record = run_episode(scene, agent, seed, out, config, renderer, depth_noise,
                              on_step=lambda s: print(_format_step(s), flush=True),
                              on_decision=keep)
-    except SceneError as exc:
+    except (SceneError, WeightsMissing) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     result = "SUCCESS" if record["success"] else f"FAILURE ({record['failure']})"

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ..agent import AgentConfig
 from ..mapping.belief import Belief, integrate
 from ..mapping.grid import VoxelGrid
 from ..perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
@@ -29,7 +30,6 @@ from .completer import object_inputs
 from .data import SynthesisConfig, solid_grid
 from .grid import DEFAULT_RESOLUTION
 
-BELIEF_RESOLUTION = 0.01  # metres, the agent's default
 MIN_PURITY = 0.5  # of a segment's pixels on its majority object
 TABLE_Z = 0.0  # metres, the table top of the built-in scenes (the completer's default)
 
@@ -38,17 +38,18 @@ def scene_dataset(scene_paths: list[Path], seeds: int, resolution: int = DEFAULT
                   segmenter: str = DEFAULT_SEGMENTER, progress=None) -> dict[str, Any]:
     """Examples from the first frame of each scene with jitter seeds 0..seeds-1."""
     partial, free, gt, records, skipped = [], [], [], [], 0
+    agent = AgentConfig()  # the agent's belief resolution and sensor model
     for path in scene_paths:
         scene = load_scene(path)
         ws = scene.workspace
         seg = make_segmenter(segmenter, SegmenterContext(ws.lower, ws.upper, scene.robot.base))
-        grid = VoxelGrid.over_box(ws.lower, ws.upper, BELIEF_RESOLUTION)
+        grid = VoxelGrid.over_box(ws.lower, ws.upper, agent.resolution)
         for seed in range(seeds):
             world = SimWorld(scene, np.random.default_rng(seed))
             try:
                 obs = world.observe()
                 segmentation = seg.segment(obs)
-                belief = integrate(Belief(grid), obs, segmentation)
+                belief = integrate(Belief(grid, agent.sensor), obs, segmentation)
                 inputs = object_inputs(belief, obs, segmentation, resolution, TABLE_Z)
                 if inputs is None:
                     continue
@@ -56,14 +57,15 @@ def scene_dataset(scene_paths: list[Path], seeds: int, resolution: int = DEFAULT
                 names = {o.label: o.spec.name for o in world.objects}
                 meshes = {o.label: o.shape.mesh for o in world.objects}
                 for b, label in enumerate(inputs.labels):
-                    owners = truth_labels[segmentation.labels == label]
+                    in_segment = segmentation.labels == label
+                    owners = truth_labels[in_segment]
                     owners = owners[owners > 0]
                     if len(owners) == 0:
                         skipped += 1
                         continue
                     values, counts = np.unique(owners, return_counts=True)
                     owner = int(values[np.argmax(counts)])
-                    purity = counts.max() / np.count_nonzero(segmentation.labels == label)
+                    purity = counts.max() / np.count_nonzero(in_segment)
                     if purity < MIN_PURITY or owner not in meshes:
                         skipped += 1
                         continue
