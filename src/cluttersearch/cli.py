@@ -1,4 +1,4 @@
-"""The `cluttersearch` command: demo, run, experiment, scene, segment, completion."""
+"""The `cluttersearch` command: demo, run, experiment, compare, scene, segment, completion."""
 
 from __future__ import annotations
 
@@ -85,6 +85,33 @@ def cmd_experiment(args) -> int:
         return 2
     print(markdown(summary), end="")
     print(f"wrote {args.out / 'summary.json'} and {args.out / 'summary.md'}")
+    return 0
+
+
+def cmd_compare(configs: list[str], reference: str | None, json_path: Path | None) -> int:
+    import json
+
+    from .experiments.compare import CompareError, compare, markdown
+
+    folders = {}
+    for spec in configs:
+        label, sep, folder = spec.partition("=")
+        if not sep or not label or not folder:
+            print(f"error: {spec!r}: expected LABEL=DIR", file=sys.stderr)
+            return 2
+        folders[label] = Path(folder)
+    try:
+        result = compare(folders, reference or next(iter(folders)))
+    except CompareError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"seeds {result['seeds']}; mean actions over successes ± standard error; Welch's t "
+          f"against {result['reference']} (t > 0: more actions)")
+    print(markdown(result), end="")
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(result, indent=1))
+        print(f"wrote {json_path}")
     return 0
 
 
@@ -304,6 +331,13 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
     exp.add_argument("--out", type=Path, required=True,
                      help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")
+    cmp_ = sub.add_parser("compare", help="finished episodes of several configurations "
+                          "against a reference: successes, mean actions, Welch's t-test")
+    cmp_.add_argument("configs", nargs="+", metavar="LABEL=DIR",
+                      help="DIR holds SCENE/seedN/episode.json, e.g. runs/exp/baseline")
+    cmp_.add_argument("--reference", default=None, help="label to test against (default: "
+                      "the first)")
+    cmp_.add_argument("--json", type=Path, default=None, help="also write every figure here")
     scene = sub.add_parser("scene", help="scene files: check, render")
     scene_sub = scene.add_subparsers(dest="scene_command", required=True)
     check = scene_sub.add_parser("check", help="validate scene files")
@@ -404,6 +438,8 @@ def main(argv: list[str] | None = None) -> int:
                     completion_threshold=args.completion_threshold)
     if args.command == "experiment":
         return cmd_experiment(args)
+    if args.command == "compare":
+        return cmd_compare(args.configs, args.reference, args.json)
     if args.command == "segment":
         from .experiments.segment_eval import run_cli
         from .world.scene import builtin_scene_dir

@@ -45,7 +45,7 @@ def run(world, planner, cand, belief, obs, shadows):
     terms = planner._score(cand, ctx, belief, phases)
     g = belief.grid
     approach, why = planner.motion.plan(obs.joint_positions, phases[0][0], occupied, g.origin,
-                                        g.resolution)
+                                        g.resolution, np.random.default_rng(0))
     assert approach is not None, why
     world.execute(planner._action(cand, terms, approach, phases, belief))
 

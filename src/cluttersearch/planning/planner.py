@@ -7,11 +7,12 @@ can only add collisions. They are then taken best first: the first time a candid
 IK is solved along its whole path (each waypoint seeded by the previous) and its start hand
 pose is checked against the belief; a feasible candidate gets its exact reward (arm and hand
 collisions) and goes back into the queue. When a candidate comes up with its exact reward,
-OMPL plans a collision-free path to its first pose; success makes it the action. When the
-target is visible, its grasps are tried first and the first feasible one is executed. When no
-candidate is feasible, the objects they acted on are excluded and new candidates are sampled
-for the others, up to selection_rounds rounds (denser beliefs, as with shape completion, leave
-some objects without any collision-free push or grasp).
+RRT-Connect (`robot/rrt.py`, seeded from the agent's generator) plans a collision-free path
+to its first pose; success makes it the action. When the target is visible, its grasps are
+tried first and the first feasible one is executed. When no candidate is feasible, the
+objects they acted on are excluded and new candidates are sampled for the others, up to
+selection_rounds rounds (denser beliefs, as with shape completion, leave some objects without
+any collision-free push or grasp).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from ..robot import iiwa7
 from ..robot.collision import RobotSpheres, spheres_hit_voxels
 from ..robot.kinematics import RobotKinematics
 from ..robot.motion import JointSpacePlanner
+from ..robot.rrt import RRTConfig
 from ..types import Action, Observation, RewardTerms, TrajectorySegment
 from . import reward
 from .primitives import Candidate, make_pick, make_push, make_slide
@@ -45,8 +47,12 @@ class PlannerConfig:
     weights: tuple[float, float, float, float] = reward.WEIGHTS
     max_ik_checks: int = 40
     grasps_per_slide: int = 3
-    ompl_timeout_s: float = 1.0
+    motion: RRTConfig = field(default_factory=RRTConfig)  # approach paths (RRT-Connect)
     selection_rounds: int = 3  # when no candidate is feasible, resample without those objects
+
+
+TARGET_OUT_OF_REACH = ("the target is visible but out of the arm's reach (no grasp of it has an "
+                       "IK solution)")
 
 
 @dataclass
@@ -68,7 +74,7 @@ class ActionPlanner:
         self._obstacles_for: Belief | None = None  # the belief _obstacles was built from
         self._obstacles: dict[int, np.ndarray] = {}
         self.motion = JointSpacePlanner(self.spheres, self.kin.lower, self.kin.upper,
-                                        timeout_s=config.ompl_timeout_s)
+                                        config=config.motion)
         ready_pose = self.kin.tool_pose(iiwa7.READY_CONFIGURATION)
         hand_world = self.spheres.at(iiwa7.READY_CONFIGURATION)[self.spheres.is_hand]
         tool_from_world = np.linalg.inv(ready_pose)
@@ -118,6 +124,7 @@ class ActionPlanner:
         cfg = self.config
         current = observation.joint_positions
         grid = belief.grid
+        motion_rng = rng.spawn(1)[0]  # approach paths; leaves rng's own stream as it is
         if not belief.object_voxels:
             return PlanResult(None, "the belief holds no object segments")
         ctx = reward.build_context(belief, shadows, observation)
@@ -130,12 +137,19 @@ class ActionPlanner:
         if target:
             picks = [make_pick(target, prisms[target], g, self.workspace, rng, True)
                      for g in prism_grasps(prisms[target], iiwa7.MAX_OPENING)]
+            whys = []
             for cand in picks:
-                action = self._try_exact(cand, ctx, belief, occupied_all, current, result)
+                action, why = self._try_exact(cand, ctx, belief, occupied_all, current, result,
+                                              motion_rng)
                 if action is not None:
                     return PlanResult(action, "target visible: pick", result.scored,
                                       result.checked, result.notes)
+                whys.append(why)
             blockers = self._blockers(belief, prisms[target], picks)
+            if not blockers and all("unreachable" in why for why in whys):
+                # nothing is in the way: moving other objects cannot make it reachable
+                return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
+                                  result.notes)
             result.notes.append(f"target visible but not graspable; blockers {blockers}")
         excluded: set[int] = set()
         for round_index in range(cfg.selection_rounds):
@@ -149,7 +163,7 @@ class ActionPlanner:
             # the first round's IK budget counts the target's picks too; later ones get their own
             budget = cfg.max_ik_checks + (result.checked if round_index else 0)
             action = self._best_feasible(candidates, ctx, belief, occupied_all, current, result,
-                                         budget)
+                                         budget, motion_rng)
             if action is not None:
                 reason = "best feasible candidate"
                 if excluded:
@@ -195,7 +209,7 @@ class ActionPlanner:
 
     def _best_feasible(self, candidates: list[Candidate], ctx, belief: Belief,
                        occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
-                       check_budget: int) -> Action | None:
+                       check_budget: int, motion_rng: np.random.Generator) -> Action | None:
         """Lazy best-first feasibility over the candidates (IK checks until result.checked
         reaches check_budget); the first reachable candidate with its exact reward, or None."""
         grid = belief.grid
@@ -218,26 +232,28 @@ class ActionPlanner:
                                        joint_phases))
                 continue
             approach, why = self.motion.plan(current, joint_phases[0][0], occupied_all,
-                                             grid.origin, grid.resolution)
+                                             grid.origin, grid.resolution, motion_rng)
             if approach is None:
                 result.notes.append(f"{cand.primitive} on {cand.label}: {why}")
                 continue
             return self._action(cand, terms, approach, joint_phases, belief)
         return None
 
-    def _try_exact(self, cand, ctx, belief, occupied_all, current, result) -> Action | None:
-        """The action for one candidate if it is feasible and reachable, else None."""
+    def _try_exact(self, cand, ctx, belief, occupied_all, current, result,
+                   motion_rng: np.random.Generator) -> tuple[Action | None, str]:
+        """(the action for one candidate, "") if it is feasible and reachable, else
+        (None, why not)."""
         result.checked += 1
-        joint_phases, _ = self._feasible(cand, belief, occupied_all, current)
+        joint_phases, why = self._feasible(cand, belief, occupied_all, current)
         if joint_phases is None:
-            return None
+            return None, why
         terms = self._score(cand, ctx, belief, joint_phases)
         g = belief.grid
-        approach, _ = self.motion.plan(current, joint_phases[0][0], occupied_all, g.origin,
-                                       g.resolution)
+        approach, why = self.motion.plan(current, joint_phases[0][0], occupied_all, g.origin,
+                                         g.resolution, motion_rng)
         if approach is None:
-            return None
-        return self._action(cand, terms, approach, joint_phases, belief)
+            return None, why
+        return self._action(cand, terms, approach, joint_phases, belief), ""
 
     def _feasible(self, cand: Candidate, belief: Belief, occupied_all: np.ndarray,
                   current: np.ndarray):
