@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +45,9 @@ def welch_t(a: list[float], b: list[float]) -> tuple[float, float] | tuple[None,
 
     if len(a) < 2 or len(b) < 2 or (len(set(a)) == 1 and len(set(b)) == 1):
         return None, None
-    result = ttest_ind(a, b, equal_var=False)
+    with warnings.catch_warnings():  # identical samples: scipy warns, and gives t = 0, p = 1
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = ttest_ind(a, b, equal_var=False)
     return float(result.statistic), float(result.pvalue)
 
 
