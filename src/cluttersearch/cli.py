@@ -255,6 +255,10 @@ def cmd_completion_eval(args) -> int:
         for m, s in methods.items():
             print(f"  {m:8s} Chamfer mean {s['chamfer_mean']:.2e} median "
                   f"{s['chamfer_median']:.2e} m^2, IoU {s['iou_mean']:.3f}")
+    methods = list(next(iter(result["objects"].values())))
+    print("mean Chamfer per object, m^2: " + " ".join(f"{m:>9s}" for m in methods))
+    for obj, per_method in result["objects"].items():
+        print(f"  {obj:28s} " + " ".join(f"{per_method[m]:9.2e}" for m in methods))
     for name, t in result["t_tests"].items():
         print(f"paired t-test {name}: t = {t['t']:.2f}, p = {t['p']:.3g} (n = {t['n']})")
     if len(result["t_tests_per_set"]) > 1:
