@@ -179,19 +179,25 @@ def cmd_make_data(args) -> int:
 
 def cmd_scene_data(args) -> int:
     from .completion.data import save_dataset
-    from .completion.scenes import scene_dataset
+    from .completion.scenes import random_scenes, scene_dataset
     from .world.meshes import MeshLoadError
     from .world.scene import SceneError, find_scene
 
+    names = args.scenes if args.scenes is not None else (
+        [] if args.random else ["A", "B", "D1", "D2", "D3"])
     try:
-        paths = [find_scene(name) for name in args.scenes]
-        data = scene_dataset(paths, args.seeds, args.resolution, args.segmenter, progress=print)
+        scenes = [find_scene(name) for name in names]
+        scenes += random_scenes(args.random, args.random_seed)
+        data = scene_dataset(scenes, args.seeds, args.resolution, args.segmenter,
+                             progress=print)
     except (SceneError, MeshLoadError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     path = save_dataset(args.out, data)
+    unsettled = data["meta"]["unsettled_scenes"]
     print(f"wrote {len(data['partial'])} examples ({data['meta']['skipped_segments']} segments "
-          f"left out: under half on one object) to {path}")
+          f"left out: under half on one object; {len(unsettled)} random scenes left out: did "
+          f"not settle) to {path}")
     return 0
 
 
@@ -411,9 +417,14 @@ def build_parser() -> argparse.ArgumentParser:
         "scene-data", help="a benchmark of the agent's own network inputs: the first frame of "
         "simulated scenes, with the simulator's ground truth")
     sd.add_argument("--out", type=Path, required=True, help="output .npz file")
-    sd.add_argument("--scenes", nargs="+", default=["A", "B", "D1", "D2", "D3"],
-                    help="scene files or built-in names")
+    sd.add_argument("--scenes", nargs="+", default=None,
+                    help="scene files or built-in names (default: A B D1 D2 D3, or none with "
+                    "--random)")
     sd.add_argument("--seeds", type=int, default=5, help="jitter seeds 0..N-1 per scene")
+    sd.add_argument("--random", type=int, default=0, metavar="N",
+                    help="also N random clutter scenes (alternately dense and sparse; no unseen "
+                    "test object), for training data")
+    sd.add_argument("--random-seed", type=int, default=0, help="seed of the random scenes")
     sd.add_argument("--resolution", type=int, default=32)
     sd.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     sh = completion_sub.add_parser(

@@ -35,3 +35,21 @@ def test_scene_data_command_writes_an_evaluable_set(tmp_path):
     assert data["meta"]["seeds"] == 1 and len(data["meta"]["examples"]) == len(data["gt"])
     assert np.any(data["gt"])
     assert main(["completion", "scene-data", "--out", str(out), "--scenes", "no_such"]) == 2
+
+
+def test_random_training_scenes_are_reproducible_and_hold_no_unseen_test_object(tmp_path):
+    from cluttersearch.completion.data import TEST_YCB
+    from cluttersearch.completion.scenes import random_scenes
+
+    first, again = random_scenes(6, seed=3), random_scenes(6, seed=3)
+    assert [s.objects for s in first] == [s.objects for s in again]
+    assert [s.objects for s in first] != [s.objects for s in random_scenes(6, seed=4)]
+    meshes = {o.mesh for s in random_scenes(40, seed=0) for o in s.all_objects if o.mesh}
+    assert "ycb:054_softball" in meshes  # the target, so the names are what is compared
+    assert not any(f"ycb:{name}" in meshes for name in TEST_YCB)
+    out = tmp_path / "train.npz"
+    assert main(["completion", "scene-data", "--out", str(out), "--random", "2",
+                 "--random-seed", "5", "--seeds", "1", "--resolution", "16"]) == 0
+    meta = load_dataset(out)["meta"]
+    assert {e["scene"] for e in meta["examples"]} <= {s.name for s in random_scenes(2, seed=5)}
+    assert len(meta["scenes"]) == 2 and isinstance(meta["unsettled_scenes"], list)

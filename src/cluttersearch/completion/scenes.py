@@ -9,7 +9,9 @@ holds most of the segment's pixels, at its current pose, voxelised in the same g
 free (the bottom face touches them). Segments with under half of their pixels on one object
 are left out and counted. Unlike synthesized data, partial need not lie within the
 ground truth (segmentation and depth noise). The result has make-data's format, so
-`cluttersearch completion eval --set scenes FILE` evaluates on it.
+`cluttersearch completion eval --set scenes FILE` evaluates on it. With random clutter scenes
+(`random_scenes`) the same inputs serve as training data: the agent's own situation, on scenes
+that are not the built-in ones.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ from ..agent import AgentConfig
 from ..mapping.belief import Belief, integrate
 from ..mapping.grid import VoxelGrid
 from ..perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
-from ..world.scene import load_scene
+from ..world.random_scenes import random_scene
+from ..world.scene import Scene, SceneError, load_scene
 from ..world.sim import SimWorld
 from .completer import object_inputs
 from .data import SynthesisConfig, solid_grid
@@ -34,18 +37,37 @@ MIN_PURITY = 0.5  # of a segment's pixels on its majority object
 TABLE_Z = 0.0  # metres, the table top of the built-in scenes (the completer's default)
 
 
-def scene_dataset(scene_paths: list[Path], seeds: int, resolution: int = DEFAULT_RESOLUTION,
+def random_scenes(count: int, seed: int) -> list[Scene]:
+    """count random clutter scenes (`world.random_scenes`), alternately dense and sparse, drawn
+    from one Generator seeded with seed. Their YCB models and catalogue shapes include none of
+    the unseen test objects."""
+    rng = np.random.default_rng(seed)
+    kinds = ("dense", "sparse")
+    return [random_scene(rng, i % 2 == 0, f"random{seed}-{i:04d}-{kinds[i % 2]}")
+            for i in range(count)]
+
+
+def scene_dataset(scenes: list[Path | Scene], seeds: int, resolution: int = DEFAULT_RESOLUTION,
                   segmenter: str = DEFAULT_SEGMENTER, progress=None) -> dict[str, Any]:
-    """Examples from the first frame of each scene with jitter seeds 0..seeds-1."""
+    """Examples from the first frame of each scene (a file or a Scene) with jitter seeds
+    0..seeds-1. A scene that does not settle is left out and counted (meta
+    `unsettled_scenes`)."""
     partial, free, gt, records, skipped = [], [], [], [], 0
+    unsettled: list[str] = []
     agent = AgentConfig()  # the agent's belief resolution and sensor model
-    for path in scene_paths:
-        scene = load_scene(path)
+    for ref in scenes:
+        scene = ref if isinstance(ref, Scene) else load_scene(ref)
         ws = scene.workspace
         seg = make_segmenter(segmenter, SegmenterContext(ws.lower, ws.upper, scene.robot.base))
         grid = VoxelGrid.over_box(ws.lower, ws.upper, agent.resolution)
         for seed in range(seeds):
-            world = SimWorld(scene, np.random.default_rng(seed))
+            try:
+                world = SimWorld(scene, np.random.default_rng(seed))
+            except SceneError as exc:
+                if not isinstance(ref, Scene):
+                    raise  # a scene file the user named must work
+                unsettled.append(f"{scene.name} seed {seed}: {exc.problems[0]}")
+                continue
             try:
                 obs = world.observe()
                 segmentation = seg.segment(obs)
@@ -92,6 +114,7 @@ def scene_dataset(scene_paths: list[Path], seeds: int, resolution: int = DEFAULT
     config = asdict(SynthesisConfig(resolution=resolution, occlusion="scenes"))
     return {"partial": np.array(partial, np.uint8), "free": np.array(free, np.uint8),
             "gt": np.array(gt, np.uint8),
-            "meta": {"seed": None, "config": config, "scenes": [str(p) for p in scene_paths],
+            "meta": {"seed": None, "config": config,
+                     "scenes": [r.name if isinstance(r, Scene) else str(r) for r in scenes],
                      "seeds": seeds, "segmenter": segmenter, "skipped_segments": skipped,
-                     "examples": records}}
+                     "unsettled_scenes": unsettled, "examples": records}}
