@@ -146,7 +146,7 @@ class ActionPlanner:
                                       result.checked, result.notes)
                 whys.append(why)
             blockers = self._blockers(belief, prisms[target], picks)
-            if not blockers and all("unreachable" in why for why in whys):
+            if whys and not blockers and all("unreachable" in why for why in whys):
                 # nothing is in the way: moving other objects cannot make it reachable
                 return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
                                   result.notes)
