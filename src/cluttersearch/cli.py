@@ -260,7 +260,9 @@ def cmd_completion_eval(args) -> int:
         print(f"set {set_name}:")
         for m, s in methods.items():
             print(f"  {m:8s} Chamfer mean {s['chamfer_mean']:.2e} median "
-                  f"{s['chamfer_median']:.2e} m^2, IoU {s['iou_mean']:.3f}")
+                  f"{s['chamfer_median']:.2e} m^2, IoU {s['iou_mean']:.3f}; per true voxel, "
+                  f"median added outside {s['overfill_median']:.2f}, missed "
+                  f"{s['missed_median']:.2f}")
     methods = list(next(iter(result["objects"].values())))
     print("mean Chamfer per object, m^2: " + " ".join(f"{m:>9s}" for m in methods))
     for obj, per_method in result["objects"].items():

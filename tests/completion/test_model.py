@@ -178,6 +178,13 @@ def test_eval_with_constraints_scores_the_constrained_output(tmp_path):
         assert row["b_chamfer"] == pytest.approx(chamfer(fixed[k], data["gt"][k] > 0, pitch))
         assert raw["rows"][k]["b_chamfer"] == pytest.approx(
             chamfer(output[k], data["gt"][k] > 0, pitch))
+        gt = data["gt"][k] > 0
+        assert row["b_overfill"] == pytest.approx((fixed[k] & ~gt).sum() / gt.sum())
+        assert row["b_missed"] == pytest.approx((gt & ~fixed[k]).sum() / gt.sum())
+        assert row["visible_overfill"] == 0.0  # the synthesized view lies on the object
+    summary = constrained["summary"]["s"]["b"]
+    assert summary["overfill_median"] == pytest.approx(
+        np.median([r["b_overfill"] for r in constrained["rows"]]))
 
 
 def test_ship_copies_weights_with_card_and_reference(tiny_run, tmp_path):

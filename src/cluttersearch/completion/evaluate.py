@@ -1,6 +1,8 @@
 """Completion quality: the paper's Chamfer distance (eq. 1, on voxel centres, metres) and IoU,
 per method and object, with two learning-free baselines (the visible voxels alone, and the
-convex prism used for grasps) and paired t-tests between methods."""
+convex prism used for grasps) and paired t-tests between methods. Also, per true voxel, the
+voxels a method adds outside the true object (overfill) and the true voxels it leaves out
+(missed), whose medians say how a completion will crowd or thin the agent's belief."""
 
 from __future__ import annotations
 
@@ -97,6 +99,9 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
             for name, grids in outputs.items():
                 row[f"{name}_chamfer"] = chamfer(grids[k], gt[k], record["pitch"])
                 row[f"{name}_iou"] = iou(grids[k], gt[k])
+                true = max(int(gt[k].sum()), 1)
+                row[f"{name}_overfill"] = float((grids[k] & ~gt[k]).sum()) / true
+                row[f"{name}_missed"] = float((gt[k] & ~grids[k]).sum()) / true
             rows.append(row)
     methods = list(METHODS_BASELINE) + list(models)
     summary = {}
@@ -105,11 +110,17 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
         summary[set_name] = {m: {"chamfer_mean": float(np.mean([r[f"{m}_chamfer"] for r in sel])),
                                  "chamfer_median": float(np.median([r[f"{m}_chamfer"]
                                                                     for r in sel])),
-                                 "iou_mean": float(np.mean([r[f"{m}_iou"] for r in sel]))}
+                                 "iou_mean": float(np.mean([r[f"{m}_iou"] for r in sel])),
+                                 "overfill_median": float(np.median([r[f"{m}_overfill"]
+                                                                     for r in sel])),
+                                 "missed_median": float(np.median([r[f"{m}_missed"]
+                                                                   for r in sel]))}
                              for m in methods}
     pairs = [(a, b) for a, b in (("a", "b"), ("b", "c"), ("c", "d"), ("b", "d"), ("b", "e"),
-                                 ("d", "e")) if a in models and b in models]
-    pairs += [(m, base) for m in ("c", "d", "e") for base in METHODS_BASELINE if m in models]
+                                 ("d", "e"), ("c", "f"), ("e", "g"), ("f", "g"))
+             if a in models and b in models]
+    pairs += [(m, base) for m in ("c", "d", "e", "f", "g") for base in METHODS_BASELINE
+              if m in models]
 
     def t_tests(selected: list[dict]) -> dict:
         out = {}
