@@ -25,3 +25,4 @@ bench: $(BIN)/activate
 	$(BIN)/pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/bench_step.py
 	$(BIN)/python benchmarks/bench_integration.py
+	$(BIN)/python benchmarks/bench_motion.py

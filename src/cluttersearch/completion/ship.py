@@ -17,7 +17,8 @@ from .data import load_dataset
 from .infer import OnnxCompleter
 
 SHIPPED = {"a": "a_recgan_unoccluded", "b": "b_recgan_occluded", "c": "c_free_occluded",
-           "d": "d_free_clutter", "e": "e_recgan_clutter"}
+           "d": "d_free_clutter", "e": "e_recgan_clutter", "f": "f_free_scenes",
+           "g": "g_recgan_scenes"}
 REFERENCE_EXAMPLES = 2
 
 
