@@ -68,6 +68,11 @@ __all__ = ["ObjectGrid", "chamfer", "iou", "paired_t", "prism_completion", "voxe
 METHODS_BASELINE = ("visible", "prism")
 
 
+def _column(rows: list[dict], method: str, score: str) -> list[float]:
+    """One score of one method over the evaluation rows."""
+    return [r[f"{method}_{score}"] for r in rows]
+
+
 def evaluate_sets(models: dict[str, str], sets: dict[str, str],
                   threshold: float | None = None, constraints: bool = False) -> dict:
     """models: method name -> model.onnx path; sets: set name -> dataset path (make-data);
@@ -107,14 +112,11 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
     summary = {}
     for set_name in sets:
         sel = [r for r in rows if r["set"] == set_name]
-        summary[set_name] = {m: {"chamfer_mean": float(np.mean([r[f"{m}_chamfer"] for r in sel])),
-                                 "chamfer_median": float(np.median([r[f"{m}_chamfer"]
-                                                                    for r in sel])),
-                                 "iou_mean": float(np.mean([r[f"{m}_iou"] for r in sel])),
-                                 "overfill_median": float(np.median([r[f"{m}_overfill"]
-                                                                     for r in sel])),
-                                 "missed_median": float(np.median([r[f"{m}_missed"]
-                                                                   for r in sel]))}
+        summary[set_name] = {m: {"chamfer_mean": float(np.mean(_column(sel, m, "chamfer"))),
+                                 "chamfer_median": float(np.median(_column(sel, m, "chamfer"))),
+                                 "iou_mean": float(np.mean(_column(sel, m, "iou"))),
+                                 "overfill_median": float(np.median(_column(sel, m, "overfill"))),
+                                 "missed_median": float(np.median(_column(sel, m, "missed")))}
                              for m in methods}
     pairs = [(a, b) for a, b in (("a", "b"), ("b", "c"), ("c", "d"), ("b", "d"), ("b", "e"),
                                  ("d", "e"), ("c", "f"), ("e", "g"), ("f", "g"))

@@ -26,7 +26,7 @@ from ..agent import AgentConfig
 from ..mapping.belief import Belief, integrate
 from ..mapping.grid import VoxelGrid
 from ..perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
-from ..world.random_scenes import random_scene
+from ..world.random_scenes import random_scenes as world_random_scenes
 from ..world.scene import Scene, SceneError, load_scene
 from ..world.sim import SimWorld
 from .completer import object_inputs
@@ -41,10 +41,8 @@ def random_scenes(count: int, seed: int) -> list[Scene]:
     """count random clutter scenes (`world.random_scenes`), alternately dense and sparse, drawn
     from one Generator seeded with seed. Their YCB models and catalogue shapes include none of
     the unseen test objects."""
-    rng = np.random.default_rng(seed)
-    kinds = ("dense", "sparse")
-    return [random_scene(rng, i % 2 == 0, f"random{seed}-{i:04d}-{kinds[i % 2]}")
-            for i in range(count)]
+    return world_random_scenes(np.random.default_rng(seed), count,
+                               f"random{seed}-" + "{i:04d}-{kind}")
 
 
 def scene_dataset(scenes: list[Path | Scene], seeds: int, resolution: int = DEFAULT_RESOLUTION,

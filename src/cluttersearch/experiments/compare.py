@@ -51,7 +51,8 @@ def welch_t(a: list[float], b: list[float]) -> tuple[float, float] | tuple[None,
     return float(result.statistic), float(result.pvalue)
 
 
-def _cell(records: list[dict[str, Any]]) -> dict[str, Any]:
+def _cell(records: list[dict[str, Any]], by_scene: bool) -> dict[str, Any]:
+    """Statistics of records; `seeds` is keyed by seed, or by "SCENE seed N" when by_scene."""
     actions = [r["actions"] for r in records if r["success"]]
     n = len(actions)
     mean = sum(actions) / n if n else None
@@ -59,7 +60,8 @@ def _cell(records: list[dict[str, Any]]) -> dict[str, Any]:
               else None)
     return {"n": len(records), "successes": n, "mean_actions": mean, "stderr": stderr,
             "actions": actions,
-            "seeds": {str(r["seed"]): (r["actions"] if r["success"] else f"F ({r['failure']})")
+            "seeds": {(f"{r['scene']} seed {r['seed']}" if by_scene else str(r["seed"])):
+                      (r["actions"] if r["success"] else f"F ({r['failure']})")
                       for r in records}}
 
 
@@ -79,7 +81,7 @@ def compare(folders: dict[str, Path], reference: str) -> dict[str, Any]:
         rows = {}
         for scene in [*scenes, "all"]:
             keys = sorted(k for k in common if scene in ("all", k[0]))
-            rows[scene] = _cell([episodes[k] for k in keys])
+            rows[scene] = _cell([episodes[k] for k in keys], by_scene=scene == "all")
         table[label] = rows
     for label, rows in table.items():
         for scene, cell in rows.items():

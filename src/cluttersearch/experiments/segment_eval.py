@@ -12,7 +12,7 @@ import numpy as np
 
 from ..perception.metrics import SegmentationScore, pool, score_segmentation
 from ..perception.segmenters import SegmenterContext, make_segmenter
-from ..world.random_scenes import random_scene
+from ..world.random_scenes import random_scenes
 from ..world.scene import Scene, SceneError, load_scene
 from ..world.sim import SimWorld
 
@@ -57,11 +57,7 @@ def evaluate(scenes: list[Scene], seeds: int, random_count: int, segmenter: str 
              random_seed: int = 0, renderer: str = "auto", progress=print) -> EvalResult:
     result = EvalResult()
     jobs: list[tuple[Scene, int]] = [(s, k) for s in scenes for k in range(seeds)]
-    rng = np.random.default_rng(random_seed)
-    for i in range(random_count):
-        dense = i % 2 == 0
-        jobs.append((random_scene(rng, dense, f"random{i:02d}-{'dense' if dense else 'sparse'}"),
-                     0))
+    jobs += [(s, 0) for s in random_scenes(np.random.default_rng(random_seed), random_count)]
     for scene, seed in jobs:
         try:
             world = SimWorld(scene, np.random.default_rng(seed), renderer=renderer)

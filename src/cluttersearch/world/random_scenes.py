@@ -93,3 +93,12 @@ def random_scene(rng: np.random.Generator, dense: bool, name: str,
             "description": f"random {'dense' if dense else 'sparse'} clutter",
             "target": target, "objects": objects}
     return parse_scene(data, f"<random {name}>")
+
+
+def random_scenes(rng: np.random.Generator, count: int,
+                  name: str = "random{i:02d}-{kind}") -> list[Scene]:
+    """count random scenes drawn in turn from rng, dense for even i and sparse for odd i; each
+    named by formatting `name` with i and kind ("dense" or "sparse")."""
+    kinds = ("dense", "sparse")
+    return [random_scene(rng, i % 2 == 0, name.format(i=i, kind=kinds[i % 2]))
+            for i in range(count)]
