@@ -31,7 +31,7 @@ def main() -> None:
     world = SimWorld(scene, np.random.default_rng(0))
     obs = world.observe()
     ws = scene.workspace
-    seg = make_segmenter("scenecut", SegmenterContext(ws.lower, ws.upper, scene.robot.base))
+    seg = make_segmenter("scenecut", SegmenterContext(ws.lower, ws.upper, scene.robot.build()))
     grid = VoxelGrid.over_box(ws.lower, ws.upper, 0.01)
     completer = BeliefCompleter(args.model)
     times, other, parts = [], [], []

@@ -30,7 +30,7 @@ def main() -> None:
         world = SimWorld(scene, np.random.default_rng(0))
         obs = world.observe()
         context = SegmenterContext(scene.workspace.lower, scene.workspace.upper,
-                                   scene.robot.base)
+                                   scene.robot.build())
         seg = make_segmenter("scenecut", context)
         oracle = make_segmenter("oracle", context)
         seg.segment(obs)  # warm-up (numba)

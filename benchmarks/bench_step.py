@@ -10,7 +10,7 @@ import argparse
 
 import numpy as np
 
-from cluttersearch.experiments.episode import run_episode
+from cluttersearch.experiments.episode import run_sim_episode
 from cluttersearch.world.scene import find_scene, load_scene
 
 
@@ -20,10 +20,10 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = parser.parse_args()
     scene = load_scene(find_scene(args.scene))
-    run_episode(scene, "baseline", seed=99)  # warm-up: numba compilation, caches
+    run_sim_episode(scene, "baseline", seed=99)  # warm-up: numba compilation, caches
     rows = []
     for seed in args.seeds:
-        record = run_episode(scene, "baseline", seed=seed)
+        record = run_sim_episode(scene, "baseline", seed=seed)
         rows += [s["timing_s"] for s in record["steps"]]
         print(f"seed {seed}: success={record['success']} actions={record['actions']}")
     stages = ["observe", "segment", "map", "shadows", "plan", "execute"]

@@ -1,8 +1,14 @@
 """Agents: the stages composed into one `act(observation) -> Action`, selected by name.
 
-`baseline` is the paper's baseline system: no shape completion, no memory (the belief is
-rebuilt from each observation). The other names of DESIGN.md are reserved and rejected until
-they are built.
+An agent is an `AgentSpec` in one registry, AGENT_SPECS, saying which stages it uses; code
+downstream asks the spec (`describe`), never the name. Built:
+- `baseline`: the paper's baseline system: no shape completion, no memory (the belief is
+  rebuilt from each observation).
+- `completion`: the baseline with the free-space completion network (paper section 4.2).
+- `oracle-target` (a reference that uses the simulator's truth, labelled so everywhere): the
+  baseline's planner, told where the target is, counts only hidden space that holds the
+  target in its information term; its actions measure how hard a scene is.
+The other names of DESIGN.md are reserved and rejected until they are built.
 """
 
 from __future__ import annotations
@@ -20,11 +26,36 @@ from .perception.target import ColorTargetDetector
 from .planning.planner import ActionPlanner, PlannerConfig, PlanResult
 from .types import Action, Observation, Segmentation
 
-AGENTS = ("baseline", "completion")
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """Which stages an agent uses. completion: the completion network fills in each object's
+    hidden geometry. target_oracle: the information term counts only hidden voxels that hold
+    the true target (simulator truth). uses_simulator_truth: labelled as a reference."""
+
+    name: str
+    description: str
+    completion: bool = False
+    target_oracle: bool = False
+
+    @property
+    def uses_simulator_truth(self) -> bool:
+        return self.target_oracle
+
+
+AGENT_SPECS: dict[str, AgentSpec] = {spec.name: spec for spec in (
+    AgentSpec("baseline", "no shape completion, no memory (the paper's baseline)"),
+    AgentSpec("completion", "the baseline with shape completion (free-space network)",
+              completion=True),
+    AgentSpec("oracle-target", "reference (simulator truth): the baseline told where the "
+              "target is; information counts only hidden space holding the target",
+              target_oracle=True),
+)}
+AGENTS = tuple(AGENT_SPECS)
 NOT_BUILT = {
     "memory": "volumetric memory is not built yet",
     "full": "volumetric memory is not built yet",
-    "oracle": "the ground-truth-geometry agent is not built yet",
+    "oracle-shape": "the ground-truth-geometry reference is not built yet",
 }
 
 
@@ -32,9 +63,9 @@ class AgentNotAvailable(ValueError):
     pass
 
 
-def check_agent_name(name: str) -> None:
-    if name in AGENTS:
-        return
+def check_agent_name(name: str) -> AgentSpec:
+    if name in AGENT_SPECS:
+        return AGENT_SPECS[name]
     if name in NOT_BUILT:
         raise AgentNotAvailable(f"agent {name!r} is not available: {NOT_BUILT[name]} "
                                 f"(available: {', '.join(AGENTS)})")
@@ -63,6 +94,21 @@ class AgentConfig:
             self.completion_threshold = THRESHOLD
 
 
+def describe(spec: AgentSpec, config: AgentConfig) -> dict:
+    """What an episode record says about the agent (and what a campaign's reuse check
+    compares): its stages and the settings that change its behaviour."""
+    out = {"agent": spec.name, "uses_simulator_truth": spec.uses_simulator_truth,
+           "segmenter": config.segmenter,
+           "pick_place_non_targets": config.planner.pick_place_non_targets}
+    if spec.completion:
+        from .experiments.episode import file_sha256
+
+        out["completion_model"] = str(config.completion_model)
+        out["completion_model_sha256"] = file_sha256(config.completion_model)
+        out["completion_threshold"] = config.completion_threshold
+    return out
+
+
 @dataclass
 class Decision:
     """What the agent decided and what it saw; timing_s: seconds per stage."""
@@ -75,20 +121,28 @@ class Decision:
     timing_s: dict[str, float]
 
 
-class BaselineAgent:
-    """Segment, detect the target, build the belief from this frame, compute shadows, plan."""
+class Agent:
+    """Segment, detect the target, build the belief from this frame, complete shapes (if the
+    spec says so), compute shadows, plan. robot: a `robot.model.RobotModel`."""
 
-    name = "baseline"
-
-    completer = None
-
-    def __init__(self, workspace, robot_base, config: AgentConfig | None = None):
+    def __init__(self, spec: AgentSpec, workspace, robot, config: AgentConfig | None = None):
+        self.spec = spec
+        self.name = spec.name
         self.config = config or AgentConfig()
         self.workspace = workspace
         self.segmenter = make_segmenter(self.config.segmenter, SegmenterContext(
-            workspace.lower, workspace.upper, robot_base))
+            workspace.lower, workspace.upper, robot))
         self.grid = VoxelGrid.over_box(workspace.lower, workspace.upper, self.config.resolution)
-        self.planner = ActionPlanner(robot_base, workspace, self.config.planner)
+        self.planner = ActionPlanner(robot, workspace, self.config.planner)
+        self.completer = None
+        if spec.completion:
+            from .completion.completer import BeliefCompleter
+
+            self.completer = BeliefCompleter(self.config.completion_model,
+                                             threshold=self.config.completion_threshold)
+
+    def describe(self) -> dict:
+        return describe(self.spec, self.config)
 
     def act(self, observation: Observation, rng: np.random.Generator) -> Decision:
         timing = {}
@@ -108,6 +162,8 @@ class BaselineAgent:
         if self.completer is not None:  # completed voxels are no longer hidden space
             keep = ~belief.completed[tuple(shadows.voxels.T)]
             shadows = Shadows(shadows.voxels[keep], shadows.occluders[keep])
+        if self.spec.target_oracle:
+            shadows = target_shadows(shadows, belief, observation)
         timing["shadows"] = time.perf_counter() - t
         t = time.perf_counter()
         plan = self.planner.plan(belief, shadows, observation, rng)
@@ -115,22 +171,22 @@ class BaselineAgent:
         return Decision(plan.action, plan, segmentation, belief, shadows, timing)
 
 
-class CompletionAgent(BaselineAgent):
-    """The baseline with shape completion (paper section 4.2): each object's hidden geometry is
-    filled in by the free-space network before shadows, reward, collisions and grasps."""
+def target_shadows(shadows: Shadows, belief: Belief, observation: Observation) -> Shadows:
+    """Only the shadow voxels that hold part of the true target (the `oracle-target`
+    reference; reads observation.ground_truth_target_points, the simulator's truth)."""
+    points = observation.ground_truth_target_points
+    if points is None:
+        raise ValueError("the oracle-target reference needs the simulator's target points "
+                         "(Observation.ground_truth_target_points); a real robot has none")
+    grid = belief.grid
+    index = np.floor((points - grid.origin) / grid.resolution).astype(np.int64)
+    inside = np.all((index >= 0) & (index < np.array(grid.shape)), axis=1)
+    holds = np.zeros(grid.shape, dtype=bool)
+    holds[tuple(index[inside].T)] = True
+    keep = holds[tuple(shadows.voxels.T)] if len(shadows.voxels) else np.zeros(0, bool)
+    return Shadows(shadows.voxels[keep], shadows.occluders[keep])
 
-    name = "completion"
 
-    def __init__(self, workspace, robot_base, config: AgentConfig | None = None):
-        from .completion.completer import BeliefCompleter
-
-        super().__init__(workspace, robot_base, config)
-        self.completer = BeliefCompleter(self.config.completion_model,
-                                         threshold=self.config.completion_threshold)
-
-
-def make_agent(name: str, workspace, robot_base, config: AgentConfig | None = None):
-    check_agent_name(name)
-    if name == "completion":
-        return CompletionAgent(workspace, robot_base, config)
-    return BaselineAgent(workspace, robot_base, config)
+def make_agent(name: str, workspace, robot, config: AgentConfig | None = None) -> Agent:
+    """The agent registered as `name` (AGENT_SPECS) for a workspace and a RobotModel."""
+    return Agent(check_agent_name(name), workspace, robot, config)

@@ -1,4 +1,5 @@
-"""The `cluttersearch` command: demo, run, experiment, compare, scene, segment, completion."""
+"""The `cluttersearch` command: demo, run, experiment, compare, scene, robot, segment,
+completion."""
 
 from __future__ import annotations
 
@@ -17,29 +18,42 @@ def _format_step(step) -> str:
     t = step.timing_s
     times = " ".join(f"{k}={v:.2f}s" for k, v in t.items())
     target = " (target)" if step.object_is_target else ""
-    return (f"action {step.index:2d}: {step.primitive:5s} object {step.object}{target} | reward "
+    return (f"action {step.index:2d}: {step.primitive:5s} object {step.object}{target} "
+            f"({step.arm} arm) | reward "
             f"{r['total']:+.3f} = info {r['information']:.0f}, disp {r['dispersion']:.3f}, "
             f"dir {r['direction']:+.3f}, coll {r['collision']:.0f} | {times}")
 
 
 def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,
          depth_noise: str | None, overview: bool, completion_model: str | None = None,
-         completion_threshold: float | None = None) -> int:
+         completion_threshold: float | None = None, pick_place: bool = False) -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsMissing
-    from .experiments.episode import run_episode
-    from .world.scene import SceneError, find_scene, load_scene
+    from .experiments.episode import run_sim_episode
+    from .planning.planner import PlannerConfig
+    from .world.meshes import MeshLoadError
+    from .world.scene import SceneError, check_meshes, find_scene, load_scene
 
     try:
-        check_agent_name(agent)
-        scene = load_scene(find_scene(scene_path))
-    except (SceneError, AgentNotAvailable) as exc:
+        spec = check_agent_name(agent)
+    except AgentNotAvailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    try:
+        scene = load_scene(find_scene(scene_path))
+        problems = check_meshes(scene)
+        if problems:
+            raise SceneError(problems)
+    except (SceneError, MeshLoadError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
-                         completion_threshold=completion_threshold)
+                         completion_threshold=completion_threshold,
+                         planner=PlannerConfig(pick_place_non_targets=pick_place))
+    truth = " (a reference: uses the simulator's truth)" if spec.uses_simulator_truth else ""
     print(f"scene {scene.name} ({len(scene.objects)} objects + target, move limit "
-          f"{scene.max_actions}), agent {agent}, segmenter {segmenter}, seed {seed}")
+          f"{scene.max_actions}), robot {scene.robot.model}, agent {agent}{truth}, segmenter "
+          f"{segmenter}, seed {seed}")
     snapshots = {}
 
     def keep(decision, observation):
@@ -47,10 +61,13 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
         snapshots["last"] = (decision, observation)
 
     try:
-        record = run_episode(scene, agent, seed, out, config, renderer, depth_noise,
-                             on_step=lambda s: print(_format_step(s), flush=True),
-                             on_decision=keep)
-    except (SceneError, WeightsMissing) as exc:
+        record = run_sim_episode(scene, agent, seed, out, config, renderer, depth_noise,
+                                 on_step=lambda s: print(_format_step(s), flush=True),
+                                 on_decision=keep)
+    except (SceneError, MeshLoadError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except WeightsMissing as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     result = "SUCCESS" if record["success"] else f"FAILURE ({record['failure']})"
@@ -79,7 +96,8 @@ def cmd_experiment(args) -> int:
             check_agent_name(agent)
         summary = run_campaign(args.agents, args.scenes, list(range(args.seeds)), args.out,
                                args.segmenter, args.completion_model, args.workers,
-                               completion_threshold=args.completion_threshold)
+                               completion_threshold=args.completion_threshold,
+                               pick_place=args.pick_place)
     except (SceneError, AgentNotAvailable, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -116,18 +134,67 @@ def cmd_compare(configs: list[str], reference: str | None, json_path: Path | Non
 
 
 def cmd_scene_check(paths: list[str]) -> int:
-    from .world.scene import SceneError, load_scene
+    """Validate each file, load every mesh it names, and warn when the parked robot hides part
+    of the table from the camera. Exit 1 when any file has a problem."""
+    from .world.scene import SceneError, check_meshes, load_scene
+    from .world.sim import scene_robot_hidden_share
 
     bad = 0
     for path in paths:
         try:
             scene = load_scene(path)
-            print(f"{path}: ok ({scene.name}: target + {len(scene.objects)} objects)")
+            problems = check_meshes(scene)
+            if problems:
+                raise SceneError(problems)
         except SceneError as exc:
             bad += 1
             for problem in exc.problems:
                 print(problem, file=sys.stderr)
+            continue
+        print(f"{path}: ok ({scene.name}: target + {len(scene.objects)} objects, robot "
+              f"{scene.robot.model})")
+        share = scene_robot_hidden_share(scene)
+        if share > 0.0:
+            print(f"{path}: warning: the parked robot hides {share:.1%} of the table x, y in "
+                  f"[-0.4, 0.4] from the camera at {list(scene.camera.position)}"
+                  + (" (more than 5 %: move the camera)" if share > 0.05 else ""),
+                  file=sys.stderr)
     return 1 if bad else 0
+
+
+def cmd_robot_reach(scene_ref: str | None, out: Path, json_path: Path | None, step: float
+                    ) -> int:
+    """The reach map of a scene's robot (or the default robot): PNG and reached fractions."""
+    import numpy as np
+
+    from .robot.reach import reach_map
+    from .viz.reach import save_reach_png
+    from .world.scene import RobotSpec, SceneError, find_scene, load_scene
+
+    try:
+        robot_spec = load_scene(find_scene(scene_ref)).robot if scene_ref else RobotSpec()
+    except SceneError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    robot = robot_spec.build()
+    xs = np.round(np.arange(-0.4, 0.4 + 1e-9, step), 4)
+    heights = np.array([0.03, 0.10, 0.20])
+    print(f"robot {robot.name} ({robot.description}): hand pointing down at heights "
+          f"{heights.tolist()} m over x, y in [-0.4, 0.4], {step} m grid")
+    result = reach_map(robot, xs, xs, heights)
+    summary = result.summary()
+    for h, share in zip(heights, summary["reached_per_height"], strict=True):
+        print(f"  {h * 100:.0f} cm: {share:.1%} reached by at least one arm")
+    for arm in robot.arm_names:
+        print(f"  {arm} arm alone: {summary[f'reached_{arm}']:.1%}")
+    print(f"  all heights, any arm: {summary['reached_any_arm']:.1%}")
+    save_reach_png(result, out, f"{robot.name}: reach, hand pointing down")
+    print(f"wrote {out}")
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(summary, indent=1))
+        print(f"wrote {json_path}")
+    return 0
 
 
 def cmd_scene_render(path: str, out: Path, seed: int, renderer: str) -> int:
@@ -309,7 +376,8 @@ def build_parser() -> argparse.ArgumentParser:
     def episode_args(p, scene_default=None):
         p.add_argument("--scene", default=scene_default, required=scene_default is None,
                        help="scene file or built-in scene name (A, B, C1-C3, D1-D3)")
-        p.add_argument("--agent", default="baseline", help="agent name (built: baseline)")
+        p.add_argument("--agent", default="baseline",
+                       help="baseline, completion, or the reference oracle-target")
         p.add_argument("--seed", type=int, default=0, help="trial seed (jitter, noise, planner)")
         p.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"),
                        help="scenecut (class-agnostic, default) or oracle (ground truth)")
@@ -320,6 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="ONNX weights for --agent completion (default: the shipped c)")
         p.add_argument("--completion-threshold", type=float, default=None,
                        help="on the network output for --agent completion (default 0.85)")
+        p.add_argument("--pick-place", action="store_true",
+                       help="the variant that also moves clutter by pick-and-place (off: "
+                       "clutter moves only by Push and Slide, as in the paper)")
 
     demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
     episode_args(demo, "D1")
@@ -341,6 +412,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="on the network output for --agents completion (default 0.85: "
                      "occupied when more likely than not; higher completes less)")
     exp.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
+    exp.add_argument("--pick-place", action="store_true",
+                     help="the variant that also moves clutter by pick-and-place")
     exp.add_argument("--out", type=Path, required=True,
                      help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")
     cmp_ = sub.add_parser("compare", help="finished episodes of several configurations "
@@ -359,6 +432,14 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--out", type=Path, required=True)
     render.add_argument("--seed", type=int, default=0)
     render.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
+    robot = sub.add_parser("robot", help="the robot model: reach")
+    robot_sub = robot.add_subparsers(dest="robot_command", required=True)
+    reach = robot_sub.add_parser("reach", help="where the robot's hands reach, pointing down")
+    reach.add_argument("--scene", default=None, help="scene whose robot to map (default: the "
+                       "default robot)")
+    reach.add_argument("--out", type=Path, default=Path("runs/reach.png"), help="PNG map")
+    reach.add_argument("--json", type=Path, default=None, help="also write the fractions")
+    reach.add_argument("--step", type=float, default=0.05, help="grid spacing, metres")
     segment = sub.add_parser("segment", help="segmentation tools: eval")
     segment_sub = segment.add_subparsers(dest="segment_command", required=True)
     ev = segment_sub.add_parser("eval", help="compare a segmenter with the ground truth")
@@ -447,12 +528,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "demo":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
                     args.depth_noise, overview=True, completion_model=args.completion_model,
-                    completion_threshold=args.completion_threshold)
+                    completion_threshold=args.completion_threshold, pick_place=args.pick_place)
     if args.command == "run":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
                     args.depth_noise, overview=args.overview,
                     completion_model=args.completion_model,
-                    completion_threshold=args.completion_threshold)
+                    completion_threshold=args.completion_threshold, pick_place=args.pick_place)
+    if args.command == "robot":
+        return cmd_robot_reach(args.scene, args.out, args.json, args.step)
     if args.command == "experiment":
         return cmd_experiment(args)
     if args.command == "compare":

@@ -6,6 +6,7 @@ on the +x side). Camera frames follow the OpenCV convention (x right, y down, z 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
@@ -18,17 +19,22 @@ class Observation:
 
     rgb: (H, W, 3) uint8. depth: (H, W) float32, metres along the optical axis, 0 = no return.
     K: (3, 3) float64 pinhole intrinsics. world_from_camera: (4, 4) float64, OpenCV camera frame.
-    joint_positions: (7,) float64 radians, the arm's configuration (the robot knows its own state).
+    joint_positions: arm name -> (7,) float64 radians, every arm's configuration when the frame
+    was taken (the robot knows its own state).
     """
 
     rgb: np.ndarray
     depth: np.ndarray
     K: np.ndarray
     world_from_camera: np.ndarray
-    joint_positions: np.ndarray
+    joint_positions: Mapping[str, np.ndarray]
     ground_truth_labels: np.ndarray | None = None
     """(H, W) int32 simulator segmentation (0 = table/robot/background); only the `oracle`
     segmenter and tests may read it. None on a real robot."""
+    ground_truth_target_points: np.ndarray | None = None
+    """(N, 3) float64 points inside the target's true shape, metres, world frame; only the
+    references that say they use the simulator's truth (`oracle-target`) and tests may read
+    it. None on a real robot."""
 
     @property
     def camera_position(self) -> np.ndarray:
@@ -93,6 +99,8 @@ class Action:
     reward: RewardTerms
     segments: list[TrajectorySegment] = field(default_factory=list)
     is_target: bool = False
+    arm: str = ""
+    """The arm that runs every segment (a name of the robot model)."""
 
 
 @dataclass
@@ -103,6 +111,7 @@ class StepRecord:
     primitive: str
     object: int
     object_is_target: bool
+    arm: str
     reward: dict[str, float]
     parameters: dict[str, Any]
     timing_s: dict[str, float]
@@ -115,16 +124,40 @@ class StepRecord:
 
 class World(Protocol):
     """What the episode loop needs from a world: the simulator implements it, and so can a
-    real robot (observe from its RGB-D camera, execute joint trajectories with its gripper).
+    real robot (observe from its RGB-D camera, execute joint trajectories with its grippers).
+    It is a context manager: `with world:` closes it however the episode ends.
 
-    target_lifted and target_in_workspace are the success and failure checks; on a real
-    robot they come from an operator or an external tracker, never from the planner.
+    Success and failure are not the world's to say: a `Referee` judges them (the simulator
+    has one; on a real robot an operator or an external tracker does).
     """
 
-    def observe(self) -> Observation: ...
+    def observe(self) -> Observation:
+        """The next RGB-D frame with every arm's joint state."""
+        ...
 
-    def execute(self, action: Action) -> None: ...
+    def execute(self, action: Action) -> None:
+        """Run every segment of the action on action.arm, then let the scene come to rest."""
+        ...
 
-    def target_lifted(self, height: float = 0.10) -> bool: ...
+    def joint_positions(self) -> dict[str, np.ndarray]:
+        """arm name -> (7,) float64 radians, now."""
+        ...
 
-    def target_in_workspace(self) -> bool: ...
+    def close(self) -> None: ...
+
+    def __enter__(self) -> World: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+
+class Referee(Protocol):
+    """Judges an episode from outside the agent: only a simulator (or an external tracker)
+    knows where the target really is."""
+
+    def target_lifted(self) -> bool:
+        """True when the target is held and lifted clear of the table (success)."""
+        ...
+
+    def target_in_workspace(self) -> bool:
+        """False once the target has left the workspace or fallen off the table (failure)."""
+        ...

@@ -68,11 +68,13 @@ def test_completion_episodes_are_rerun_for_other_weights_or_threshold(tmp_path, 
     ran = []
 
     def fake_episode(job):  # records and stores an episode as run_episode does
-        ran.append((job.completion_model, job.completion_threshold))
+        ran.append((job.config.completion_model, job.config.completion_threshold))
         record = {**_record(job.agent, job.scene_name, job.seed, True, 2), "wall_time_s": 1.0,
-                  "segmenter": job.segmenter, "completion_model": job.completion_model,
-                  "completion_model_sha256": file_sha256(job.completion_model),
-                  "completion_threshold": job.completion_threshold}
+                  "segmenter": job.config.segmenter,
+                  "completion_model": job.config.completion_model,
+                  "completion_model_sha256": file_sha256(job.config.completion_model),
+                  "completion_threshold": job.config.completion_threshold,
+                  "uses_simulator_truth": False, "pick_place_non_targets": False}
         job.out_dir.mkdir(parents=True, exist_ok=True)
         (job.out_dir / "episode.json").write_text(json.dumps(record))
         return record

@@ -56,7 +56,7 @@ def scene_dataset(scenes: list[Path | Scene], seeds: int, resolution: int = DEFA
     for ref in scenes:
         scene = ref if isinstance(ref, Scene) else load_scene(ref)
         ws = scene.workspace
-        seg = make_segmenter(segmenter, SegmenterContext(ws.lower, ws.upper, scene.robot.base))
+        seg = make_segmenter(segmenter, SegmenterContext(ws.lower, ws.upper, scene.robot.build()))
         grid = VoxelGrid.over_box(ws.lower, ws.upper, agent.resolution)
         for seed in range(seeds):
             try:

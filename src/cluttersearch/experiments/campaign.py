@@ -1,8 +1,9 @@
 """A campaign: a grid of episodes (agents x scenes x seeds) with a summary table, resumable.
 
-Each episode is written to OUT/AGENT/SCENE/seedN/episode.json by `run_episode`. An episode
-whose file is finished (it has `wall_time_s`) and was run with the same agent, segmenter and
-completion model is not run again, so an interrupted campaign continues where it stopped and no
+Each episode is written to OUT/AGENT/SCENE/seedN/episode.json by `run_sim_episode`. An
+episode whose file is finished (it has `wall_time_s`) and whose record holds the same agent
+description (`agent.describe`: the agent, its segmenter, the pick-and-place variant, and for
+completion the weights' SHA-256 and threshold) is not run again, so an interrupted campaign continues where it stopped and no
 result already written is lost. Episodes run in `workers` separate processes (spawned, so
 each has its own MuJoCo and numba state); the same seed gives the same episode either way.
 The summary (`summary.json`, `summary.md`) lists, per agent and scene, the successes, the mean
@@ -21,9 +22,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..completion.infer import THRESHOLD
-from .episode import file_sha256
-
 log = logging.getLogger(__name__)
 
 
@@ -33,49 +31,37 @@ class EpisodeJob:
     scene: str  # file or built-in name
     scene_name: str
     seed: int
-    segmenter: str
     out_dir: Path
-    completion_model: str | None = None
-    completion_threshold: float | None = None
+    config: Any  # agent.AgentConfig
+    expected: dict[str, Any]  # agent.describe(...) of this job: what a reusable record holds
 
 
 def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path:
     return Path(out_root) / agent / scene_name / f"seed{seed}" / "episode.json"
 
 
-def _finished(path: Path, job: EpisodeJob, model_sha256: str | None) -> dict[str, Any] | None:
+def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
     """The stored record when it is complete and was made by the same configuration."""
     if not path.exists():
         return None
     try:
         record = json.loads(path.read_text())
-    except json.JSONDecodeError:
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError):
         return None
-    if "wall_time_s" not in record:
+    if "wall_time_s" not in record or record.get("seed") != job.seed:
         return None
-    if (record.get("agent"), record.get("segmenter"), record.get("seed")) != (
-            job.agent, job.segmenter, job.seed):
-        return None
-    if job.agent == "completion" and (record.get("completion_model_sha256")
-                                      != model_sha256):
-        return None  # made with other completion weights
-    if job.agent == "completion" and (record.get("completion_threshold", THRESHOLD)
-                                      != job.completion_threshold):
-        return None  # made with another threshold
+    if any(record.get(key) != value for key, value in job.expected.items()):
+        return None  # another agent, segmenter, variant, or completion weights / threshold
     return record
 
 
 def run_job(job: EpisodeJob) -> dict[str, Any]:
     """Run one episode (in a worker process) and return its public record."""
-    from ..agent import AgentConfig
     from ..world.scene import find_scene, load_scene
-    from .episode import public, run_episode
+    from .episode import public, run_sim_episode
 
     scene = load_scene(find_scene(job.scene))
-    config = AgentConfig(segmenter=job.segmenter, completion_model=job.completion_model,
-                         completion_threshold=job.completion_threshold)
-    record = public(run_episode(scene, job.agent, job.seed, job.out_dir, config))
-    return record
+    return public(run_sim_episode(scene, job.agent, job.seed, job.out_dir, job.config))
 
 
 def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
@@ -121,28 +107,29 @@ def markdown(summary: dict[str, Any]) -> str:
 
 def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
               segmenter: str = "scenecut", completion_model: str | None = None,
-              workers: int = 1, progress=print, completion_threshold: float | None = None
-              ) -> dict[str, Any]:
-    """Run (or reuse) every episode of the grid; write and return the summary."""
-    from ..agent import AgentConfig
+              workers: int = 1, progress=print, completion_threshold: float | None = None,
+              pick_place: bool = False) -> dict[str, Any]:
+    """Run (or reuse) every episode of the grid; write and return the summary.
+    pick_place: the variant that also moves clutter by pick-and-place."""
+    from ..agent import AgentConfig, check_agent_name, describe
+    from ..planning.planner import PlannerConfig
     from ..world.scene import find_scene, load_scene
 
     out_root = Path(out_root)
-    defaults = AgentConfig(completion_model=completion_model,
-                           completion_threshold=completion_threshold)
-    model, threshold = defaults.completion_model, defaults.completion_threshold
-    model_sha256 = file_sha256(model) if "completion" in agents else None  # hashed once
+    config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
+                         completion_threshold=completion_threshold,
+                         planner=PlannerConfig(pick_place_non_targets=pick_place))
+    model, threshold = config.completion_model, config.completion_threshold
+    expected = {agent: describe(check_agent_name(agent), config) for agent in agents}
     jobs, records = [], []
     for scene_ref in scenes:
         scene_name = load_scene(find_scene(scene_ref)).name  # fails early on a bad scene
         for agent in agents:
             for seed in seeds:
                 path = episode_path(out_root, agent, scene_name, seed)
-                completion = agent == "completion"
-                job = EpisodeJob(agent, scene_ref, scene_name, seed, segmenter, path.parent,
-                                 model if completion else None,
-                                 threshold if completion else None)
-                done = _finished(path, job, model_sha256)
+                job = EpisodeJob(agent, scene_ref, scene_name, seed, path.parent, config,
+                                 expected[agent])
+                done = _finished(path, job)
                 if done is not None:
                     records.append(done)
                 else:
@@ -182,7 +169,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     out_root.mkdir(parents=True, exist_ok=True)
     (out_root / "summary.json").write_text(json.dumps(
         {"segmenter": segmenter, "seeds": seeds, "completion_model": model,
-         "completion_threshold": threshold,
+         "completion_threshold": threshold, "pick_place_non_targets": pick_place,
          "summary": summary}, indent=1))
     (out_root / "summary.md").write_text(markdown(summary))
     return summary

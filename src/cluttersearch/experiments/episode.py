@@ -1,9 +1,16 @@
 """One episode: observe, perceive, map, plan, execute, until success or failure (paper §5).
 
-Success: the target is held and lifted at least 10 cm above the table. Failure: the target
-leaves the workspace, the move limit (3 x the non-target objects) is spent, no feasible action
-exists, or the simulation becomes unstable. Every ending is recorded in episode.json, which is
-rewritten after every action so that nothing already done is lost.
+`run_episode` is the loop: it talks to a world only through the `types.World` interface
+(observe, execute, joint state, close), which `SimWorld` implements and a real robot can, and
+asks a `types.Referee` for success and failure. `run_sim_episode` builds the simulated world
+and its referee for a scene and runs the loop.
+
+Success: the target is held and lifted at least 10 cm above the table. The episode ends when
+a Pick of the target has run (the retrieval: success if it lifted the target, else failure),
+and fails when the target leaves the workspace, the move limit (3 x the non-target objects)
+is spent, no feasible action exists, or the simulation becomes unstable. Every ending is
+recorded in episode.json, which is written atomically after every action so that nothing
+already done is lost.
 """
 
 from __future__ import annotations
@@ -19,13 +26,14 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..agent import AgentConfig, Decision, make_agent
-from ..types import StepRecord
+from ..agent import Agent, AgentConfig, Decision, make_agent
+from ..types import Referee, StepRecord, World
 from ..world.scene import Scene
-from ..world.sim import SimulationUnstable, SimWorld
+from ..world.sim import SimReferee, SimulationUnstable, SimWorld
 
 log = logging.getLogger(__name__)
 LIFT_HEIGHT = 0.10
+ROBOT_HIDES_VIEW_SHARE = 0.05  # a first frame without objects names the robot above this
 
 
 def episode_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -48,61 +56,50 @@ def _write(path: Path | None, record: dict[str, Any]) -> None:
     tmp.replace(path)
 
 
-def run_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
-                out_dir: Path | None = None, config: AgentConfig | None = None,
-                renderer: str = "auto", depth_noise: str | None = None,
+def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Generator,
+                max_actions: int, record: dict[str, Any], path: Path | None = None,
                 on_step: Callable[[StepRecord], None] | None = None,
                 on_decision: Callable[[Decision, Any], None] | None = None) -> dict[str, Any]:
-    """Run one episode and return (and write, if out_dir) its record."""
-    config = config or AgentConfig()
-    world_rng, agent_rng = episode_rngs(seed)
-    started = time.perf_counter()
-    world = SimWorld(scene, world_rng, renderer=renderer, depth_noise=depth_noise)
-    agent = make_agent(agent_name, scene.workspace, scene.robot.base, config)
-    path = Path(out_dir) / "episode.json" if out_dir is not None else None
-    record: dict[str, Any] = {
-        "scene": scene.name, "scene_file": str(scene.path) if scene.path else None,
-        "agent": agent_name, "segmenter": config.segmenter, "seed": seed,
-        "success": False, "actions": 0, "failure": None, "max_actions": scene.max_actions,
-        "renderer": world.renderer.name, "version": __version__, "steps": [],
-    }
-    if agent_name == "completion":
-        record["completion_model"] = str(config.completion_model)
-        record["completion_model_sha256"] = file_sha256(config.completion_model)
-        record["completion_threshold"] = config.completion_threshold
+    """The loop (module docstring) on any world; fills and returns `record` (written to
+    `path` after every action when given). rng: the agent's generator."""
+    record.setdefault("steps", [])
+    record.update(success=False, actions=0, failure=None, max_actions=max_actions)
     _write(path, record)
+    started = time.perf_counter()
     observation = world.observe()
     last_decision = None
     try:
         while True:
-            if not world.target_in_workspace():
+            if not referee.target_in_workspace():
                 record["failure"] = "target left the workspace"
                 break
-            if record["actions"] >= scene.max_actions:
-                record["failure"] = (f"move limit reached ({scene.max_actions} actions = 3 x "
-                                     f"{len(scene.objects)} objects)")
+            if record["actions"] >= max_actions:
+                record["failure"] = f"move limit reached ({max_actions} actions)"
                 break
-            decision = agent.act(observation, agent_rng)
+            decision = agent.act(observation, rng)
             last_decision = decision
             if on_decision is not None:
                 on_decision(decision, observation)
             if decision.action is None:
                 record["failure"] = f"no feasible action: {decision.plan.reason}"
+                if record["actions"] == 0 and not decision.belief.object_voxels:
+                    record["failure"] += _hidden_view_note(world)
                 break
             action = decision.action
             t = time.perf_counter()
             world.execute(action)
             execute_s = time.perf_counter() - t
             record["actions"] += 1
-            success = world.target_lifted(LIFT_HEIGHT)
+            success = referee.target_lifted()
+            retrieval = action.is_target and action.primitive == "pick"
             t = time.perf_counter()
-            if not success:
+            if not (success or retrieval):
                 observation = world.observe()
             observe_s = time.perf_counter() - t
             step = StepRecord(
                 index=record["actions"], primitive=action.primitive, object=action.object_label,
                 object_is_target=action.object_label == decision.belief.target_label,
-                reward=action.reward.as_dict(), parameters=action.parameters,
+                arm=action.arm, reward=action.reward.as_dict(), parameters=action.parameters,
                 timing_s={"observe": round(observe_s, 4),
                           **{k: round(v, 4) for k, v in decision.timing_s.items()},
                           "execute": round(execute_s, 4)},
@@ -113,15 +110,56 @@ def run_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
             if success:
                 record["success"] = True
                 break
+            if retrieval:
+                record["failure"] = "the pick of the target did not lift it clear"
+                break
             _write(path, record)
     except SimulationUnstable as exc:
         record["failure"] = f"simulation unstable: {exc}"
-    record["sim_time_s"] = round(world.sim_time_s, 3)
-    record["wall_time_s"] = round(time.perf_counter() - started, 3)
+    record["loop_wall_time_s"] = round(time.perf_counter() - started, 3)
     _write(path, record)
     record["_last_decision"] = last_decision
     record["_last_observation"] = observation
-    world.close()
+    return record
+
+
+def _hidden_view_note(world: World) -> str:
+    """What a first frame without objects says about the robot hiding the view, where the
+    world can tell (the simulator can; a real robot need not)."""
+    share_of = getattr(world, "robot_hidden_share", None)
+    if share_of is None:
+        return ""
+    share = share_of()
+    if share <= ROBOT_HIDES_VIEW_SHARE:
+        return ""
+    return (f" (the robot hides {share:.0%} of the table x, y in [-0.4, 0.4] from the camera: "
+            "move the camera or the robot)")
+
+
+def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
+                    out_dir: Path | None = None, config: AgentConfig | None = None,
+                    renderer: str = "auto", depth_noise: str | None = None,
+                    on_step: Callable[[StepRecord], None] | None = None,
+                    on_decision: Callable[[Decision, Any], None] | None = None
+                    ) -> dict[str, Any]:
+    """Build the scene in simulation with its referee, run one episode, and return (and
+    write, if out_dir) its record."""
+    config = config or AgentConfig()
+    world_rng, agent_rng = episode_rngs(seed)
+    started = time.perf_counter()
+    path = Path(out_dir) / "episode.json" if out_dir is not None else None
+    agent = make_agent(agent_name, scene.workspace, scene.robot.build(), config)
+    with SimWorld(scene, world_rng, renderer=renderer, depth_noise=depth_noise) as world:
+        record: dict[str, Any] = {
+            "scene": scene.name, "scene_file": str(scene.path) if scene.path else None,
+            **agent.describe(), "seed": seed, "robot": world.robot.name,
+            "renderer": world.renderer.name, "version": __version__, "steps": [],
+        }
+        record = run_episode(world, agent, SimReferee(world, LIFT_HEIGHT), agent_rng,
+                             scene.max_actions, record, path, on_step, on_decision)
+        record["sim_time_s"] = round(world.sim_time_s, 3)
+    record["wall_time_s"] = round(time.perf_counter() - started, 3)
+    _write(path, public(record))
     return record
 
 

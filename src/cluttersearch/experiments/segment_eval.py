@@ -67,7 +67,7 @@ def evaluate(scenes: list[Scene], seeds: int, random_count: int, segmenter: str 
         observation = world.observe()
         seg = make_segmenter(segmenter, SegmenterContext(scene.workspace.lower,
                                                          scene.workspace.upper,
-                                                         scene.robot.base))
+                                                         scene.robot.build()))
         t = time.perf_counter()
         labels = seg.segment(observation).labels
         seconds = time.perf_counter() - t

@@ -104,7 +104,8 @@ def _opponent(rgb: np.ndarray) -> np.ndarray:
 
 class SceneCutSegmenter:
     """See the module docstring. workspace_lower/upper: (3,) metres, table frame.
-    robot_spheres: callable q (7,) -> (S, 4) spheres of the robot, or None."""
+    robot_spheres: callable, joint state (arm name -> (7,) radians) -> (S, 4) spheres of the
+    robot, or None."""
 
     name = "scenecut"
 

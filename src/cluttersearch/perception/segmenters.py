@@ -48,21 +48,32 @@ class OracleSegmenter:
 @dataclass(frozen=True)
 class SegmenterContext:
     """What a segmenter may know besides the image: the workspace box (table frame, metres)
-    and the robot's base, from which its own kinematic model gives the robot's shape."""
+    and the robot model (`robot.model.RobotModel`), whose own kinematics give the robot's
+    shape at the frame's joint state."""
 
     workspace_lower: tuple[float, float, float]
     workspace_upper: tuple[float, float, float]
-    robot_base: tuple[float, float, float] | None = None
+    robot: object | None = None
+
+
+def robot_spheres_function(robot) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
+    """joint state (arm name -> (7,) radians) -> (S, 4) spheres covering every arm, world
+    frame, metres. An arm missing from the joint state is taken at its parked pose."""
+    from ..robot.collision import RobotSpheres
+    from ..robot.kinematics import RobotKinematics
+
+    arms = [(arm, RobotSpheres(RobotKinematics(arm))) for arm in robot.arms]
+
+    def spheres(joint_positions: dict[str, np.ndarray]) -> np.ndarray:
+        return np.vstack([s.at(joint_positions.get(arm.name, arm.parked_q)) for arm, s in arms])
+
+    return spheres
 
 
 def _scenecut(context: SegmenterContext) -> Segmenter:
-    from ..robot.collision import RobotSpheres
-    from ..robot.kinematics import RobotKinematics
     from .scenecut import SceneCutSegmenter
 
-    spheres = None
-    if context.robot_base is not None:
-        spheres = RobotSpheres(RobotKinematics(context.robot_base)).at
+    spheres = robot_spheres_function(context.robot) if context.robot is not None else None
     return SceneCutSegmenter(context.workspace_lower, context.workspace_upper, spheres)
 
 

@@ -1,18 +1,20 @@
 """Action selection (paper Algorithm 1, GenMotion) with lazy feasibility checks.
 
-Candidates (PUSH_SAMPLES pushes and SLIDE_SAMPLES slides, the authors' 25 each, plus
-PICK_SAMPLES pick-and-place moves of non-targets) are scored first with a reward whose
-collision term counts only the hand along its Cartesian path: an upper bound, because the arm
-can only add collisions. They are then taken best first: the first time a candidate comes up,
-IK is solved along its whole path (each waypoint seeded by the previous) and its start hand
-pose is checked against the belief; a feasible candidate gets its exact reward (arm and hand
+Candidates (the authors' 25 pushes and 25 slides; non-targets are moved only by Push and
+Slide, as in the paper, unless PlannerConfig.pick_place_non_targets adds pick_samples
+pick-and-place moves) are scored first with a reward whose collision term counts only the
+hand along its Cartesian path: an upper bound, because the arm can only add collisions. They
+are then taken best first: the first time a candidate comes up, its start hand pose is checked
+against the belief and, for every arm of the robot, IK is solved along its whole path (each
+waypoint seeded by the previous) with the arm clear of the table, the robot's frame and the
+other, parked arms; each feasible arm gets the candidate's exact reward (arm and hand
 collisions) and goes back into the queue. When a candidate comes up with its exact reward,
 RRT-Connect (`robot/rrt.py`, seeded from the agent's generator) plans a collision-free path
-to its first pose; success makes it the action. When the target is visible, its grasps are
-tried first and the first feasible one is executed. When no candidate is feasible, the
-objects they acted on are excluded and new candidates are sampled for the others, up to
-selection_rounds rounds (denser beliefs, as with shape completion, leave some objects without
-any collision-free push or grasp).
+for that arm to its first pose; success makes it the action. When the target is visible, its
+grasps are tried first (Pick: the retrieval) and the first feasible one is executed. When no
+candidate is feasible, the objects they acted on are excluded and new candidates are sampled
+for the others, up to selection_rounds rounds (denser beliefs, as with shape completion,
+leave some objects without any collision-free push or grasp).
 """
 
 from __future__ import annotations
@@ -26,10 +28,10 @@ import numpy as np
 from ..mapping.belief import Belief
 from ..mapping.raycast import first_occupied_toward
 from ..mapping.shadows import Shadows
-from ..robot import iiwa7
-from ..robot.collision import RobotSpheres, spheres_hit_voxels
-from ..robot.kinematics import RobotKinematics
+from ..robot.collision import spheres_hit_voxels
+from ..robot.model import ArmSpec, RobotModel
 from ..robot.motion import JointSpacePlanner
+from ..robot.reach import ArmReach
 from ..robot.rrt import RRTConfig
 from ..types import Action, Observation, RewardTerms, TrajectorySegment
 from . import reward
@@ -42,7 +44,8 @@ from .selection import ObjectSelector
 class PlannerConfig:
     push_samples: int = 25
     slide_samples: int = 25
-    pick_samples: int = 5
+    pick_place_non_targets: bool = False  # the opt-in variant: also pick-and-place clutter
+    pick_samples: int = 5  # pick-and-place samples per step when that variant is on
     tau_greedy: float = 0.9
     weights: tuple[float, float, float, float] = reward.WEIGHTS
     max_ik_checks: int = 40
@@ -51,8 +54,13 @@ class PlannerConfig:
     selection_rounds: int = 3  # when no candidate is feasible, resample without those objects
 
 
-TARGET_OUT_OF_REACH = ("the target is visible but out of the arm's reach (no grasp of it has an "
-                       "IK solution)")
+TARGET_OUT_OF_REACH = ("the target is visible but out of the robot's reach (no grasp of it has an "
+                       "IK solution for any arm)")
+
+
+def _out_of_reach(why: str) -> bool:
+    """True when every arm's reason ("; "-joined) says IK found no solution."""
+    return all("unreachable" in part for part in why.split("; "))
 
 
 @dataclass
@@ -64,20 +72,55 @@ class PlanResult:
     notes: list[str] = field(default_factory=list)
 
 
+class ArmPlanner:
+    """One arm's share of planning: its reach (IK, spheres, static obstacles) and its
+    joint-space motion planner."""
+
+    def __init__(self, robot: RobotModel, arm: ArmSpec, motion: RRTConfig):
+        self.arm = arm
+        self.name = arm.name
+        self.reach = ArmReach(robot, arm)
+        self.kin = self.reach.kin
+        self.spheres = self.reach.spheres
+        self.motion = JointSpacePlanner(self.spheres, arm.lower, arm.upper, config=motion,
+                                        static_valid=self.reach.clear_of_table_and_frame)
+
+    def solve(self, candidate: Candidate) -> tuple[list[np.ndarray] | None, str]:
+        """Joint paths (one (N_k, 7) array per phase) of this arm along the candidate's hand
+        path, or (None, why not)."""
+        poses = [p for phase in candidate.phases for p in phase.poses]
+        first = self.reach.solve(poses[0])
+        if first is None:
+            return None, f"{self.name} arm: first pose unreachable"
+        path, reason = self.kin.solve_path(poses, first)
+        if path is None:
+            return None, f"{self.name} arm: {reason}"
+        for k, q in enumerate(path):
+            if not self.reach.clear_of_table_and_frame(self.spheres.at(q)):
+                return None, (f"{self.name} arm: waypoint {k} hits the table, the frame or "
+                              "the other arm")
+        out, k = [], 0
+        for phase in candidate.phases:
+            out.append(path[k:k + len(phase.poses)])
+            k += len(phase.poses)
+        return out, ""
+
+
 class ActionPlanner:
-    def __init__(self, base: tuple[float, float, float], workspace, config: PlannerConfig):
-        self.kin = RobotKinematics(base)
-        self.spheres = RobotSpheres(self.kin)
+    """Plans one action for a robot (every arm is tried) in a workspace."""
+
+    def __init__(self, robot: RobotModel, workspace, config: PlannerConfig):
+        self.robot = robot
+        self.arms = [ArmPlanner(robot, arm, config.motion) for arm in robot.arms]
         self.workspace = workspace
         self.config = config
-        self.base = np.asarray(base, dtype=np.float64)
+        self.max_opening = min(a.max_opening for a in robot.arms)
         self._obstacles_for: Belief | None = None  # the belief _obstacles was built from
         self._obstacles: dict[int, np.ndarray] = {}
-        self.motion = JointSpacePlanner(self.spheres, self.kin.lower, self.kin.upper,
-                                        config=config.motion)
-        ready_pose = self.kin.tool_pose(iiwa7.READY_CONFIGURATION)
-        hand_world = self.spheres.at(iiwa7.READY_CONFIGURATION)[self.spheres.is_hand]
-        tool_from_world = np.linalg.inv(ready_pose)
+        first = self.arms[0]
+        q = first.arm.parked_q
+        tool_from_world = np.linalg.inv(first.kin.tool_pose(q))
+        hand_world = first.spheres.at(q)[first.spheres.is_hand]
         self._hand_local = np.column_stack([
             hand_world[:, :3] @ tool_from_world[:3, :3].T + tool_from_world[:3, 3],
             hand_world[:, 3]])
@@ -87,36 +130,6 @@ class ActionPlanner:
         """(S, 4) hand spheres at a (4, 4) world_from_tool pose (fingers closed)."""
         c = self._hand_local[:, :3] @ pose[:3, :3].T + pose[:3, 3]
         return np.column_stack([c, self._hand_local[:, 3]])
-
-    def _seeds(self, pose: np.ndarray) -> list[np.ndarray]:
-        """IK seeds: READY_CONFIGURATION and a stretched variant, turned toward the pose."""
-        aim = np.arctan2(pose[1, 3] - self.base[1], -(pose[0, 3] - self.base[0]))
-        seeds = []
-        for template in (iiwa7.READY_CONFIGURATION, np.array([0, -0.9, 0, 1.0, 0, -1.2, 0.0])):
-            s = template.copy()
-            s[0] = -aim
-            seeds.append(s)
-        return seeds
-
-    def _solve_candidate(self, candidate: Candidate, current: np.ndarray
-                         ) -> tuple[list[np.ndarray] | None, str]:
-        poses = [p for phase in candidate.phases for p in phase.poses]
-        first = None
-        for seed in self._seeds(poses[0]):
-            r = self.kin.solve(poses[0], seed)
-            if r.ok:
-                first = r.q
-                break
-        if first is None:
-            return None, "first pose unreachable"
-        path, reason = self.kin.solve_path(poses, first)
-        if path is None:
-            return None, reason
-        out, k = [], 0
-        for phase in candidate.phases:
-            out.append(path[k:k + len(phase.poses)])
-            k += len(phase.poses)
-        return out, ""
 
     # ----------------------------------------------------------- planning
     def plan(self, belief: Belief, shadows: Shadows, observation: Observation,
@@ -136,7 +149,7 @@ class ActionPlanner:
         target = belief.target_label
         if target:
             picks = [make_pick(target, prisms[target], g, self.workspace, rng, True)
-                     for g in prism_grasps(prisms[target], iiwa7.MAX_OPENING)]
+                     for g in prism_grasps(prisms[target], self.max_opening)]
             whys = []
             for cand in picks:
                 action, why = self._try_exact(cand, ctx, belief, occupied_all, current, result,
@@ -146,7 +159,7 @@ class ActionPlanner:
                                       result.checked, result.notes)
                 whys.append(why)
             blockers = self._blockers(belief, prisms[target], picks)
-            if whys and not blockers and all("unreachable" in why for why in whys):
+            if whys and not blockers and all(_out_of_reach(why) for why in whys):
                 # nothing is in the way: moving other objects cannot make it reachable
                 return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
                                   result.notes)
@@ -180,13 +193,15 @@ class ActionPlanner:
 
     def _sample_candidates(self, selector: ObjectSelector, prisms: dict[int, Prism],
                            rng: np.random.Generator) -> list[Candidate]:
-        """The authors' samples: push_samples pushes, slide_samples slides (each over the
-        first grasps_per_slide grasps) and pick_samples pick-and-place moves, each of an
-        object drawn by the selector."""
+        """The authors' samples: push_samples pushes and slide_samples slides (each over the
+        first grasps_per_slide grasps), plus pick_samples pick-and-place moves when the
+        pick-and-place variant is on, each of an object drawn by the selector."""
         cfg = self.config
         candidates: list[Candidate] = []
-        for kind, count in (("push", cfg.push_samples), ("slide", cfg.slide_samples),
-                            ("pick", cfg.pick_samples)):
+        kinds = [("push", cfg.push_samples), ("slide", cfg.slide_samples)]
+        if cfg.pick_place_non_targets:
+            kinds.append(("pick", cfg.pick_samples))
+        for kind, count in kinds:
             for _ in range(count):
                 label = selector.select(rng)
                 if label is None:
@@ -195,7 +210,7 @@ class ActionPlanner:
                 if kind == "push":
                     candidates.append(make_push(label, prism, rng))
                     continue
-                grasps = prism_grasps(prism, iiwa7.MAX_OPENING)[: cfg.grasps_per_slide]
+                grasps = prism_grasps(prism, self.max_opening)[: cfg.grasps_per_slide]
                 if not grasps:
                     continue
                 seed = int(rng.integers(2**31))
@@ -216,27 +231,26 @@ class ActionPlanner:
         counter = itertools.count()
         queue = []
         for cand in candidates:
-            terms = self._score(cand, ctx, belief, None)
+            terms = self._score(cand, ctx, belief, None, None)
             heapq.heappush(queue, (-terms.total, next(counter), False, cand, terms, None))
         while queue:
-            _, _, exact, cand, terms, joint_phases = heapq.heappop(queue)
+            _, _, exact, cand, terms, arm_plan = heapq.heappop(queue)
             if not exact:
                 if result.checked >= check_budget:
                     continue
                 result.checked += 1
-                joint_phases, why = self._feasible(cand, belief, occupied_all, current)
-                if joint_phases is None:
-                    continue
-                terms = self._score(cand, ctx, belief, joint_phases)
-                heapq.heappush(queue, (-terms.total, next(counter), True, cand, terms,
-                                       joint_phases))
+                for arm, joint_phases in self._feasible(cand, belief, occupied_all)[0]:
+                    terms = self._score(cand, ctx, belief, arm, joint_phases)
+                    heapq.heappush(queue, (-terms.total, next(counter), True, cand, terms,
+                                           (arm, joint_phases)))
                 continue
-            approach, why = self.motion.plan(current, joint_phases[0][0], occupied_all,
-                                             grid.origin, grid.resolution, motion_rng)
+            arm, joint_phases = arm_plan
+            approach, why = arm.motion.plan(current[arm.name], joint_phases[0][0], occupied_all,
+                                            grid.origin, grid.resolution, motion_rng)
             if approach is None:
-                result.notes.append(f"{cand.primitive} on {cand.label}: {why}")
+                result.notes.append(f"{cand.primitive} on {cand.label} ({arm.name} arm): {why}")
                 continue
-            return self._action(cand, terms, approach, joint_phases, belief)
+            return self._action(cand, terms, arm, approach, joint_phases, belief)
         return None
 
     def _try_exact(self, cand, ctx, belief, occupied_all, current, result,
@@ -244,19 +258,25 @@ class ActionPlanner:
         """(the action for one candidate, "") if it is feasible and reachable, else
         (None, why not)."""
         result.checked += 1
-        joint_phases, why = self._feasible(cand, belief, occupied_all, current)
-        if joint_phases is None:
+        feasible, why = self._feasible(cand, belief, occupied_all)
+        if not feasible:
             return None, why
-        terms = self._score(cand, ctx, belief, joint_phases)
         g = belief.grid
-        approach, why = self.motion.plan(current, joint_phases[0][0], occupied_all, g.origin,
-                                         g.resolution, motion_rng)
-        if approach is None:
-            return None, why
-        return self._action(cand, terms, approach, joint_phases, belief), ""
+        scored = sorted(((self._score(cand, ctx, belief, arm, phases), arm, phases)
+                         for arm, phases in feasible), key=lambda t: -t[0].total)
+        whys = []
+        for terms, arm, joint_phases in scored:
+            approach, why = arm.motion.plan(current[arm.name], joint_phases[0][0], occupied_all,
+                                            g.origin, g.resolution, motion_rng)
+            if approach is not None:
+                return self._action(cand, terms, arm, approach, joint_phases, belief), ""
+            whys.append(f"{arm.name} arm: {why}")
+        return None, "; ".join(whys)
 
-    def _feasible(self, cand: Candidate, belief: Belief, occupied_all: np.ndarray,
-                  current: np.ndarray):
+    def _feasible(self, cand: Candidate, belief: Belief, occupied_all: np.ndarray
+                  ) -> tuple[list[tuple[ArmPlanner, list[np.ndarray]]], str]:
+        """Every arm that can run the candidate with its joint paths, and why the others
+        cannot ("; "-joined)."""
         g = belief.grid
         obstacles = occupied_all
         if cand.start_check_excludes_object:
@@ -264,15 +284,23 @@ class ActionPlanner:
         start = self.hand_spheres(cand.start_check)
         if np.any(start[:, 2] - start[:, 3] < 0.0) or np.any(
                 spheres_hit_voxels(start, obstacles, g.origin, g.resolution)):
-            return None, "start hand pose collides"
-        return self._solve_candidate(cand, current)
+            return [], "start hand pose collides"
+        feasible, whys = [], []
+        for arm in self.arms:
+            phases, why = arm.solve(cand)
+            if phases is None:
+                whys.append(why)
+            else:
+                feasible.append((arm, phases))
+        return feasible, "; ".join(whys)
 
-    def _score(self, cand: Candidate, ctx, belief: Belief, joint_phases) -> RewardTerms:
+    def _score(self, cand: Candidate, ctx, belief: Belief, arm: ArmPlanner | None,
+               joint_phases) -> RewardTerms:
         obstacles = self._obstacles_except(belief, cand.label)
         if joint_phases is None:
             sets = [self.hand_spheres(p) for phase in cand.phases for p in phase.poses]
         else:
-            sets = [self.spheres.at(q) for phase in joint_phases for q in phase]
+            sets = [arm.spheres.at(q) for phase in joint_phases for q in phase]
         collisions = reward.count_colliding(sets, obstacles, belief)
         return reward.combine(reward.information(ctx, cand), reward.dispersion(ctx, cand),
                               reward.direction(ctx, cand), collisions, self.config.weights)
@@ -309,8 +337,8 @@ class ActionPlanner:
             weights[int(label)] = weights.get(int(label), 0.0) + 1.0
         return weights
 
-    def _action(self, cand: Candidate, terms: RewardTerms, approach: np.ndarray,
-                joint_phases: list[np.ndarray], belief: Belief) -> Action:
+    def _action(self, cand: Candidate, terms: RewardTerms, arm: ArmPlanner,
+                approach: np.ndarray, joint_phases: list[np.ndarray], belief: Belief) -> Action:
         first_opening = cand.phases[0].gripper_opening
         segments = [TrajectorySegment(approach, first_opening, "approach-path")]
         for phase, q in zip(cand.phases, joint_phases, strict=True):
@@ -319,7 +347,7 @@ class ActionPlanner:
         if not is_target:
             last = joint_phases[-1][-1]
             up = last.copy()
-            segments.append(TrajectorySegment(np.array([up, iiwa7.HOME_CONFIGURATION]),
-                                              None, "return-home"))
+            segments.append(TrajectorySegment(np.array([up, arm.arm.parked_q]), None,
+                                              "return-home"))
         params = dict(cand.parameters)
-        return Action(cand.primitive, cand.label, params, terms, segments, is_target)
+        return Action(cand.primitive, cand.label, params, terms, segments, is_target, arm.name)

@@ -41,11 +41,15 @@ class RobotSpheres:
 
     def __init__(self, kinematics: RobotKinematics, skip_bodies: tuple[str, ...] = (
             "iiwa_base", "iiwa_link_1")):
+        """skip_bodies: bodies (names without the arm's prefix) left out: the base and the
+        first link never move off the mount, which is known not to collide."""
         self.kin = kinematics
         model = kinematics.model
-        skip = {model.body(b).id for b in skip_bodies}
+        prefix = kinematics.arm.prefix
+        skip = {model.body(prefix + b).id for b in skip_bodies}
         self._geoms, self._local, self._hand = [], [], []
-        hand_bodies = {model.body(b).id for b in ("hand", "finger_left", "finger_right")}
+        hand_bodies = {model.body(prefix + b).id for b in ("hand", "finger_left",
+                                                           "finger_right")}
         for g in range(model.ngeom):
             if model.geom_bodyid[g] in skip:
                 continue
@@ -102,3 +106,19 @@ def spheres_hit_voxels(spheres, obstacles, grid_origin, res):
                         break
         out[s] = found
     return out
+
+
+def spheres_hit_static(spheres: np.ndarray, static_spheres: np.ndarray, boxes: np.ndarray,
+                       margin: float = 0.0) -> np.ndarray:
+    """(S, 4) spheres against fixed obstacles -> (S,) bool, True where a sphere comes within
+    `margin` metres of one of `static_spheres` (M, 4) or of an axis-aligned box of `boxes`
+    (B, 2, 3) (lower and upper corners). All world frame, metres."""
+    hit = np.zeros(len(spheres), dtype=bool)
+    if len(static_spheres):
+        d = np.linalg.norm(spheres[:, None, :3] - static_spheres[None, :, :3], axis=-1)
+        hit |= np.any(d < spheres[:, None, 3] + static_spheres[None, :, 3] + margin, axis=1)
+    if len(boxes):
+        c = spheres[:, None, :3]
+        gap = np.maximum(np.maximum(boxes[None, :, 0] - c, c - boxes[None, :, 1]), 0.0)
+        hit |= np.any(np.linalg.norm(gap, axis=-1) < spheres[:, None, 3] + margin, axis=1)
+    return hit

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-JOINT_NAMES = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
+JOINT_NAMES: tuple[str, ...] = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
 JOINT_LIMITS = np.deg2rad(np.array([170, 120, 170, 120, 170, 120, 175], dtype=np.float64))
 JOINT_SPEED_LIMITS = np.deg2rad(np.array([98, 98, 100, 130, 140, 180, 180], dtype=np.float64))
 FLANGE_OFFSET = 0.045  # metres, joint 7 to flange
@@ -24,10 +24,11 @@ FINGER_LENGTH = 0.06
 FINGER_TIP = 0.11  # metres, flange to finger tips
 MAX_OPENING = 0.14  # metres between the finger pads
 HOME_CONFIGURATION = np.array([0.0, 1.0, 0.0, 0.5, 0.0, 0.5, 0.0])
-"""Joint angles (radians) that fold the arm up behind its base, out of the camera's view."""
+"""Joint angles (radians) that fold an upright arm up behind its base, out of the camera's
+view (the parked pose of the one-arm model)."""
 
 READY_CONFIGURATION = np.array([0.0, -0.4, 0.0, 1.6, 0.0, -1.1, 0.0])
-"""A configuration with the hand above the table pointing down: the default IK seed."""
+"""An upright arm's configuration with the hand above the table pointing down (an IK seed)."""
 
 # (joint offset along parent z, axis, capsule radius, link length to the next joint, mass kg)
 _LINKS = [
@@ -42,39 +43,46 @@ _LINKS = [
 _KP = (2500, 2500, 1500, 1500, 600, 400, 200)
 
 
-def arm_bodies_xml(base: tuple[float, float, float], rgba: str = "0.9 0.45 0.1 1") -> str:
-    """The arm and gripper as a <body> tree (MJCF fragment) with its base at `base` (metres)."""
-    lines = [f'<body name="iiwa_base" pos="{base[0]} {base[1]} {base[2]}">',
+def arm_bodies_xml(prefix: str, base: tuple[float, float, float],
+                   quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0),
+                   rgba: str = "0.9 0.45 0.1 1") -> str:
+    """The arm and gripper as a <body> tree (MJCF fragment): its base at `base` (metres, world)
+    turned by `quat` (w, x, y, z); every name starts with `prefix` (one per arm)."""
+    q = " ".join(f"{v:.8f}" for v in quat)
+    lines = [f'<body name="{prefix}iiwa_base" pos="{base[0]} {base[1]} {base[2]}" quat="{q}">',
              '  <inertial pos="0 0 0.07" mass="5" diaginertia="0.05 0.05 0.05"/>',
              f'  <geom class="robot" type="cylinder" size="0.07 0.075" pos="0 0 0.075" '
              f'rgba="{rgba}"/>']
     indent = "  "
     for i, (offset, axis, radius, length, mass) in enumerate(_LINKS, start=1):
         limit = np.rad2deg(JOINT_LIMITS[i - 1])
-        lines.append(f'{indent}<body name="iiwa_link_{i}" pos="0 0 {offset}" gravcomp="1">')
+        lines.append(f'{indent}<body name="{prefix}iiwa_link_{i}" pos="0 0 {offset}" '
+                     'gravcomp="1">')
         lines.append(f'{indent}  <inertial pos="0 0 {length / 2}" mass="{mass}" '
                      f'diaginertia="0.02 0.02 0.01"/>')
-        lines.append(f'{indent}  <joint name="iiwa_joint_{i}" axis="{axis}" '
+        lines.append(f'{indent}  <joint name="{prefix}iiwa_joint_{i}" axis="{axis}" '
                      f'range="{-limit:.3f} {limit:.3f}" damping="8" armature="0.2"/>')
         lines.append(f'{indent}  <geom class="robot" type="capsule" size="{radius}" '
                      f'fromto="0 0 {0.02 if i > 1 else 0.0} 0 0 {length}" rgba="{rgba}"/>')
         indent += "  "
     hand = [
-        '<body name="hand" pos="0 0 0.045" gravcomp="1">',
+        f'<body name="{prefix}hand" pos="0 0 0.045" gravcomp="1">',
         '  <inertial pos="0 0 0.03" mass="0.6" diaginertia="0.002 0.002 0.002"/>',
         '  <geom class="robot" type="box" size="0.03 0.08 0.022" pos="0 0 0.022" '
         'rgba="0.2 0.2 0.2 1"/>',
-        f'  <site name="tcp" pos="0 0 {TCP_OFFSET}" size="0.005" rgba="1 0 0 1"/>',
-        f'  <body name="finger_left" pos="0 0 {FINGER_TIP - FINGER_LENGTH / 2}" gravcomp="1">',
+        f'  <site name="{prefix}tcp" pos="0 0 {TCP_OFFSET}" size="0.005" rgba="1 0 0 1"/>',
+        f'  <body name="{prefix}finger_left" pos="0 0 {FINGER_TIP - FINGER_LENGTH / 2}" '
+        'gravcomp="1">',
         '    <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>',
-        f'    <joint name="finger_left" type="slide" axis="0 1 0" range="0 {MAX_OPENING / 2}" '
-        'damping="5" armature="0.01"/>',
+        f'    <joint name="{prefix}finger_left" type="slide" axis="0 1 0" '
+        f'range="0 {MAX_OPENING / 2}" damping="5" armature="0.01"/>',
         f'    <geom class="finger" type="box" size="0.012 0.006 {FINGER_LENGTH / 2}" '
         'pos="0 0.006 0"/>',
         '  </body>',
-        f'  <body name="finger_right" pos="0 0 {FINGER_TIP - FINGER_LENGTH / 2}" gravcomp="1">',
+        f'  <body name="{prefix}finger_right" pos="0 0 {FINGER_TIP - FINGER_LENGTH / 2}" '
+        'gravcomp="1">',
         '    <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>',
-        f'    <joint name="finger_right" type="slide" axis="0 -1 0" '
+        f'    <joint name="{prefix}finger_right" type="slide" axis="0 -1 0" '
         f'range="0 {MAX_OPENING / 2}" damping="5" armature="0.01"/>',
         f'    <geom class="finger" type="box" size="0.012 0.006 {FINGER_LENGTH / 2}" '
         'pos="0 -0.006 0"/>',
@@ -93,34 +101,27 @@ def robot_defaults_xml() -> str:
     """<default> classes used by the arm fragment (collision bits: robot = 2)."""
     return """
     <default class="robot">
-      <geom contype="2" conaffinity="0" group="0" friction="0.8 0.02 0.001"/>
+      <geom contype="2" conaffinity="0" group="2" friction="0.8 0.02 0.001"/>
     </default>
     <default class="finger">
-      <geom contype="2" conaffinity="0" group="0" friction="1.5 0.05 0.001" condim="4"
+      <geom contype="2" conaffinity="0" group="2" friction="1.5 0.05 0.001" condim="4"
             rgba="0.15 0.15 0.15 1" solref="0.005 1"/>
     </default>"""
 
 
-def actuators_xml() -> str:
-    """Joint position servos for the arm and the two fingers."""
+def joint_names(prefix: str) -> tuple[str, ...]:
+    """The arm's seven joint names in the MJCF built with `prefix`."""
+    return tuple(f"{prefix}{name}" for name in JOINT_NAMES)
+
+
+def actuators_xml(prefix: str) -> str:
+    """Joint position servos for the arm and the two fingers (names start with `prefix`)."""
     lines = []
     for i, kp in enumerate(_KP, start=1):
         limit = np.rad2deg(JOINT_LIMITS[i - 1])
-        lines.append(f'<position name="act_{i}" joint="iiwa_joint_{i}" kp="{kp}" '
-                     f'ctrlrange="{-limit:.3f} {limit:.3f}" forcerange="-300 300"/>')
+        lines.append(f'<position name="{prefix}act_{i}" joint="{prefix}iiwa_joint_{i}" '
+                     f'kp="{kp}" ctrlrange="{-limit:.3f} {limit:.3f}" forcerange="-300 300"/>')
     for side in ("left", "right"):
-        lines.append(f'<position name="act_finger_{side}" joint="finger_{side}" kp="400" '
-                     f'ctrlrange="0 {MAX_OPENING / 2}" forcerange="-25 25"/>')
+        lines.append(f'<position name="{prefix}act_finger_{side}" joint="{prefix}finger_{side}" '
+                     f'kp="400" ctrlrange="0 {MAX_OPENING / 2}" forcerange="-25 25"/>')
     return "\n".join(lines)
-
-
-def robot_only_xml(base: tuple[float, float, float]) -> str:
-    """A model holding only the robot: its own kinematic model, used for IK and planning."""
-    return f"""<mujoco model="iiwa7_kinematics">
-  <compiler angle="degree" inertiafromgeom="false"/>
-  <option gravity="0 0 0"/>
-  <default>{robot_defaults_xml()}</default>
-  <worldbody>
-{arm_bodies_xml(base)}
-  </worldbody>
-</mujoco>"""

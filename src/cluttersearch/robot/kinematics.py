@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from . import iiwa7
+from .model import ArmSpec
 
 IK_POSITION_TOLERANCE = 0.003  # metres
 IK_ROTATION_TOLERANCE = 0.03  # radians
@@ -59,18 +59,19 @@ class IKResult:
 
 
 class RobotKinematics:
-    """The arm's kinematic model with its base at `base` (table frame, metres)."""
+    """One arm's kinematic model at its mount (table frame, metres), without the scene."""
 
-    def __init__(self, base: tuple[float, float, float]):
-        self.model = mujoco.MjModel.from_xml_string(iiwa7.robot_only_xml(base))
+    def __init__(self, arm: ArmSpec):
+        self.arm = arm
+        self.model = mujoco.MjModel.from_xml_string(arm.kinematics_xml())
         self.data = mujoco.MjData(self.model)
-        self._tcp = self.model.site("tcp").id
+        self._tcp = self.model.site(f"{arm.prefix}tcp").id
         self._qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id]
-                               for n in iiwa7.JOINT_NAMES])
+                               for n in arm.joint_names])
         self._dof = np.array([self.model.jnt_dofadr[self.model.joint(n).id]
-                              for n in iiwa7.JOINT_NAMES])
-        self.lower = -iiwa7.JOINT_LIMITS
-        self.upper = iiwa7.JOINT_LIMITS
+                              for n in arm.joint_names])
+        self.lower = arm.lower
+        self.upper = arm.upper
         self._jacp = np.zeros((3, self.model.nv))
         self._jacr = np.zeros((3, self.model.nv))
 

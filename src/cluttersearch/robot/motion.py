@@ -1,10 +1,13 @@
 """Collision-free joint-space paths: seeded RRT-Connect (`robot/rrt.py`) against the belief.
 
 The validity checker tests the robot's spheres against an obstacle voxel grid (the belief's
-occupied voxels) and the table plane; no simulator is involved.
+occupied voxels) and the table plane, or a `static_valid(spheres)` callback (the table, the
+robot's frame and its other arms); no simulator is involved.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -18,16 +21,23 @@ class JointSpacePlanner:
     """Plans from a start to a goal configuration (both (7,) radians)."""
 
     def __init__(self, spheres: RobotSpheres, lower: np.ndarray, upper: np.ndarray,
-                 table_z: float = 0.0, config: RRTConfig | None = None):
+                 table_z: float = 0.0, config: RRTConfig | None = None,
+                 static_valid: Callable[[np.ndarray], bool] | None = None):
+        """static_valid: (S, 4) spheres -> bool, the fixed obstacles' check; by default the
+        table plane with TABLE_CLEARANCE."""
         self.spheres = spheres
         self.lower, self.upper = lower, upper
         self.table_z = table_z
         self.config = config or RRTConfig()
+        self.static_valid = static_valid or self._above_table
+
+    def _above_table(self, spheres: np.ndarray) -> bool:
+        return not bool(np.any(spheres[:, 2] - spheres[:, 3] < self.table_z + TABLE_CLEARANCE))
 
     def config_valid(self, q: np.ndarray, obstacles: np.ndarray, grid_origin: np.ndarray,
                      resolution: float) -> bool:
         s = self.spheres.at(q)
-        if np.any(s[:, 2] - s[:, 3] < self.table_z + TABLE_CLEARANCE):
+        if not self.static_valid(s):
             return False
         return not bool(np.any(spheres_hit_voxels(s, obstacles, grid_origin, resolution)))
 

@@ -1,8 +1,10 @@
 """Build a MuJoCo model (MJCF + mesh assets) from a scene: table, objects, arm, camera.
 
 Collision bits: objects and table contype 1 / conaffinity 3; robot geoms contype 2 /
-conaffinity 0, so the robot touches objects and table but not itself. Visual meshes (group 1)
-never collide; convex collision parts (group 3) are not drawn.
+conaffinity 0, so the robot touches objects and table but not itself; the robot's frame
+contype 1 / conaffinity 1 touches objects, not the robot (the planner keeps the arms clear of
+it). Visual meshes (group 1) never collide; convex collision parts (group 3) are not drawn.
+The robot and its frame are drawn in group 2, so rays can be cast against them alone.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from ..robot import iiwa7
+from ..robot.model import FLOOR_Z, RobotModel
 from ..sensing.camera import look_at
 from .meshes import load_mesh_object
 from .scene import ObjectSpec, Scene
@@ -22,7 +25,6 @@ from .shapes import ShapeMesh, build_shape
 DENSITY = 500.0  # kg/m^3, default object density (scene-format.md)
 TABLE_MARGIN = 0.05  # metres of table beyond the workspace on every side
 TABLE_THICKNESS = 0.03
-FLOOR_Z = -0.75
 OBJECT_FRICTION = "0.9 0.01 0.002"  # sliding, torsional, rolling (condim 6)
 CAMERA_NAME = "head_camera"
 TOP_CAMERA_NAME = "top_camera"
@@ -98,8 +100,8 @@ def _inertial_xml(parts: list[trimesh.Trimesh], mass: float) -> str:
             f'{full[0, 2]:.3e} {full[1, 2]:.3e}"/>')
 
 
-def build_mjcf(scene: Scene, placed: list[PlacedObject], timestep: float = 0.002
-               ) -> tuple[str, dict[str, bytes]]:
+def build_mjcf(scene: Scene, placed: list[PlacedObject], robot: RobotModel,
+               timestep: float = 0.002) -> tuple[str, dict[str, bytes]]:
     """The scene's MJCF text and its mesh assets (binary STL bytes by file name)."""
     assets: dict[str, bytes] = {}
     mesh_xml, body_xml = [], []
@@ -130,8 +132,6 @@ def build_mjcf(scene: Scene, placed: list[PlacedObject], timestep: float = 0.002
     right, down = world_from_camera[:3, 0], world_from_camera[:3, 1]
     up = -down
     width, height = cam.resolution
-    base = scene.robot.base
-    pedestal_half = (base[2] - FLOOR_Z) / 2
     xml = f"""<mujoco model="cluttersearch_{scene.name}">
   <compiler angle="degree" inertiafromgeom="false" autolimits="true"/>
   <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="5"
@@ -155,6 +155,9 @@ def build_mjcf(scene: Scene, placed: list[PlacedObject], timestep: float = 0.002
       <geom contype="1" conaffinity="3" group="0" friction="0.5 0.005 0.0001"/>
     </default>
     {iiwa7.robot_defaults_xml()}
+    <default class="frame">
+      <geom contype="1" conaffinity="1" group="2"/>
+    </default>
   </default>
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.3 0.3 0.32" rgb2="0.25 0.25 0.27"
@@ -170,18 +173,16 @@ def build_mjcf(scene: Scene, placed: list[PlacedObject], timestep: float = 0.002
     <geom name="table" class="table" type="box" size="{table_half[0]} {table_half[1]}
           {TABLE_THICKNESS / 2}" pos="{table_centre[0]} {table_centre[1]}
           {-TABLE_THICKNESS / 2}" rgba="0.78 0.7 0.58 1"/>
-    <geom name="pedestal" class="table" type="cylinder" size="0.1 {pedestal_half}"
-          pos="{base[0]} {base[1]} {FLOOR_Z + pedestal_half}" rgba="0.4 0.4 0.4 1"/>
     <camera name="{CAMERA_NAME}" pos="{cam.position[0]} {cam.position[1]} {cam.position[2]}"
             xyaxes="{right[0]:.8f} {right[1]:.8f} {right[2]:.8f} {up[0]:.8f} {up[1]:.8f}
             {up[2]:.8f}" fovy="{cam.fov_y}"/>
     <camera name="{TOP_CAMERA_NAME}" pos="{table_centre[0]} {table_centre[1]} {TOP_CAMERA_HEIGHT}"
             xyaxes="0 -1 0 1 0 0" fovy="50"/>
-{iiwa7.arm_bodies_xml(base)}
+{robot.worldbody_xml()}
     {chr(10).join(body_xml)}
   </worldbody>
   <actuator>
-{iiwa7.actuators_xml()}
+{robot.actuators_xml()}
   </actuator>
 </mujoco>"""
     return xml, assets

@@ -40,8 +40,8 @@ DEFAULT_CAMERA_LOOK_AT = (0.0, 0.0, 0.0)
 DEFAULT_RESOLUTION = (640, 480)
 DEFAULT_FOV_Y = 45.0
 DEPTH_NOISE_MODELS = ("kinect", "none")
-ROBOT_MODELS = ("iiwa7",)
-DEFAULT_ROBOT_BASE = (0.5, 0.0, 0.0)
+ROBOT_MODELS = ("dual-iiwa7", "iiwa7")  # robot/model.py; the first is the default
+DEFAULT_ROBOT_BASE = (0.5, 0.0, 0.0)  # the one-arm model's base
 
 
 class SceneError(ValueError):
@@ -83,8 +83,17 @@ class CameraSpec:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    model: str = "iiwa7"
+    """model: a name of robot/model.py's ROBOT_MODELS. base: the one-arm model's base (metres,
+    table frame); the two-arm model's mounts are part of the model."""
+
+    model: str = ROBOT_MODELS[0]
     base: tuple[float, float, float] = DEFAULT_ROBOT_BASE
+
+    def build(self):
+        """The `robot.model.RobotModel` this spec names."""
+        from ..robot.model import robot_model
+
+        return robot_model(self.model, self.base)
 
 
 @dataclass(frozen=True)
@@ -407,11 +416,14 @@ def parse_scene(data: dict[str, Any], file: str = "<scene>", scene_dir: Path | N
 
     rob = check.table(data, "robot") or {}
     check.unknown_keys(rob, {"model", "base"}, "robot.")
+    model = check.string(rob, "model", "robot.", ROBOT_MODELS[0], choices=ROBOT_MODELS)
     base = check.vector(rob, "base", "robot.", (2, 3), DEFAULT_ROBOT_BASE)
     if len(base) == 2:
         base = (base[0], base[1], 0.0)
-    robot = RobotSpec(model=check.string(rob, "model", "robot.", "iiwa7", choices=ROBOT_MODELS),
-                      base=base)
+    if "base" in rob and model != "iiwa7":
+        check.error("robot.base", f"only the one-arm model \"iiwa7\" takes a base; the "
+                    f"{model!r} model's arm mounts are part of the model")
+    robot = RobotSpec(model=model, base=base)
 
     jit = check.table(data, "jitter") or {}
     check.unknown_keys(jit, {"position", "yaw"}, "jitter.")
@@ -448,15 +460,35 @@ def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file; raises SceneError naming the file and key."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SceneError([f"{path}: cannot read file ({exc.strerror})"]) from exc
+    except UnicodeDecodeError as exc:
+        raise SceneError([f"{path}: not a scene file: not UTF-8 text (byte {exc.start} is "
+                          f"{exc.object[exc.start]:#04x}); scene files are TOML"]) from exc
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError([f"{path}: not valid TOML ({exc})"]) from exc
     scene = parse_scene(data, str(path), path.parent)
     return Scene(**{**scene.__dict__, "path": path.resolve()})
+
+
+def check_meshes(scene: Scene) -> list[str]:
+    """Load every mesh the scene names (as a run would: YCB names resolved, files read,
+    convex parts decomposed or read from the cache); one message per mesh that fails."""
+    from .meshes import MeshLoadError, load_mesh_object
+
+    problems = []
+    for index, spec in enumerate(scene.all_objects):
+        if spec.mesh is None:
+            continue
+        key = "target.mesh" if spec.is_target else f"objects[{index - 1}].mesh"
+        try:
+            load_mesh_object(spec.mesh, spec.mesh_path, spec.scale)
+        except MeshLoadError as exc:
+            problems.append(f"{scene.path or scene.name}: {key}: {exc}")
+    return problems
 
 
 def builtin_scene_dir() -> Path:

@@ -1,7 +1,8 @@
 """The MuJoCo simulation of a scene: settling, observing, executing joint trajectories.
 
 This is the only module that reads the simulated scene's ground truth (object poses, the
-geom-id segmentation), for the `oracle` segmenter, the success check and the tests.
+geom-id segmentation), for the `oracle` segmenter, the `oracle-target` reference, the
+referee (`SimReferee`: success and failure) and the tests.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..robot import iiwa7
+from ..robot.model import RobotModel
 from ..sensing.camera import intrinsics_from_fov, look_at
 from ..sensing.noise import KinectNoise
 from ..sensing.render import make_renderer
@@ -50,8 +51,69 @@ class ObjectState:
     bottom_z: float  # metres, lowest point of the collision shape
 
 
+@dataclass
+class _ArmIndices:
+    """Where one arm lives in the simulation's model (qpos addresses, actuator ids)."""
+
+    qadr: np.ndarray  # (7,)
+    finger_qadr: np.ndarray  # (2,)
+    act: np.ndarray  # (7,)
+    finger_act: np.ndarray  # (2,)
+    finger_geoms: frozenset[int]
+
+
+ROBOT_GROUP = np.array([0, 0, 1, 0, 0, 0], dtype=np.uint8)  # the robot and its frame
+TABLE_CHECK_XY = ((-0.4, 0.4), (-0.4, 0.4))  # metres: the table area the robot must not hide
+
+
+def hidden_share(model: mujoco.MjModel, data: mujoco.MjData, world_from_camera: np.ndarray,
+                 K: np.ndarray, size: tuple[int, int],
+                 xy_range: tuple[tuple[float, float], tuple[float, float]] = TABLE_CHECK_XY,
+                 samples: int = 41) -> float:
+    """Share of a samples x samples grid of table-top points (x, y in xy_range, metres) that
+    the robot hides from the camera: rays from the camera cast against the robot's geoms
+    alone (group 2) stop short of the point. A point outside the image (size: width, height)
+    is not counted as hidden: that is the camera's framing, not the robot's doing."""
+    (x0, x1), (y0, y1) = xy_range
+    xs, ys = np.meshgrid(np.linspace(x0, x1, samples), np.linspace(y0, y1, samples))
+    points = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)])
+    origin = np.ascontiguousarray(world_from_camera[:3, 3], dtype=np.float64)
+    vec = points - origin
+    dist = np.linalg.norm(vec, axis=1)
+    vec /= dist[:, None]
+    n = len(points)
+    geomid = np.zeros(n, dtype=np.int32)
+    hit = np.zeros(n, dtype=np.float64)
+    normal = np.zeros(3 * n, dtype=np.float64)
+    mujoco.mj_multiRay(model, data, origin, np.ascontiguousarray(vec.ravel()), ROBOT_GROUP, 1,
+                       -1, geomid, hit, normal, n, float(dist.max()) + 1.0)
+    blocked = (geomid >= 0) & (hit > 0) & (hit < dist - 1e-3)
+    camera_from_world = np.linalg.inv(world_from_camera)
+    local = points @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = local[:, :2] / local[:, 2:3] * np.diag(K)[:2] + K[:2, 2]
+    in_view = (local[:, 2] > 0) & np.all((uv >= 0) & (uv < size), axis=1)
+    return float(np.count_nonzero(blocked & in_view)) / float(n)
+
+
+def scene_robot_hidden_share(scene: Scene) -> float:
+    """The share of the table x, y in [-0.4, 0.4] that the scene's parked robot hides from
+    its camera, from a model of the table and robot alone (no objects, no settling)."""
+    robot = scene.robot.build()
+    xml, assets = build_mjcf(scene, [], robot)
+    model = mujoco.MjModel.from_xml_string(xml, assets)
+    data = mujoco.MjData(model)
+    for arm in robot.arms:
+        for name, q in zip(arm.joint_names, arm.parked_q, strict=True):
+            data.qpos[model.jnt_qposadr[model.joint(name).id]] = q
+    mujoco.mj_forward(model, data)
+    cam = scene.camera
+    return hidden_share(model, data, look_at(cam.position, cam.look_at),
+                        intrinsics_from_fov(*cam.resolution, cam.fov_y), cam.resolution)
+
+
 class SimWorld:
-    """A scene in MuJoCo with the iiwa arm; implements the World interface.
+    """A scene in MuJoCo with the scene's robot; implements the World interface.
 
     rng drives the jitter (at construction) and the depth noise (every observation).
     renderer: "auto" (OpenGL, else ray casting), "opengl" or "raycast".
@@ -61,8 +123,9 @@ class SimWorld:
                  depth_noise: str | None = None, timestep: float = 0.002):
         self.scene = scene
         self.rng = rng
+        self.robot: RobotModel = scene.robot.build()
         self.objects: list[PlacedObject] = place_objects(scene, rng)
-        xml, assets = build_mjcf(scene, self.objects, timestep)
+        xml, assets = build_mjcf(scene, self.objects, self.robot, timestep)
         try:
             self.model = mujoco.MjModel.from_xml_string(xml, assets)
         except ValueError as exc:
@@ -70,15 +133,19 @@ class SimWorld:
                               f"({exc})"]) from exc
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self._arm_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in iiwa7.JOINT_NAMES])
-        self._arm_dofadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in iiwa7.JOINT_NAMES])
-        self._finger_qadr = np.array([m.jnt_qposadr[m.joint(f"finger_{s}").id]
-                                      for s in ("left", "right")])
-        self._arm_act = np.array([m.actuator(f"act_{i}").id for i in range(1, 8)])
-        self._finger_act = np.array([m.actuator(f"act_finger_{s}").id for s in ("left", "right")])
+        self._arms: dict[str, _ArmIndices] = {}
+        for arm in self.robot.arms:
+            p = arm.prefix
+            fingers = {m.body(f"{p}finger_{side}").id for side in ("left", "right")}
+            self._arms[arm.name] = _ArmIndices(
+                qadr=np.array([m.jnt_qposadr[m.joint(n).id] for n in arm.joint_names]),
+                finger_qadr=np.array([m.jnt_qposadr[m.joint(f"{p}finger_{s}").id]
+                                      for s in ("left", "right")]),
+                act=np.array([m.actuator(f"{p}act_{i}").id for i in range(1, 8)]),
+                finger_act=np.array([m.actuator(f"{p}act_finger_{s}").id
+                                     for s in ("left", "right")]),
+                finger_geoms=frozenset(g for g in range(m.ngeom) if m.geom_bodyid[g] in fingers))
         self._body_ids = np.array([m.body(o.body_name).id for o in self.objects])
-        self._finger_geoms = {g for g in range(m.ngeom)
-                              if m.body(m.geom_bodyid[g]).name.startswith("finger_")}
         # geom id -> ground-truth label (0 for table, robot, floor)
         self.geom_labels = np.zeros(m.ngeom + 1, dtype=np.int32)
         for obj, body in zip(self.objects, self._body_ids, strict=True):
@@ -103,10 +170,16 @@ class SimWorld:
         self._check_on_table()
 
     # ----------------------------------------------------------------- state
-    @property
-    def joint_positions(self) -> np.ndarray:
-        """(7,) float64 radians, the arm's current configuration."""
-        return self.data.qpos[self._arm_qadr].copy()
+    def joint_positions(self) -> dict[str, np.ndarray]:
+        """arm name -> (7,) float64 radians, every arm's current configuration."""
+        return {name: self.data.qpos[idx.qadr].copy() for name, idx in self._arms.items()}
+
+    def set_arm(self, arm: str, q: np.ndarray) -> None:
+        """Put an arm at q (7,) radians at once and hold it there (tests, setup)."""
+        idx = self._arms[arm]
+        self.data.qpos[idx.qadr] = q
+        self.data.ctrl[idx.act] = q
+        mujoco.mj_forward(self.model, self.data)
 
     @property
     def target_label(self) -> int:
@@ -133,10 +206,12 @@ class SimWorld:
         raise KeyError(f"no object with label {label}")
 
     def _reset_arm(self) -> None:
-        self.data.qpos[self._arm_qadr] = iiwa7.HOME_CONFIGURATION
-        self.data.ctrl[self._arm_act] = iiwa7.HOME_CONFIGURATION
-        self.data.qpos[self._finger_qadr] = iiwa7.MAX_OPENING / 2
-        self.data.ctrl[self._finger_act] = iiwa7.MAX_OPENING / 2
+        for arm in self.robot.arms:
+            idx = self._arms[arm.name]
+            self.data.qpos[idx.qadr] = arm.parked_q
+            self.data.ctrl[idx.act] = arm.parked_q
+            self.data.qpos[idx.finger_qadr] = arm.max_opening / 2
+            self.data.ctrl[idx.finger_act] = arm.max_opening / 2
         mujoco.mj_forward(self.model, self.data)
 
     # --------------------------------------------------------------- physics
@@ -188,25 +263,45 @@ class SimWorld:
             depth = self.noise.apply(depth, self.K, self.rng)
         return Observation(rgb=rgb, depth=depth, K=self.K.copy(),
                            world_from_camera=self.world_from_camera.copy(),
-                           joint_positions=self.joint_positions,
-                           ground_truth_labels=labels.astype(np.int32))
+                           joint_positions=self.joint_positions(),
+                           ground_truth_labels=labels.astype(np.int32),
+                           ground_truth_target_points=self.target_points())
 
-    def set_gripper(self, opening: float) -> None:
-        half = float(np.clip(opening / 2, 0.0, iiwa7.MAX_OPENING / 2))
-        self.data.ctrl[self._finger_act] = half
+    def target_points(self, spacing: float = 0.005) -> np.ndarray:
+        """(N, 3) float64 points on a `spacing` grid inside the target's true shape, metres,
+        world frame, at its current pose (ground truth: `oracle-target` and tests only)."""
+        if not hasattr(self, "_target_local"):
+            mesh = next(o for o in self.objects if o.spec.is_target).shape.mesh
+            lo, hi = mesh.bounds
+            axes = [np.arange(a + spacing / 2, b, spacing) for a, b in zip(lo, hi, strict=True)]
+            grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+            inside = mesh.contains(grid) if mesh.is_watertight else np.ones(len(grid), bool)
+            self._target_local = grid[inside] if np.any(inside) else mesh.vertices.copy()
+        pose = self.world_from_object(self.target_label)
+        return self._target_local @ pose[:3, :3].T + pose[:3, 3]
 
-    def follow(self, segment: TrajectorySegment) -> None:
-        """Track a joint path with the position servos, then hold for segment.hold_s."""
+    def set_gripper(self, arm: str, opening: float) -> None:
+        idx = self._arms[arm]
+        half = float(np.clip(opening / 2, 0.0, self.robot.arm(arm).max_opening / 2))
+        self.data.ctrl[idx.finger_act] = half
+
+    def follow(self, arm: str, segment: TrajectorySegment) -> None:
+        """Track a joint path of one arm with its position servos (the other arms hold their
+        poses), then hold for segment.hold_s."""
+        if arm not in self._arms:
+            raise ValueError(f"the robot {self.robot.name!r} has no arm {arm!r} (arms: "
+                             f"{', '.join(self._arms)})")
+        idx = self._arms[arm]
         if segment.gripper_opening is not None:
-            self.set_gripper(segment.gripper_opening)
+            self.set_gripper(arm, segment.gripper_opening)
         dt = self.model.opt.timestep
-        current = self.data.ctrl[self._arm_act].copy()
-        limits = iiwa7.JOINT_SPEED_LIMITS * SPEED_FRACTION
+        current = self.data.ctrl[idx.act].copy()
+        limits = self.robot.arm(arm).speed_limits * SPEED_FRACTION
         for waypoint in np.asarray(segment.joint_path, dtype=np.float64):
             duration = max(float(np.max(np.abs(waypoint - current) / limits)), MIN_SEGMENT_S)
             n = max(1, int(round(duration / dt)))
             for k in range(1, n + 1):
-                self.data.ctrl[self._arm_act] = current + (waypoint - current) * (k / n)
+                self.data.ctrl[idx.act] = current + (waypoint - current) * (k / n)
                 mujoco.mj_step(self.model, self.data)
                 if k % 25 == 0:
                     self._check_stable()
@@ -215,34 +310,38 @@ class SimWorld:
         self._step(max(1, int(round((0.15 + segment.hold_s) / dt))))
 
     def execute(self, action: Action) -> None:
-        """Run every segment of the action, then let the scene settle."""
+        """Run every segment of the action on action.arm, then let the scene settle."""
+        arm = action.arm or self.robot.arms[0].name
         for segment in action.segments:
-            self.follow(segment)
+            self.follow(arm, segment)
         self._settle(AFTER_ACTION_SETTLE_S)
 
     # ---------------------------------------------------------------- status
     def held_labels(self) -> set[int]:
-        """Labels of objects touched by both fingers."""
-        touching: dict[int, set[int]] = {}
+        """Labels of objects touched by both fingers of one hand."""
+        touching: dict[tuple[str, int], set[int]] = {}
         for i in range(self.data.ncon):
             c = self.data.contact[i]
             for a, b in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                if a in self._finger_geoms:
-                    label = int(self.geom_labels[b])
-                    if label:
-                        touching.setdefault(label, set()).add(a)
-        return {label for label, fingers in touching.items() if len(fingers) >= 2}
+                label = int(self.geom_labels[b])
+                if not label:
+                    continue
+                for name, idx in self._arms.items():
+                    if a in idx.finger_geoms:
+                        touching.setdefault((name, label), set()).add(
+                            int(self.model.geom_bodyid[a]))
+        return {label for (_, label), fingers in touching.items() if len(fingers) >= 2}
 
-    def target_lifted(self, height: float = 0.10) -> bool:
-        """Success check: the target is held by both fingers with its lowest point at least
-        `height` metres above the table."""
-        target = next(s for s in self.object_states() if s.is_target)
-        return target.bottom_z >= height and self.target_label in self.held_labels()
+    def robot_hidden_share(self, xy_range: tuple[tuple[float, float],
+                                                  tuple[float, float]] = TABLE_CHECK_XY,
+                           samples: int = 41) -> float:
+        """Share of the table area x, y in xy_range that the robot and its frame, as they
+        stand now, hide from the head camera (see `hidden_share`)."""
+        return hidden_share(self.model, self.data, self.world_from_camera, self.K,
+                            (self.width, self.height), xy_range, samples)
 
-    def target_in_workspace(self) -> bool:
-        target = next(s for s in self.object_states() if s.is_target)
-        x, y, _ = target.position
-        return self.scene.workspace.contains_xy(x, y) and target.bottom_z > -0.02
+    def target_state(self) -> ObjectState:
+        return next(s for s in self.object_states() if s.is_target)
 
     def render_top(self, width: int = 640, height: int = 480) -> np.ndarray:
         """(H, W, 3) uint8 view from straight above the table, robot at the top of the image."""
@@ -258,3 +357,32 @@ class SimWorld:
 
     def close(self) -> None:
         self.renderer.close()
+
+    def __enter__(self) -> SimWorld:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class SimReferee:
+    """Success and failure of an episode in simulation, from the simulator's truth.
+
+    Success: the target is held by both fingers of one hand with its lowest point at least
+    lift_height metres above the table. Failure: its reference point leaves the workspace
+    (x, y) or it falls below the table top.
+    """
+
+    def __init__(self, world: SimWorld, lift_height: float = 0.10):
+        self.world = world
+        self.lift_height = lift_height
+
+    def target_lifted(self) -> bool:
+        target = self.world.target_state()
+        return (target.bottom_z >= self.lift_height
+                and self.world.target_label in self.world.held_labels())
+
+    def target_in_workspace(self) -> bool:
+        target = self.world.target_state()
+        x, y, _ = target.position
+        return self.world.scene.workspace.contains_xy(x, y) and target.bottom_z > -0.02
