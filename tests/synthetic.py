@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cluttersearch.robot import iiwa7
+from cluttersearch.robot.model import dual_iiwa7
 from cluttersearch.sensing.camera import intrinsics_from_fov, look_at
 from cluttersearch.types import Observation
 
@@ -36,4 +36,4 @@ def render_boxes(boxes, camera=(0.85, 0.0, 0.75), width=320, height=240) -> Obse
         labels = np.where(hit, label, labels)
         rgb[hit] = (np.array(colour) * shade[hit, None]).astype(np.uint8)
     depth = np.where(np.isfinite(best), best, 0.0).astype(np.float32)  # t = z-depth here
-    return Observation(rgb, depth, K, T, iiwa7.HOME_CONFIGURATION.copy(), labels)
+    return Observation(rgb, depth, K, T, dual_iiwa7().parked(), labels)

@@ -10,12 +10,13 @@ import math
 import pytest
 
 from cluttersearch.agent import AGENTS
-from cluttersearch.experiments.episode import public, run_episode
+from cluttersearch.experiments.episode import public, run_sim_episode
 from cluttersearch.world.scene import load_scene
 from tests.conftest import SCENES
 
-STEP_KEYS = {"index", "primitive", "object", "object_is_target", "reward", "parameters",
+STEP_KEYS = {"index", "primitive", "object", "object_is_target", "arm", "reward", "parameters",
              "timing_s", "candidates_scored", "candidates_checked"}
+QUICK_LIMIT = 2  # actions: enough to check every stage; whole episodes are measured elsewhere
 
 
 @pytest.mark.parametrize("agent", AGENTS)
@@ -23,17 +24,21 @@ STEP_KEYS = {"index", "primitive", "object", "object_is_target", "reward", "para
 def test_episode_conforms(name, agent):
     scene = load_scene(SCENES / f"{name}.toml")
     seen = []
-    record = public(run_episode(scene, agent, seed=0,
-                                on_decision=lambda d, obs: seen.append(obs)))
+    record = public(run_sim_episode(scene, agent, seed=0, max_actions=QUICK_LIMIT,
+                                    on_decision=lambda d, obs: seen.append(obs)))
     json.dumps(record)
     assert record["scene"] == name and record["agent"] == agent and record["seed"] == 0
-    assert record["segmenter"] == "scenecut"
+    assert record["segmenter"] == "scenecut" and record["robot"] == "dual-iiwa7"
+    assert record["uses_simulator_truth"] is (agent == "oracle-target")
     assert record["success"] is (record["failure"] is None)
-    assert 0 <= record["actions"] <= scene.max_actions == record["max_actions"]
+    assert 0 <= record["actions"] <= QUICK_LIMIT == record["max_actions"]
     assert len(record["steps"]) == record["actions"]
     for step in record["steps"]:
         assert set(step) == STEP_KEYS
         assert step["primitive"] in ("push", "slide", "pick")
+        assert step["arm"] in ("left", "right")
+        # the paper's primitives: clutter moves by Push and Slide; Pick is the retrieval
+        assert step["primitive"] != "pick" or step["object_is_target"]
         assert all(math.isfinite(v) for v in step["reward"].values())
     for obs in seen:
         assert (obs.depth >= 0).all() and obs.rgb.shape == (*obs.depth.shape, 3)

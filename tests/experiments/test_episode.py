@@ -8,7 +8,7 @@ import pytest
 
 from cluttersearch.agent import AgentNotAvailable, check_agent_name
 from cluttersearch.cli import main
-from cluttersearch.experiments.episode import public, run_episode
+from cluttersearch.experiments.episode import public, run_sim_episode
 from cluttersearch.world.scene import load_scene
 from tests.conftest import SCENES
 
@@ -23,15 +23,17 @@ def actions_of(record):
 
 
 def test_baseline_retrieves_the_target_in_scene_a(scene_a, tmp_path):
-    # seed 2: 2 actions; seed 0 is a failure (a push shoves the ball out of the arm's reach)
-    record = run_episode(scene_a, "baseline", seed=2, out_dir=tmp_path)
+    record = run_sim_episode(scene_a, "baseline", seed=1, out_dir=tmp_path)
     assert record["success"], record["failure"]
     assert 1 <= record["actions"] <= scene_a.max_actions
     assert record["steps"][-1]["primitive"] == "pick"
     written = json.loads((tmp_path / "episode.json").read_text())
     assert written == json.loads(json.dumps(public(record)))
-    for key in ("scene", "agent", "seed", "success", "actions", "failure", "steps"):
+    for key in ("scene", "agent", "seed", "success", "actions", "failure", "steps", "robot",
+                "uses_simulator_truth", "pick_place_non_targets"):
         assert key in written
+    assert written["robot"] == "dual-iiwa7" and written["pick_place_non_targets"] is False
+    assert all(s["primitive"] in ("push", "slide") for s in written["steps"][:-1])
     for step in written["steps"]:
         assert set(step["reward"]) == {"information", "dispersion", "direction", "collision",
                                        "total"}
@@ -42,22 +44,25 @@ def without_timings(record):
     """The public record without wall-clock figures, the only part a seed does not fix."""
     out = json.loads(json.dumps(public(record)))
     out.pop("wall_time_s")
+    out.pop("loop_wall_time_s")
     for step in out["steps"]:
         step.pop("timing_s")
     return out
 
 
 def test_same_seed_same_episode(scene_a):
-    first = run_episode(scene_a, "baseline", seed=3)
-    second = run_episode(scene_a, "baseline", seed=3)
+    first = run_sim_episode(scene_a, "baseline", seed=3)
+    second = run_sim_episode(scene_a, "baseline", seed=3)
     assert actions_of(first) == actions_of(second)
     assert without_timings(first) == without_timings(second)  # rewards, sim time, outcome
 
 
 def test_unbuilt_agents_are_rejected_with_a_reason():
-    for name in ("memory", "full", "oracle"):
+    for name in ("memory", "full", "oracle-shape"):
         with pytest.raises(AgentNotAvailable, match="not built yet"):
             check_agent_name(name)
+    with pytest.raises(AgentNotAvailable, match="unknown agent 'oracle'"):
+        check_agent_name("oracle")
     assert main(["run", "--scene", "A", "--agent", "memory", "--out", "/tmp/x"]) == 2
 
 
@@ -83,7 +88,7 @@ def test_unstable_simulation_is_a_recorded_failure(scene_a, monkeypatch, tmp_pat
         raise sim.SimulationUnstable("runaway velocity 99.0 (limit 50.0)")
 
     monkeypatch.setattr(sim.SimWorld, "execute", explode)
-    record = run_episode(scene_a, "baseline", seed=0, out_dir=tmp_path)
+    record = run_sim_episode(scene_a, "baseline", seed=0, out_dir=tmp_path)
     assert not record["success"]
     assert record["failure"].startswith("simulation unstable: runaway velocity")
     assert json.loads((tmp_path / "episode.json").read_text())["failure"] == record["failure"]
@@ -100,7 +105,7 @@ def test_empty_segmentation_is_a_recorded_failure(scene_a, monkeypatch):
                                                        "oracle"))
     from cluttersearch.agent import AgentConfig
 
-    record = run_episode(scene_a, "baseline", seed=0, config=AgentConfig(segmenter="oracle"))
+    record = run_sim_episode(scene_a, "baseline", seed=0, config=AgentConfig(segmenter="oracle"))
     assert not record["success"] and record["actions"] == 0
     assert "no object segments" in record["failure"]
 
@@ -110,7 +115,7 @@ def test_completion_agent_retrieves_the_target_and_records_its_model(scene_a, tm
     from cluttersearch.completion import WEIGHTS_DIR
     from cluttersearch.experiments.episode import file_sha256
 
-    record = run_episode(scene_a, "completion", seed=0, out_dir=tmp_path)
+    record = run_sim_episode(scene_a, "completion", seed=1, out_dir=tmp_path)
     assert record["success"], record["failure"]
     default = WEIGHTS_DIR / "c_free_occluded.onnx"
     assert record["completion_model"] == str(default)
@@ -118,19 +123,69 @@ def test_completion_agent_retrieves_the_target_and_records_its_model(scene_a, tm
     assert record["completion_threshold"] == pytest.approx(0.85)
     assert all("complete" in step["timing_s"] for step in record["steps"])
     other = str(WEIGHTS_DIR / "b_recgan_occluded.onnx")
-    record = run_episode(scene_a, "completion", seed=0,
-                         config=AgentConfig(completion_model=other, completion_threshold=0.9))
+    record = run_sim_episode(scene_a, "completion", seed=0, max_actions=1,
+                             config=AgentConfig(completion_model=other,
+                                                completion_threshold=0.9))
     assert record["completion_model"] == other and record["completion_threshold"] == 0.9
     assert main(["run", "--scene", "A", "--agent", "completion", "--completion-model",
                  str(tmp_path / "none.onnx"), "--out", str(tmp_path / "x")]) == 2
 
 
 def test_a_visible_target_out_of_reach_is_an_explained_failure(tmp_path):
+    # the one-arm model (scene format 1's robot before the two-arm default) cannot reach it
+    scene_file = tmp_path / "far.toml"
+    scene_file.write_text(
+        'format = 1\nname = "far"\n[robot]\nmodel = "iiwa7"\nbase = [0.5, 0.0]\n'
+        '[target]\nmesh = "ycb:054_softball"\n'
+        'color = [200, 225, 76]\nposition = [-0.36, 0.0]\n'
+        '[[objects]]\nshape = "box"\nsize = [0.06, 0.06, 0.1]\nposition = [0.05, -0.25]\n')
+    record = run_sim_episode(load_scene(scene_file), "baseline", seed=0)
+    assert not record["success"] and record["actions"] == 0 and record["robot"] == "iiwa7"
+    assert "out of the robot's reach" in record["failure"]
+
+
+def test_the_two_arm_robot_reaches_what_one_arm_cannot(tmp_path):
     scene_file = tmp_path / "far.toml"
     scene_file.write_text(
         'format = 1\nname = "far"\n[target]\nmesh = "ycb:054_softball"\n'
         'color = [200, 225, 76]\nposition = [-0.36, 0.0]\n'
         '[[objects]]\nshape = "box"\nsize = [0.06, 0.06, 0.1]\nposition = [0.05, -0.25]\n')
-    record = run_episode(load_scene(scene_file), "baseline", seed=0)
-    assert not record["success"] and record["actions"] == 0
-    assert "out of the arm's reach" in record["failure"]
+    record = run_sim_episode(load_scene(scene_file), "baseline", seed=0)
+    assert record["success"] and record["actions"] == 1, record["failure"]
+    assert record["steps"][0]["primitive"] == "pick"
+
+
+def test_a_camera_the_robot_hides_says_so(tmp_path):
+    """A camera inside the robot's frame sees only the robot: the run says why it found no
+    object, and scene check warns with the hidden share."""
+    scene_file = tmp_path / "blind.toml"
+    scene_file.write_text(
+        'format = 1\nname = "blind"\n[camera]\nposition = [0.52, 0.3, 0.9]\n'
+        'look_at = [0.3, 0.3, 0.6]\n[target]\nshape = "sphere"\nradius = 0.04\n'
+        'position = [0.0, 0.0]\ncolor = [200, 225, 76]\n'
+        '[[objects]]\nshape = "box"\nsize = [0.06, 0.06, 0.1]\nposition = [0.05, -0.25]\n')
+    from cluttersearch.world.sim import scene_robot_hidden_share
+
+    scene = load_scene(scene_file)
+    assert scene_robot_hidden_share(scene) > 0.05
+    record = run_sim_episode(scene, "baseline", seed=0)
+    assert record["actions"] == 0 and "the robot hides" in record["failure"]
+
+
+def test_bad_scene_files_are_clear_errors(tmp_path, capsys):
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(bytes(range(256)))
+    for command in (["scene", "check", str(binary)],
+                    ["run", "--scene", str(binary), "--out", str(tmp_path / "r")]):
+        assert main(command) == 1
+        err = capsys.readouterr().err
+        assert "binary.toml" in err and "not UTF-8 text" in err
+    missing = tmp_path / "missing_mesh.toml"
+    missing.write_text('format = 1\nname = "m"\n[target]\nshape = "sphere"\nradius = 0.04\n'
+                       'position = [0.0, 0.0]\n[[objects]]\nmesh = "ycb:999_x"\n'
+                       'position = [0.1, 0.1]\n')
+    for command in (["scene", "check", str(missing)],
+                    ["run", "--scene", str(missing), "--out", str(tmp_path / "r")]):
+        assert main(command) == 1
+        err = capsys.readouterr().err
+        assert "missing_mesh.toml: objects[0].mesh: ycb:999_x: no YCB model" in err

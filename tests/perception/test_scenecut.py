@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
 from cluttersearch.perception.metrics import score_segmentation
 from cluttersearch.perception.scenecut import SceneCutSegmenter
-from cluttersearch.robot import iiwa7
-from cluttersearch.robot.collision import RobotSpheres
-from cluttersearch.robot.kinematics import RobotKinematics
+from cluttersearch.perception.segmenters import robot_spheres_function
+from cluttersearch.robot.kinematics import tool_pose_down
+from cluttersearch.robot.model import dual_iiwa7
+from cluttersearch.robot.reach import ArmReach
 from cluttersearch.types import Observation
 from cluttersearch.world.scene import parse_scene
 from cluttersearch.world.sim import SimWorld
@@ -20,8 +20,8 @@ from tests.synthetic import render_boxes
 LOWER, UPPER = (-0.4, -0.6, -0.02), (0.4, 0.6, 0.5)
 
 
-def segmenter(base=(0.5, 0.0, 0.0)):
-    return SceneCutSegmenter(LOWER, UPPER, RobotSpheres(RobotKinematics(base)).at)
+def segmenter():
+    return SceneCutSegmenter(LOWER, UPPER, robot_spheres_function(dual_iiwa7()))
 
 
 def sim_frame(objects, target=None, noise="none"):
@@ -98,14 +98,15 @@ def test_all_zero_depth_gives_an_empty_segmentation():
 def test_never_marks_table_or_robot_pixels():
     world, _ = sim_frame([{"shape": "box", "size": [0.06, 0.12, 0.15], "color": [190, 40, 40],
                            "position": [0.0, -0.1]}])
-    # hold the arm over the table, in view of the camera
-    world.data.qpos[world._arm_qadr] = iiwa7.READY_CONFIGURATION
-    world.data.ctrl[world._arm_act] = iiwa7.READY_CONFIGURATION
-    mujoco.mj_forward(world.model, world.data)
+    # hold the right arm over the table, in view of the camera
+    reach = ArmReach(world.robot, world.robot.arm("right"))
+    q = reach.solve(tool_pose_down((0.0, -0.2, 0.1), 0.0))
+    assert q is not None
+    world.set_arm("right", q)
     obs = world.observe()
     _, _, geom_ids = world.renderer.render(world.data)
     robot_bodies = {b for b in range(world.model.nbody)
-                    if world.model.body(b).name.startswith(("iiwa", "hand", "finger"))}
+                    if world.model.body(b).name.startswith(("left_", "right_"))}
     robot = np.isin(world.model.geom_bodyid[np.maximum(geom_ids, 0)], list(robot_bodies)) & (
         geom_ids >= 0)
     assert robot.sum() > 1000  # the arm is in view

@@ -14,7 +14,7 @@ from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
 from cluttersearch.planning.primitives import make_pick, make_push, make_slide
 from cluttersearch.planning.prism import object_prism, prism_grasps
 from cluttersearch.world.scene import parse_scene
-from cluttersearch.world.sim import SimWorld
+from cluttersearch.world.sim import SimReferee, SimWorld
 from tests.conftest import scene_dict
 
 
@@ -29,7 +29,7 @@ def one_box_world():
     grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
     belief = integrate(Belief(grid), obs, OracleSegmenter().segment(obs))
     shadows = compute_shadows(belief, obs)
-    planner = ActionPlanner(scene.robot.base, scene.workspace, PlannerConfig())
+    planner = ActionPlanner(scene.robot.build(), scene.workspace, PlannerConfig())
     label = world.target_label
     prism = object_prism(grid.centers(belief.object_voxels[label]), grid.resolution)
     return scene, world, obs, belief, shadows, planner, label, prism
@@ -40,20 +40,21 @@ def run(world, planner, cand, belief, obs, shadows):
 
     ctx = reward.build_context(belief, shadows, obs)
     occupied = (belief.labels > 0).astype(np.uint8)
-    phases, why = planner._feasible(cand, belief, occupied, obs.joint_positions)
-    assert phases is not None, why
-    terms = planner._score(cand, ctx, belief, phases)
+    feasible, why = planner._feasible(cand, belief, occupied)
+    assert feasible, why
+    arm, phases = feasible[0]
+    terms = planner._score(cand, ctx, belief, arm, phases)
     g = belief.grid
-    approach, why = planner.motion.plan(obs.joint_positions, phases[0][0], occupied, g.origin,
-                                        g.resolution, np.random.default_rng(0))
+    approach, why = arm.motion.plan(obs.joint_positions[arm.name], phases[0][0], occupied,
+                                    g.origin, g.resolution, np.random.default_rng(0))
     assert approach is not None, why
-    world.execute(planner._action(cand, terms, approach, phases, belief))
+    world.execute(planner._action(cand, terms, arm, approach, phases, belief))
 
 
 def first_feasible(make, planner, belief, occupied, obs, tries=40):
     for i in range(tries):
         cand = make(np.random.default_rng(i))
-        if planner._feasible(cand, belief, occupied, obs.joint_positions)[0] is not None:
+        if planner._feasible(cand, belief, occupied)[0]:
             return cand
     pytest.fail("no feasible candidate")
 
@@ -90,7 +91,7 @@ def test_pick_lifts_the_target():
     cand = first_feasible(lambda r: make_pick(label, prism, grasp, scene.workspace, r, True),
                           planner, belief, occupied, obs)
     run(world, planner, cand, belief, obs, shadows)
-    assert world.target_lifted(0.10)
+    assert SimReferee(world).target_lifted()
 
 
 def test_agent_config_defaults_are_the_papers():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from cluttersearch.mapping.belief import Belief, integrate
 from cluttersearch.mapping.grid import VoxelGrid
@@ -79,10 +80,11 @@ def test_excluded_objects_are_never_selected():
 
 def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkeypatch):
     from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+    from cluttersearch.robot.model import dual_iiwa7
     from cluttersearch.world.scene import Workspace
 
     obs, belief, shadows = two_boxes()
-    planner = ActionPlanner((0.5, 0.0, 0.0), Workspace(), PlannerConfig())
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
     rounds = []
 
     def one_object_per_round(selector, prisms, rng):
@@ -104,3 +106,20 @@ def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkey
     monkeypatch.setattr(planner, "_best_feasible", lambda *args: None)
     result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
     assert result.action is None and "on objects [1, 2]" in result.reason
+
+
+def test_oracle_target_keeps_only_the_shadow_that_holds_the_target():
+    from dataclasses import replace
+
+    from cluttersearch.agent import target_shadows
+
+    obs, belief, shadows = two_boxes()
+    grid = belief.grid
+    centres = grid.centers(shadows.voxels)
+    hidden = centres[len(centres) // 2]
+    truth = replace(obs, ground_truth_target_points=hidden[None, :])
+    kept = target_shadows(shadows, belief, truth)
+    assert len(kept.voxels) == 1 and np.array_equal(kept.voxels[0], shadows.voxels[
+        len(centres) // 2])
+    with pytest.raises(ValueError, match="simulator's target points"):
+        target_shadows(shadows, belief, obs)

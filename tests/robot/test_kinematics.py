@@ -6,10 +6,13 @@ import numpy as np
 
 from cluttersearch.robot import iiwa7
 from cluttersearch.robot.kinematics import RobotKinematics, tool_pose_down
+from cluttersearch.robot.model import single_iiwa7
+
+UPRIGHT = single_iiwa7((0.5, 0.0, 0.0)).arms[0]
 
 
 def test_ik_reaches_a_table_pose_within_tolerance():
-    kin = RobotKinematics((0.5, 0.0, 0.0))
+    kin = RobotKinematics(UPRIGHT)
     target = tool_pose_down((0.0, 0.1, 0.08), 0.4)
     result = kin.solve(target, iiwa7.READY_CONFIGURATION)
     assert result.ok
@@ -19,7 +22,7 @@ def test_ik_reaches_a_table_pose_within_tolerance():
 
 
 def test_unreachable_pose_is_reported_not_raised():
-    kin = RobotKinematics((0.5, 0.0, 0.0))
+    kin = RobotKinematics(UPRIGHT)
     result = kin.solve(tool_pose_down((-1.5, 0.0, 0.05), 0.0), iiwa7.READY_CONFIGURATION)
     assert not result.ok and "unreachable" in result.reason
     path, reason = kin.solve_path([tool_pose_down((0.0, 0.0, 0.1), 0.0),

@@ -8,6 +8,7 @@ import pytest
 from cluttersearch.robot import iiwa7
 from cluttersearch.robot.collision import RobotSpheres
 from cluttersearch.robot.kinematics import RobotKinematics
+from cluttersearch.robot.model import single_iiwa7
 from cluttersearch.robot.motion import JointSpacePlanner
 from cluttersearch.robot.rrt import RRTConfig, edge_states, rrt_connect, shortcut
 
@@ -89,7 +90,7 @@ def test_shortcut_keeps_the_path_valid_and_no_longer():
 
 @pytest.fixture(scope="module")
 def arm():
-    kin = RobotKinematics((0.5, 0.0, 0.0))
+    kin = RobotKinematics(single_iiwa7((0.5, 0.0, 0.0)).arms[0])  # one upright arm
     return JointSpacePlanner(RobotSpheres(kin), kin.lower, kin.upper)
 
 

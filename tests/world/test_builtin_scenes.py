@@ -1,28 +1,65 @@
-"""Every built-in scene builds, settles on the table, and hides the target in the first view,
-for every jitter seed tried."""
+"""Every built-in scene builds, settles on the table, hides the target in the first view, and
+puts every object within reach of at least one arm, for every jitter seed 0-9."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from cluttersearch.robot.kinematics import tool_pose_down
+from cluttersearch.robot.reach import ArmReach
 from cluttersearch.world.scene import load_scene
-from cluttersearch.world.sim import SimWorld
+from cluttersearch.world.sim import SimWorld, scene_robot_hidden_share
 from tests.conftest import SCENES
 
-JITTER_SEEDS = (0, 1, 2)
+JITTER_SEEDS = range(10)
+SCENE_NAMES = ["A", "B", "C1", "C2", "C3", "D1", "D2", "D3"]
+GRASP_YAWS = (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4)
 
 
-@pytest.mark.parametrize("name", ["A", "B", "C1", "C2", "C3", "D1", "D2", "D3"])
-def test_scene_settles_with_target_hidden(name):
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_scene_settles_hides_the_target_and_is_reachable(name):
     scene = load_scene(SCENES / f"{name}.toml")
+    robot = scene.robot.build()
+    reaches = [ArmReach(robot, arm) for arm in robot.arms]
     for seed in JITTER_SEEDS:
         world = SimWorld(scene, np.random.default_rng(seed), depth_noise="none")
         obs = world.observe()
         assert not np.any(obs.ground_truth_labels == world.target_label), (name, seed)
         for state in world.object_states():
-            assert state.bottom_z > -0.01 and scene.workspace.contains_xy(*state.position[:2])
+            x, y = state.position[:2]
+            assert state.bottom_z > -0.01 and scene.workspace.contains_xy(x, y)
+            assert any(r.solve(tool_pose_down((x, y, 0.10), yaw)) is not None
+                       for r in reaches for yaw in GRASP_YAWS), (name, seed, state.name)
         assert np.isfinite(obs.depth).all() and obs.rgb.dtype == np.uint8
+        world.close()
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_the_parked_robot_leaves_the_table_in_view(name):
+    assert scene_robot_hidden_share(load_scene(SCENES / f"{name}.toml")) <= 0.05
+
+
+def test_dense_scenes_are_dense():
+    """D scenes: most objects touch another (within 3 mm) after settling, seed 0."""
+    import mujoco
+
+    for name in ("D1", "D2", "D3"):
+        world = SimWorld(load_scene(SCENES / f"{name}.toml"), np.random.default_rng(0),
+                         depth_noise="none")
+        m, d = world.model, world.data
+        body_label = {int(b): o.label for o, b in zip(world.objects, world._body_ids,
+                                                       strict=True)}
+        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in body_label
+                 and m.geom_contype[g]]
+        touching: set[int] = set()
+        fromto = np.zeros(6)
+        for a in geoms:
+            for b in geoms:
+                if a < b and m.geom_bodyid[a] != m.geom_bodyid[b] and mujoco.mj_geomDistance(
+                        m, d, a, b, 0.003, fromto) < 0.003:
+                    touching |= {body_label[m.geom_bodyid[a]], body_label[m.geom_bodyid[b]]}
+        assert len(touching) >= 4, (name, sorted(touching))
         world.close()
 
 

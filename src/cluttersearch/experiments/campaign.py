@@ -3,9 +3,10 @@
 Each episode is written to OUT/AGENT/SCENE/seedN/episode.json by `run_sim_episode`. An
 episode whose file is finished (it has `wall_time_s`) and whose record holds the same agent
 description (`agent.describe`: the agent, its segmenter, the pick-and-place variant, and for
-completion the weights' SHA-256 and threshold) is not run again, so an interrupted campaign continues where it stopped and no
-result already written is lost. Episodes run in `workers` separate processes (spawned, so
-each has its own MuJoCo and numba state); the same seed gives the same episode either way.
+completion the weights' SHA-256 and threshold) is not run again, so an interrupted campaign
+continues where it stopped and no result already written is lost. Episodes run in `workers`
+separate processes (spawned, so each has its own MuJoCo and numba state); the same seed gives
+the same episode either way.
 The summary (`summary.json`, `summary.md`) lists, per agent and scene, the successes, the mean
 actions over successes, and every seed's actions or failure reason. An episode that raises
 (a bug, a broken mesh) is logged and counted as a failure "crashed: ..." and the campaign goes

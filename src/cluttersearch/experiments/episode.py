@@ -5,9 +5,9 @@
 asks a `types.Referee` for success and failure. `run_sim_episode` builds the simulated world
 and its referee for a scene and runs the loop.
 
-Success: the target is held and lifted at least 10 cm above the table. The episode ends when
-a Pick of the target has run (the retrieval: success if it lifted the target, else failure),
-and fails when the target leaves the workspace, the move limit (3 x the non-target objects)
+Success: the target is held and lifted at least 10 cm above the table (Pick is the retrieval;
+a Pick that does not lift the target clear counts as an action and the search goes on). The
+episode fails when the target leaves the workspace, the move limit (3 x the non-target objects)
 is spent, no feasible action exists, or the simulation becomes unstable. Every ending is
 recorded in episode.json, which is written atomically after every action so that nothing
 already done is lost.
@@ -91,9 +91,8 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
             execute_s = time.perf_counter() - t
             record["actions"] += 1
             success = referee.target_lifted()
-            retrieval = action.is_target and action.primitive == "pick"
             t = time.perf_counter()
-            if not (success or retrieval):
+            if not success:
                 observation = world.observe()
             observe_s = time.perf_counter() - t
             step = StepRecord(
@@ -109,9 +108,6 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                 on_step(step)
             if success:
                 record["success"] = True
-                break
-            if retrieval:
-                record["failure"] = "the pick of the target did not lift it clear"
                 break
             _write(path, record)
     except SimulationUnstable as exc:
@@ -140,10 +136,11 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
                     out_dir: Path | None = None, config: AgentConfig | None = None,
                     renderer: str = "auto", depth_noise: str | None = None,
                     on_step: Callable[[StepRecord], None] | None = None,
-                    on_decision: Callable[[Decision, Any], None] | None = None
-                    ) -> dict[str, Any]:
+                    on_decision: Callable[[Decision, Any], None] | None = None,
+                    max_actions: int | None = None) -> dict[str, Any]:
     """Build the scene in simulation with its referee, run one episode, and return (and
-    write, if out_dir) its record."""
+    write, if out_dir) its record. max_actions: a lower move limit than the paper's
+    (scene.max_actions), for quick checks; the record says which limit held."""
     config = config or AgentConfig()
     world_rng, agent_rng = episode_rngs(seed)
     started = time.perf_counter()
@@ -156,7 +153,8 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
             "renderer": world.renderer.name, "version": __version__, "steps": [],
         }
         record = run_episode(world, agent, SimReferee(world, LIFT_HEIGHT), agent_rng,
-                             scene.max_actions, record, path, on_step, on_decision)
+                             scene.max_actions if max_actions is None else max_actions,
+                             record, path, on_step, on_decision)
         record["sim_time_s"] = round(world.sim_time_s, 3)
     record["wall_time_s"] = round(time.perf_counter() - started, 3)
     _write(path, public(record))

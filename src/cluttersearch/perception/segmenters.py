@@ -58,14 +58,19 @@ class SegmenterContext:
 
 def robot_spheres_function(robot) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
     """joint state (arm name -> (7,) radians) -> (S, 4) spheres covering every arm, world
-    frame, metres. An arm missing from the joint state is taken at its parked pose."""
+    frame, metres, with its fingers both closed and fully open (the joint state does not say
+    how far they are open). An arm missing from the joint state is taken at its parked pose."""
     from ..robot.collision import RobotSpheres
     from ..robot.kinematics import RobotKinematics
 
     arms = [(arm, RobotSpheres(RobotKinematics(arm))) for arm in robot.arms]
 
     def spheres(joint_positions: dict[str, np.ndarray]) -> np.ndarray:
-        return np.vstack([s.at(joint_positions.get(arm.name, arm.parked_q)) for arm, s in arms])
+        out = []
+        for arm, s in arms:
+            q = joint_positions.get(arm.name, arm.parked_q)
+            out += [s.at(q), s.at(q, arm.max_opening)[s.is_hand]]
+        return np.vstack(out)
 
     return spheres
 

@@ -61,9 +61,10 @@ class RobotSpheres:
         self._local = np.vstack(self._local)
         self.is_hand = np.concatenate(self._hand)
 
-    def at(self, q: np.ndarray) -> np.ndarray:
-        """(S, 4) float64 world sphere centres (metres) and radii at configuration q (7,)."""
-        self.kin.set(q)
+    def at(self, q: np.ndarray, finger_opening: float = 0.0) -> np.ndarray:
+        """(S, 4) float64 world sphere centres (metres) and radii at configuration q (7,),
+        fingers `finger_opening` metres apart (default closed)."""
+        self.kin.set(q, finger_opening)
         d = self.kin.data
         pos = d.geom_xpos[self._geoms]
         rot = d.geom_xmat[self._geoms].reshape(-1, 3, 3)

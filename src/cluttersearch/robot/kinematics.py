@@ -72,13 +72,17 @@ class RobotKinematics:
                               for n in arm.joint_names])
         self.lower = arm.lower
         self.upper = arm.upper
+        self._finger_qadr = np.array([self.model.jnt_qposadr[self.model.joint(
+            f"{arm.prefix}finger_{side}").id] for side in ("left", "right")])
         self._jacp = np.zeros((3, self.model.nv))
         self._jacr = np.zeros((3, self.model.nv))
 
-    def set(self, q: np.ndarray) -> None:
-        """Put the model at configuration q (7,) radians (fingers closed) and update poses."""
+    def set(self, q: np.ndarray, finger_opening: float = 0.0) -> None:
+        """Put the model at configuration q (7,) radians with the fingers `finger_opening`
+        metres apart (default closed) and update poses."""
         self.data.qpos[:] = 0
         self.data.qpos[self._qadr] = q
+        self.data.qpos[self._finger_qadr] = finger_opening / 2
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
 
