@@ -154,11 +154,13 @@ def cmd_scene_check(paths: list[str]) -> int:
         print(f"{path}: ok ({scene.name}: target + {len(scene.objects)} objects, robot "
               f"{scene.robot.model})")
         share = scene_robot_hidden_share(scene)
-        if share > 0.0:
-            print(f"{path}: warning: the parked robot hides {share:.1%} of the table x, y in "
-                  f"[-0.4, 0.4] from the camera at {list(scene.camera.position)}"
-                  + (" (more than 5 %: move the camera)" if share > 0.05 else ""),
+        where = (f"the parked robot hides {share:.1%} of the table x, y in [-0.4, 0.4] from "
+                 f"the camera at {list(scene.camera.position)}")
+        if share > 0.05:
+            print(f"{path}: warning: {where} (more than 5 %: move the camera or the robot)",
                   file=sys.stderr)
+        elif share > 0.0:
+            print(f"{path}: {where}")
     return 1 if bad else 0
 
 

@@ -155,13 +155,13 @@ def test_the_two_arm_robot_reaches_what_one_arm_cannot(tmp_path):
     assert record["steps"][0]["primitive"] == "pick"
 
 
-def test_a_camera_the_robot_hides_says_so(tmp_path):
-    """A camera inside the robot's frame sees only the robot: the run says why it found no
-    object, and scene check warns with the hidden share."""
+def test_a_camera_the_robot_hides_says_so(tmp_path, capsys):
+    """The issue's case: the one-arm robot in front of a camera at (0.95, 0, 0.65) hides the
+    table; the run says why it found no object, and scene check warns with the hidden share."""
     scene_file = tmp_path / "blind.toml"
     scene_file.write_text(
-        'format = 1\nname = "blind"\n[camera]\nposition = [0.52, 0.3, 0.9]\n'
-        'look_at = [0.3, 0.3, 0.6]\n[target]\nshape = "sphere"\nradius = 0.04\n'
+        'format = 1\nname = "blind"\n[robot]\nmodel = "iiwa7"\n[camera]\n'
+        'position = [0.95, 0.0, 0.65]\n[target]\nshape = "sphere"\nradius = 0.04\n'
         'position = [0.0, 0.0]\ncolor = [200, 225, 76]\n'
         '[[objects]]\nshape = "box"\nsize = [0.06, 0.06, 0.1]\nposition = [0.05, -0.25]\n')
     from cluttersearch.world.sim import scene_robot_hidden_share
@@ -170,6 +170,8 @@ def test_a_camera_the_robot_hides_says_so(tmp_path):
     assert scene_robot_hidden_share(scene) > 0.05
     record = run_sim_episode(scene, "baseline", seed=0)
     assert record["actions"] == 0 and "the robot hides" in record["failure"]
+    assert main(["scene", "check", str(scene_file)]) == 0
+    assert "warning: the parked robot hides" in capsys.readouterr().err
 
 
 def test_bad_scene_files_are_clear_errors(tmp_path, capsys):
