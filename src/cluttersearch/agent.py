@@ -179,10 +179,9 @@ def target_shadows(shadows: Shadows, belief: Belief, observation: Observation) -
         raise ValueError("the oracle-target reference needs the simulator's target points "
                          "(Observation.ground_truth_target_points); a real robot has none")
     grid = belief.grid
-    index = np.floor((points - grid.origin) / grid.resolution).astype(np.int64)
-    inside = np.all((index >= 0) & (index < np.array(grid.shape)), axis=1)
+    index = grid.index_of(points)
     holds = np.zeros(grid.shape, dtype=bool)
-    holds[tuple(index[inside].T)] = True
+    holds[tuple(index[grid.inside(index)].T)] = True
     keep = holds[tuple(shadows.voxels.T)] if len(shadows.voxels) else np.zeros(0, bool)
     return Shadows(shadows.voxels[keep], shadows.occluders[keep])
 
