@@ -1,14 +1,21 @@
 """Agents: the stages composed into one `act(observation) -> Action`, selected by name.
 
-An agent is an `AgentSpec` in one registry, AGENT_SPECS, saying which stages it uses; code
-downstream asks the spec (`describe`), never the name. Built:
+An agent is an `AgentSpec` in one registry, AGENT_SPECS, saying which stages it uses: its
+completer (none, the network, or the simulator's truth), whether it has memory, and whether
+it is told where the target is. Code downstream asks the spec (`describe`), never the name.
 - `baseline`: the paper's baseline system: no shape completion, no memory (the belief is
   rebuilt from each observation).
+- `memory`: the baseline with volumetric memory (paper section 4.3; `memory/`).
 - `completion`: the baseline with the free-space completion network (paper section 4.2).
-- `oracle-target` (a reference that uses the simulator's truth, labelled so everywhere): the
-  baseline's planner, told where the target is, counts only hidden space that holds the
-  target in its information term; its actions measure how hard a scene is.
-The other names of DESIGN.md are reserved and rejected until they are built.
+- `full`: completion and memory, the paper's augmented system.
+- `oracle-shape` (a reference that uses the simulator's truth, labelled so everywhere): the
+  full system with each segment's true geometry in place of the network's completion.
+- `oracle-target` (a reference that uses the simulator's truth): the baseline's planner, told
+  where the target is, counts only hidden space that holds the target in its information term;
+  its actions measure how hard a scene is.
+Every agent tracks object identity across frames (mapping.identity) and reports it; agents
+with memory also use the ids as their belief's labels, so that what they remember of an object
+stays that object's.
 """
 
 from __future__ import annotations
@@ -18,45 +25,67 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .mapping.belief import Belief, SensorModel, integrate
+from .mapping.belief import (
+    Belief,
+    SensorModel,
+    cast_frame,
+    frame_labels,
+    integrate,
+    voxels_by_label,
+)
 from .mapping.grid import VoxelGrid
+from .mapping.identity import ObjectTracker, TrackerConfig
 from .mapping.shadows import Shadows, compute_shadows
+from .memory import MemoryConfig, VolumetricMemory
+from .memory.volumetric import MemoryUpdate
 from .perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
 from .perception.target import ColorTargetDetector
 from .planning.planner import ActionPlanner, PlannerConfig, PlanResult
 from .types import Action, Observation, Segmentation
 
+COMPLETERS = ("none", "network", "truth")
+
 
 @dataclass(frozen=True)
 class AgentSpec:
-    """Which stages an agent uses. completion: the completion network fills in each object's
-    hidden geometry. target_oracle: the information term counts only hidden voxels that hold
-    the true target (simulator truth). uses_simulator_truth: labelled as a reference."""
+    """Which stages an agent uses. completion: "none", "network" (the completion network
+    fills in each object's hidden geometry) or "truth" (the simulator's true shapes).
+    memory: the belief lasts the episode (memory/). target_oracle: the information term
+    counts only hidden voxels that hold the true target (simulator truth)."""
 
     name: str
     description: str
-    completion: bool = False
+    completion: str = "none"
+    memory: bool = False
     target_oracle: bool = False
+
+    def __post_init__(self) -> None:
+        if self.completion not in COMPLETERS:
+            raise ValueError(f"agent {self.name!r}: completion {self.completion!r} is not one "
+                             f"of {COMPLETERS}")
 
     @property
     def uses_simulator_truth(self) -> bool:
-        return self.target_oracle
+        return self.target_oracle or self.completion == "truth"
 
 
 AGENT_SPECS: dict[str, AgentSpec] = {spec.name: spec for spec in (
     AgentSpec("baseline", "no shape completion, no memory (the paper's baseline)"),
+    AgentSpec("memory", "the baseline with volumetric memory", memory=True),
     AgentSpec("completion", "the baseline with shape completion (free-space network)",
-              completion=True),
+              completion="network"),
+    AgentSpec("full", "shape completion and volumetric memory (the paper's system)",
+              completion="network", memory=True),
+    AgentSpec("oracle-shape", "reference (simulator truth): the full system with each "
+              "segment's true geometry in place of the network's completion",
+              completion="truth", memory=True),
     AgentSpec("oracle-target", "reference (simulator truth): the baseline told where the "
               "target is; information counts only hidden space holding the target",
               target_oracle=True),
 )}
 AGENTS = tuple(AGENT_SPECS)
-NOT_BUILT = {
-    "memory": "volumetric memory is not built yet",
-    "full": "volumetric memory is not built yet",
-    "oracle-shape": "the ground-truth-geometry reference is not built yet",
-}
+PAPER_AGENTS = ("baseline", "memory", "completion", "full")
+REFERENCE_AGENTS = ("oracle-shape", "oracle-target")
 
 
 class AgentNotAvailable(ValueError):
@@ -66,11 +95,7 @@ class AgentNotAvailable(ValueError):
 def check_agent_name(name: str) -> AgentSpec:
     if name in AGENT_SPECS:
         return AGENT_SPECS[name]
-    if name in NOT_BUILT:
-        raise AgentNotAvailable(f"agent {name!r} is not available: {NOT_BUILT[name]} "
-                                f"(available: {', '.join(AGENTS)})")
-    raise AgentNotAvailable(f"unknown agent {name!r} (available: {', '.join(AGENTS)}; "
-                            f"planned: {', '.join(NOT_BUILT)})")
+    raise AgentNotAvailable(f"unknown agent {name!r} (available: {', '.join(AGENTS)})")
 
 
 @dataclass
@@ -82,6 +107,8 @@ class AgentConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     completion_model: str | None = None  # ONNX file; None = the shipped free-space model
     completion_threshold: float | None = None  # on the network output; None = infer.THRESHOLD
+    memory: MemoryConfig = field(default_factory=MemoryConfig)  # agents with memory only
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
 
     def __post_init__(self) -> None:
         if self.completion_model is None:
@@ -100,18 +127,24 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
     out = {"agent": spec.name, "uses_simulator_truth": spec.uses_simulator_truth,
            "segmenter": config.segmenter,
            "pick_place_non_targets": config.planner.pick_place_non_targets}
-    if spec.completion:
+    if spec.completion == "network":
         from .experiments.episode import file_sha256
 
         out["completion_model"] = str(config.completion_model)
         out["completion_model_sha256"] = file_sha256(config.completion_model)
         out["completion_threshold"] = config.completion_threshold
+    elif spec.completion == "truth":
+        out["completion_from_truth"] = True
+    if spec.memory:
+        out["memory"] = config.memory.as_dict()
     return out
 
 
 @dataclass
 class Decision:
-    """What the agent decided and what it saw; timing_s: seconds per stage."""
+    """What the agent decided and what it saw; timing_s: seconds per stage. object_ids: the
+    belief's label -> object id (identity across the episode); memory: what memory did on
+    this frame (None without memory)."""
 
     action: Action | None
     plan: PlanResult
@@ -119,30 +152,62 @@ class Decision:
     belief: Belief
     shadows: Shadows
     timing_s: dict[str, float]
+    object_ids: dict[int, int] = field(default_factory=dict)
+    memory: MemoryUpdate | None = None
+
+    @property
+    def action_object_id(self) -> int:
+        return self.object_ids.get(self.action.object_label, 0) if self.action else 0
 
 
 class Agent:
-    """Segment, detect the target, build the belief from this frame, complete shapes (if the
-    spec says so), compute shadows, plan. robot: a `robot.model.RobotModel`."""
+    """Segment, detect the target, cast the frame, follow object identity, build the belief
+    (this frame alone, or the episode's memory), complete shapes (if the spec says so),
+    compute shadows, plan. robot: a `robot.model.RobotModel`. One Agent serves one episode:
+    it assumes the action it returned last was executed (the episode loop does so); call
+    `reset` before reusing it."""
 
     def __init__(self, spec: AgentSpec, workspace, robot, config: AgentConfig | None = None):
         self.spec = spec
         self.name = spec.name
         self.config = config or AgentConfig()
         self.workspace = workspace
+        self.robot = robot
         self.segmenter = make_segmenter(self.config.segmenter, SegmenterContext(
             workspace.lower, workspace.upper, robot))
         self.grid = VoxelGrid.over_box(workspace.lower, workspace.upper, self.config.resolution)
         self.planner = ActionPlanner(robot, workspace, self.config.planner)
         self.completer = None
-        if spec.completion:
+        if spec.completion == "network":
             from .completion.completer import BeliefCompleter
 
             self.completer = BeliefCompleter(self.config.completion_model,
                                              threshold=self.config.completion_threshold)
+        elif spec.completion == "truth":
+            from .completion.truth import TruthCompleter
+
+            self.completer = TruthCompleter()
+        self._kinematics: dict = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode: object ids, memory, the last action."""
+        self.tracker = ObjectTracker(self.grid, self.config.tracker)
+        self.memory = (VolumetricMemory(self.grid, self.config.sensor, self.config.memory)
+                       if self.spec.memory else None)
+        self._last: tuple[Action, int] | None = None  # the last action and its object id
+        self._target_id = 0
 
     def describe(self) -> dict:
         return describe(self.spec, self.config)
+
+    def _held_motion(self, action: Action) -> np.ndarray | None:
+        from .memory.positive import held_motion
+        from .robot.kinematics import RobotKinematics
+
+        if action.arm not in self._kinematics:
+            self._kinematics[action.arm] = RobotKinematics(self.robot.arm(action.arm))
+        return held_motion(action, self._kinematics[action.arm])
 
     def act(self, observation: Observation, rng: np.random.Generator) -> Decision:
         timing = {}
@@ -150,12 +215,52 @@ class Agent:
         segmentation = self.segmenter.segment(observation)
         segmentation = self.config.detector.detect(observation.rgb, segmentation)
         timing["segment"] = time.perf_counter() - t
+
         t = time.perf_counter()
-        belief = integrate(Belief(self.grid, self.config.sensor), observation, segmentation)
+        rays = cast_frame(self.grid, observation)
+        labels = frame_labels(self.grid, rays, segmentation)
         timing["map"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+        held = None
+        if self._last is not None:  # predict where the last action moved its object
+            action, object_id = self._last
+            motion = self._held_motion(action)
+            if motion is not None:
+                held = (object_id, motion)
+            predicted = motion if motion is not None else action.predicted_motion
+            if predicted is not None:
+                self.tracker.move(object_id, predicted)
+        ids = self.tracker.assign(voxels_by_label(labels))
+        timing["track"] = time.perf_counter() - t
+
+        memory_update = None
+        completion_free = None
+        if self.memory is not None:
+            t = time.perf_counter()
+            lut = np.zeros(max([0, *ids, int(segmentation.labels.max())]) + 1, np.int32)
+            for label, object_id in ids.items():
+                lut[label] = object_id
+            if ids.get(segmentation.target_label):
+                self._target_id = ids[segmentation.target_label]
+            segmentation = Segmentation(lut[segmentation.labels], segmentation.source,
+                                        ids.get(segmentation.target_label, 0))
+            belief = self.memory.update(rays, lut[labels], self._target_id, segmentation.source,
+                                        held)
+            completion_free = belief.free & rays.carved  # this frame's free space
+            memory_update = self.memory.last
+            object_ids = {k: k for k in belief.object_voxels}
+            timing["memory"] = time.perf_counter() - t
+        else:
+            t = time.perf_counter()
+            belief = integrate(Belief(self.grid, self.config.sensor), observation, segmentation,
+                               rays, labels)
+            object_ids = dict(ids)
+            timing["map"] += time.perf_counter() - t
+
         if self.completer is not None:
             t = time.perf_counter()
-            self.completer.complete(belief, observation, segmentation)
+            self.completer.complete(belief, observation, segmentation, completion_free)
             timing["complete"] = time.perf_counter() - t
         t = time.perf_counter()
         shadows = compute_shadows(belief, observation)
@@ -168,7 +273,11 @@ class Agent:
         t = time.perf_counter()
         plan = self.planner.plan(belief, shadows, observation, rng)
         timing["plan"] = time.perf_counter() - t
-        return Decision(plan.action, plan, segmentation, belief, shadows, timing)
+        decision = Decision(plan.action, plan, segmentation, belief, shadows, timing,
+                            object_ids, memory_update)
+        self._last = ((plan.action, decision.action_object_id)
+                      if plan.action is not None else None)
+        return decision
 
 
 def target_shadows(shadows: Shadows, belief: Belief, observation: Observation) -> Shadows:

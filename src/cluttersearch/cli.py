@@ -28,7 +28,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
          depth_noise: str | None, overview: bool, completion_model: str | None = None,
          completion_threshold: float | None = None, pick_place: bool = False) -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
-    from .completion.infer import WeightsMissing
+    from .completion.infer import WeightsMissing, WeightsUnreadable
     from .experiments.episode import run_sim_episode
     from .planning.planner import PlannerConfig
     from .world.meshes import MeshLoadError
@@ -67,7 +67,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
     except (SceneError, MeshLoadError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    except WeightsMissing as exc:
+    except (WeightsMissing, WeightsUnreadable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     result = "SUCCESS" if record["success"] else f"FAILURE ({record['failure']})"
@@ -88,6 +88,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
 
 def cmd_experiment(args) -> int:
     from .agent import AgentNotAvailable, check_agent_name
+    from .completion.infer import WeightsUnreadable
     from .experiments.campaign import markdown, run_campaign
     from .world.scene import SceneError
 
@@ -98,7 +99,7 @@ def cmd_experiment(args) -> int:
                                args.segmenter, args.completion_model, args.workers,
                                completion_threshold=args.completion_threshold,
                                pick_place=args.pick_place)
-    except (SceneError, AgentNotAvailable, FileNotFoundError) as exc:
+    except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(markdown(summary), end="")
@@ -302,7 +303,7 @@ def cmd_completion_eval(args) -> int:
         save_dataset,
     )
     from .completion.evaluate import box_plot, evaluate_sets
-    from .completion.infer import OnnxCompleter, WeightsMissing
+    from .completion.infer import OnnxCompleter, WeightsMissing, WeightsUnreadable
 
     sets = dict(args.set)
     if args.objects:
@@ -321,7 +322,7 @@ def cmd_completion_eval(args) -> int:
         return 2
     try:
         result = evaluate_sets(dict(args.model), sets, args.threshold, args.constraints)
-    except (DatasetError, WeightsMissing) as exc:
+    except (DatasetError, WeightsMissing, WeightsUnreadable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"network output threshold {result['threshold']:.2f}")

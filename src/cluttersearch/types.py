@@ -35,6 +35,10 @@ class Observation:
     """(N, 3) float64 points inside the target's true shape, metres, world frame; only the
     references that say they use the simulator's truth (`oracle-target`) and tests may read
     it. None on a real robot."""
+    ground_truth_object_points: Mapping[int, np.ndarray] | None = None
+    """ground-truth label (as in ground_truth_labels) -> (N, 3) float64 points inside that
+    object's true shape at its current pose, metres, world frame; only `oracle-shape` and
+    tests may read it. None on a real robot."""
 
     @property
     def camera_position(self) -> np.ndarray:
@@ -101,6 +105,8 @@ class Action:
     is_target: bool = False
     arm: str = ""
     """The arm that runs every segment (a name of the robot model)."""
+    predicted_motion: np.ndarray | None = None
+    """(4, 4) world_from_world rigid motion the planner predicts for the object."""
 
 
 @dataclass
@@ -117,6 +123,13 @@ class StepRecord:
     timing_s: dict[str, float]
     candidates_scored: int
     candidates_checked: int
+    object_id: int = 0
+    """The object's identity across the episode (mapping.identity); `object` is the label
+    the planner used, the same as object_id for agents with memory."""
+    objects_seen: list[int] = field(default_factory=list)
+    """Ids of the objects segmented in the frame the decision was made on."""
+    memory: dict[str, int] | None = None
+    """What memory did on that frame (voxels moved, removed, remembered); None without."""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

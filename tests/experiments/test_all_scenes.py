@@ -9,13 +9,14 @@ import math
 
 import pytest
 
-from cluttersearch.agent import AGENTS
+from cluttersearch.agent import AGENT_SPECS, AGENTS
 from cluttersearch.experiments.episode import public, run_sim_episode
 from cluttersearch.world.scene import load_scene
 from tests.conftest import SCENES
 
 STEP_KEYS = {"index", "primitive", "object", "object_is_target", "arm", "reward", "parameters",
-             "timing_s", "candidates_scored", "candidates_checked"}
+             "timing_s", "candidates_scored", "candidates_checked", "object_id", "objects_seen",
+             "memory"}
 QUICK_LIMIT = 2  # actions: enough to check every stage; whole episodes are measured elsewhere
 
 
@@ -29,7 +30,8 @@ def test_episode_conforms(name, agent):
     json.dumps(record)
     assert record["scene"] == name and record["agent"] == agent and record["seed"] == 0
     assert record["segmenter"] == "scenecut" and record["robot"] == "dual-iiwa7"
-    assert record["uses_simulator_truth"] is (agent == "oracle-target")
+    assert record["uses_simulator_truth"] is agent.startswith("oracle-")
+    assert ("memory" in record) is AGENT_SPECS[agent].memory
     assert record["success"] is (record["failure"] is None)
     assert 0 <= record["actions"] <= QUICK_LIMIT == record["max_actions"]
     assert len(record["steps"]) == record["actions"]
@@ -40,5 +42,7 @@ def test_episode_conforms(name, agent):
         # the paper's primitives: clutter moves by Push and Slide; Pick is the retrieval
         assert step["primitive"] != "pick" or step["object_is_target"]
         assert all(math.isfinite(v) for v in step["reward"].values())
+        assert step["object_id"] in step["objects_seen"] or AGENT_SPECS[agent].memory
+        assert (step["memory"] is not None) is AGENT_SPECS[agent].memory
     for obs in seen:
         assert (obs.depth >= 0).all() and obs.rgb.shape == (*obs.depth.shape, 3)

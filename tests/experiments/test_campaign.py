@@ -39,10 +39,20 @@ def test_experiment_runs_once_and_resumes(tmp_path, capsys):
     assert episode.stat().st_mtime_ns == stamp
 
 
-def test_experiment_rejects_an_unbuilt_agent(tmp_path, capsys):
-    assert main(["experiment", "--agents", "memory", "--scenes", "C1", "--out",
+def test_experiment_rejects_an_unknown_agent(tmp_path, capsys):
+    assert main(["experiment", "--agents", "memoryless", "--scenes", "C1", "--out",
                  str(tmp_path)]) == 2
-    assert "not available" in capsys.readouterr().err
+    assert "unknown agent 'memoryless'" in capsys.readouterr().err
+
+
+def test_experiment_rejects_a_corrupt_weights_file(tmp_path, capsys):
+    weights = tmp_path / "broken.onnx"
+    weights.write_bytes(b"not an onnx model" * 10)
+    assert main(["experiment", "--agents", "completion", "--scenes", "C1", "--out",
+                 str(tmp_path / "out"), "--completion-model", str(weights)]) == 2
+    err = capsys.readouterr().err
+    assert "broken.onnx: not a loadable ONNX completion model" in err
+    assert not (tmp_path / "out" / "completion").exists()
 
 
 def test_an_episode_that_raises_is_a_failure_and_the_campaign_goes_on(tmp_path, monkeypatch):

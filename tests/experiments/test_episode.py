@@ -6,7 +6,14 @@ import json
 
 import pytest
 
-from cluttersearch.agent import AgentNotAvailable, check_agent_name
+from cluttersearch.agent import (
+    AGENT_SPECS,
+    AgentConfig,
+    AgentNotAvailable,
+    check_agent_name,
+    describe,
+)
+from cluttersearch.completion import WEIGHTS_DIR
 from cluttersearch.cli import main
 from cluttersearch.experiments.episode import public, run_sim_episode
 from cluttersearch.world.scene import load_scene
@@ -57,13 +64,39 @@ def test_same_seed_same_episode(scene_a):
     assert without_timings(first) == without_timings(second)  # rewards, sim time, outcome
 
 
-def test_unbuilt_agents_are_rejected_with_a_reason():
-    for name in ("memory", "full", "oracle-shape"):
-        with pytest.raises(AgentNotAvailable, match="not built yet"):
-            check_agent_name(name)
+def test_agents_are_composed_from_their_stages():
+    stages = {name: (spec.completion, spec.memory, spec.target_oracle,
+                     spec.uses_simulator_truth) for name, spec in AGENT_SPECS.items()}
+    assert stages == {
+        "baseline": ("none", False, False, False),
+        "memory": ("none", True, False, False),
+        "completion": ("network", False, False, False),
+        "full": ("network", True, False, False),
+        "oracle-shape": ("truth", True, False, True),
+        "oracle-target": ("none", False, True, True),
+    }
+    config = AgentConfig()
+    full = describe(AGENT_SPECS["full"], config)
+    assert full["memory"]["decay"] == {"alpha_visible": 0.1, "alpha_hidden": 0.8,
+                                       "target_fraction": 0.8, "removal_band": 0.2}
+    assert len(full["completion_model_sha256"]) == 64
+    assert describe(AGENT_SPECS["oracle-shape"], config)["completion_from_truth"] is True
+    assert "memory" not in describe(AGENT_SPECS["baseline"], config)
     with pytest.raises(AgentNotAvailable, match="unknown agent 'oracle'"):
         check_agent_name("oracle")
-    assert main(["run", "--scene", "A", "--agent", "memory", "--out", "/tmp/x"]) == 2
+    assert main(["run", "--scene", "A", "--agent", "oracle", "--out", "/tmp/x"]) == 2
+
+
+def test_a_corrupt_weights_file_is_a_clear_error(tmp_path, capsys):
+    from cluttersearch.completion.infer import OnnxCompleter, WeightsUnreadable
+
+    weights = tmp_path / "cut.onnx"
+    weights.write_bytes((WEIGHTS_DIR / "c_free_occluded.onnx").read_bytes()[:5000])
+    with pytest.raises(WeightsUnreadable, match="cut.onnx: not a loadable ONNX"):
+        OnnxCompleter(weights)
+    assert main(["run", "--scene", "A", "--agent", "full", "--completion-model", str(weights),
+                 "--out", str(tmp_path / "run")]) == 2
+    assert "cut.onnx: not a loadable ONNX completion model" in capsys.readouterr().err
 
 
 def test_scene_check_command(tmp_path, capsys):

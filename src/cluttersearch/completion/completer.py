@@ -48,10 +48,11 @@ class ObjectInputs:
 
 
 def object_inputs(belief: Belief, observation: Observation, segmentation: Segmentation,
-                  n: int, table_z: float = 0.0) -> ObjectInputs | None:
-    """Each belief object's grid, with its depth points as partial and the belief's free
-    voxels plus everything below table_z (metres) as free; objects with fewer than MIN_POINTS
-    points are left out. None when no object qualifies."""
+                  n: int, table_z: float = 0.0, free: np.ndarray | None = None
+                  ) -> ObjectInputs | None:
+    """Each belief object's grid, with its depth points as partial and the free voxels
+    (free: (nx, ny, nz) bool, default belief.free) plus everything below table_z (metres) as
+    free; objects with fewer than MIN_POINTS points are left out. None when none qualifies."""
     g = belief.grid
     on_object = segmentation.labels > 0
     points = backproject(observation.depth, observation.K, observation.world_from_camera,
@@ -83,7 +84,8 @@ def object_inputs(belief: Belief, observation: Observation, segmentation: Segmen
     axis_inside = (index >= 0) & (index < shape)  # (B, n, 3)
     np.clip(index, 0, shape - 1, out=index)
     below_table = centres[:, :, 2] < table_z  # (B, n) per z index
-    free, in_free = gather_free(belief.free, index, axis_inside, below_table, partial)
+    free_mask = belief.free if free is None else free
+    free, in_free = gather_free(free_mask, index, axis_inside, below_table, partial)
     return ObjectInputs(labels, grids, partial, free, in_free, index, axis_inside)
 
 
@@ -97,11 +99,14 @@ class BeliefCompleter:
         self.timings: dict[str, float] = {}
         """seconds of the latest call: grids (build the inputs), network, write (belief)."""
 
-    def complete(self, belief: Belief, observation: Observation, segmentation: Segmentation
-                 ) -> dict[int, int]:
-        """Complete every object of the belief in place; returns label -> added voxels."""
+    def complete(self, belief: Belief, observation: Observation, segmentation: Segmentation,
+                 free: np.ndarray | None = None) -> dict[int, int]:
+        """Complete every object of the belief in place; returns label -> added voxels.
+        free: (nx, ny, nz) bool, the free space the network sees and may not fill (default
+        belief.free; the memory agents pass this frame's free space, so that completion can
+        override remembered free space)."""
         started = time.perf_counter()
-        inputs = object_inputs(belief, observation, segmentation, self.n, self.table_z)
+        inputs = object_inputs(belief, observation, segmentation, self.n, self.table_z, free)
         if inputs is None:
             return {}
         network_started = time.perf_counter()

@@ -28,6 +28,11 @@ class WeightsMissing(FileNotFoundError):
     pass
 
 
+class WeightsUnreadable(ValueError):
+    """A completion model file that onnxruntime cannot load (corrupt, truncated, not ONNX,
+    or a network without the expected inputs)."""
+
+
 def enforce_constraints(completed: np.ndarray, partial: np.ndarray, free: np.ndarray
                         ) -> np.ndarray:
     """(..., n, n, n) bool: partial ⊆ result and result ∩ free = ∅."""
@@ -50,12 +55,21 @@ class OnnxCompleter:
                               "pip install onnxruntime") from exc
         options = ort.SessionOptions()
         options.intra_op_num_threads = threads
-        self.session = ort.InferenceSession(str(path), options,
-                                            providers=["CPUExecutionProvider"])
-        shape = self.session.get_inputs()[0].shape
-        self.resolution = int(shape[-1])
+        try:
+            self.session = ort.InferenceSession(str(path), options,
+                                                providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime raises its own Fail/InvalidProtobuf types
+            first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc)
+            raise WeightsUnreadable(f"{path}: not a loadable ONNX completion model "
+                                    f"({first_line})") from exc
         # networks without the free-space encoder export without the (unused) free input
         self.inputs = {i.name for i in self.session.get_inputs()}
+        shape = self.session.get_inputs()[0].shape
+        if "occupied" not in self.inputs or len(shape) != 5 or not isinstance(shape[-1], int):
+            raise WeightsUnreadable(
+                f"{path}: not a completion model (expects an input 'occupied' of shape "
+                f"(B, 1, n, n, n); found {sorted(self.inputs)} with shape {shape})")
+        self.resolution = int(shape[-1])
 
     def probabilities(self, partial: np.ndarray, free: np.ndarray) -> np.ndarray:
         """partial, free: (B, n, n, n) bool -> (B, n, n, n) float32 probabilities."""

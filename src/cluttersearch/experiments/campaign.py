@@ -121,7 +121,12 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                          completion_threshold=completion_threshold,
                          planner=PlannerConfig(pick_place_non_targets=pick_place))
     model, threshold = config.completion_model, config.completion_threshold
-    expected = {agent: describe(check_agent_name(agent), config) for agent in agents}
+    specs = [check_agent_name(agent) for agent in agents]
+    if any(spec.completion == "network" for spec in specs):  # a bad weights file fails here
+        from ..completion.infer import OnnxCompleter
+
+        OnnxCompleter(model)
+    expected = {spec.name: describe(spec, config) for spec in specs}
     jobs, records = [], []
     for scene_ref in scenes:
         scene_name = load_scene(find_scene(scene_ref)).name  # fails early on a bad scene

@@ -102,7 +102,12 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                 timing_s={"observe": round(observe_s, 4),
                           **{k: round(v, 4) for k, v in decision.timing_s.items()},
                           "execute": round(execute_s, 4)},
-                candidates_scored=decision.plan.scored, candidates_checked=decision.plan.checked)
+                candidates_scored=decision.plan.scored, candidates_checked=decision.plan.checked,
+                object_id=decision.action_object_id,
+                objects_seen=sorted({decision.object_ids.get(k, k)
+                                     for k in decision.segmentation.segment_ids}),
+                memory=(None if decision.memory is None else
+                        {k: int(v) for k, v in vars(decision.memory).items()}))
             record["steps"].append(step.as_dict())
             if on_step is not None:
                 on_step(step)

@@ -48,6 +48,9 @@ class Belief:
     labels: np.ndarray = field(init=False)
     completed: np.ndarray = field(init=False)
     """(nx, ny, nz) bool: voxels that shape completion (not the sensor) marks occupied."""
+    remembered: np.ndarray = field(init=False)
+    """(nx, ny, nz) bool: occupied voxels that memory keeps although this frame did not
+    confirm them (hidden, or moved with a grasped object); always False without memory."""
     object_voxels: dict[int, np.ndarray] = field(default_factory=dict)
     target_label: int = 0
     camera_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -58,16 +61,24 @@ class Belief:
         self.observed = np.zeros(self.grid.shape, bool)
         self.labels = np.zeros(self.grid.shape, np.int32)
         self.completed = np.zeros(self.grid.shape, bool)
+        self.remembered = np.zeros(self.grid.shape, bool)
 
     @property
     def occupied(self) -> np.ndarray:
         """(nx, ny, nz) bool: sensed occupied, or completed by shape completion."""
-        sensed = self.observed & (self.log_odds > logit(self.sensor.occupancy_threshold))
-        return sensed | self.completed
+        return self.sensed_occupied | self.completed
+
+    @property
+    def sensed_occupied(self) -> np.ndarray:
+        """(nx, ny, nz) bool: occupied by the sensor model alone (completion left out)."""
+        return self.observed & (self.log_odds > logit(self.sensor.occupancy_threshold))
 
     @property
     def free(self) -> np.ndarray:
-        return self.observed & (self.log_odds <= logit(self.sensor.occupancy_threshold))
+        """(nx, ny, nz) bool: observed, below the occupancy threshold, and not completed
+        (completion overrides remembered free space where it says occupied)."""
+        return (self.observed & (self.log_odds <= logit(self.sensor.occupancy_threshold))
+                & ~self.completed)
 
     @property
     def unknown(self) -> np.ndarray:
@@ -78,46 +89,89 @@ class Belief:
         return self.grid.centers(self.object_voxels[label]).mean(axis=0)
 
 
-def integrate(belief: Belief, observation: Observation, segmentation: Segmentation) -> Belief:
-    """Insert one frame into the belief (in place) and record each segment's voxels.
+@dataclass(frozen=True)
+class FrameRays:
+    """One frame cast into a grid. points: (N, 3) float64 world metres of the valid depth
+    pixels (row-major order of `valid`); valid: (H, W) bool; hit: (nx, ny, nz) bool, a ray
+    ended in the voxel; carved: (nx, ny, nz) bool, a ray passed through it and ended
+    elsewhere (seen free by this frame)."""
 
-    NaN or zero depth pixels are no return: they cast no ray and give no point.
-    """
-    grid = belief.grid
+    points: np.ndarray
+    valid: np.ndarray
+    hit: np.ndarray
+    carved: np.ndarray
+    camera_position: np.ndarray
+
+
+def cast_frame(grid: VoxelGrid, observation: Observation) -> FrameRays:
+    """Cast every valid depth pixel (NaN or 0 = no return: no ray) from the camera."""
     depth = np.where(np.isfinite(observation.depth), observation.depth, 0.0)
     points = backproject(depth, observation.K, observation.world_from_camera)
     camera = observation.camera_position.astype(np.float64)
     free, hit = carve_rays(camera, np.ascontiguousarray(points), grid.origin, grid.resolution,
                            grid.shape)
-    s = belief.sensor
     hit_b = hit.astype(bool)
-    miss_b = free.astype(bool) & ~hit_b
-    belief.log_odds[hit_b] += logit(s.hit)
-    belief.log_odds[miss_b] += logit(s.miss)
-    np.clip(belief.log_odds, logit(s.clamp_min), logit(s.clamp_max), out=belief.log_odds)
-    belief.observed |= hit_b | miss_b
-    belief.camera_position = camera
+    return FrameRays(points, depth > 0, hit_b, free.astype(bool) & ~hit_b, camera)
 
-    # segments: each segment's points give its occupied voxels
-    valid = depth > 0
-    pixel_labels = np.ascontiguousarray(segmentation.labels[valid], dtype=np.int32)
-    belief.labels[:] = 0
-    belief.completed[:] = False
-    label_points(np.ascontiguousarray(points), pixel_labels, grid.origin, grid.resolution,
-                 belief.labels)
-    belief.labels[~belief.occupied] = 0
-    flat = np.flatnonzero(belief.labels)
-    voxel_labels = belief.labels.ravel()[flat]
+
+def apply_sensor(belief: Belief, rays: FrameRays) -> None:
+    """OctoMap's update of the log-odds (in place): + logit(hit) where a ray ended, +
+    logit(miss) where one passed, clamped; both become observed."""
+    s = belief.sensor
+    belief.log_odds[rays.hit] += logit(s.hit)
+    belief.log_odds[rays.carved] += logit(s.miss)
+    np.clip(belief.log_odds, logit(s.clamp_min), logit(s.clamp_max), out=belief.log_odds)
+    belief.observed |= rays.hit | rays.carved
+    belief.camera_position = rays.camera_position
+
+
+def frame_labels(grid: VoxelGrid, rays: FrameRays, segmentation: Segmentation) -> np.ndarray:
+    """(nx, ny, nz) int32: the segment label of each voxel that this frame's segment points
+    fall in (0 elsewhere; where two segments share a voxel, the later point wins)."""
+    labels = np.zeros(grid.shape, np.int32)
+    pixel_labels = np.ascontiguousarray(segmentation.labels[rays.valid], dtype=np.int32)
+    label_points(np.ascontiguousarray(rays.points), pixel_labels, grid.origin,
+                 grid.resolution, labels)
+    return labels
+
+
+def voxels_by_label(labels: np.ndarray) -> dict[int, np.ndarray]:
+    """labels: (nx, ny, nz) int32 -> label -> (M, 3) int64 indices of its voxels (0 left
+    out), in ascending label order."""
+    flat = np.flatnonzero(labels)
+    voxel_labels = labels.ravel()[flat]
     order = np.argsort(voxel_labels, kind="stable")
     flat, voxel_labels = flat[order], voxel_labels[order]
+    if len(flat) == 0:  # an empty segmentation: no object voxels
+        return {}
     starts = np.flatnonzero(np.r_[True, voxel_labels[1:] != voxel_labels[:-1]])
     ends = np.r_[starts[1:], len(flat)].astype(np.int64)
-    if len(flat) == 0:  # an empty segmentation: no object voxels
-        starts = ends = np.zeros(0, np.int64)
-    belief.object_voxels = {
-        int(voxel_labels[a]): np.column_stack(np.unravel_index(flat[a:b], grid.shape))
-        for a, b in zip(starts, ends, strict=True)}
-    belief.target_label = (segmentation.target_label
-                           if segmentation.target_label in belief.object_voxels else 0)
+    return {int(voxel_labels[a]): np.column_stack(np.unravel_index(flat[a:b], labels.shape))
+            for a, b in zip(starts, ends, strict=True)}
+
+
+def index_objects(belief: Belief, target_label: int = 0) -> None:
+    """Rebuild object_voxels from belief.labels (occupied voxels only; in place) and set
+    target_label (0 when that label holds no voxel)."""
+    belief.labels[~belief.occupied] = 0
+    belief.object_voxels = voxels_by_label(belief.labels)
+    belief.target_label = target_label if target_label in belief.object_voxels else 0
+
+
+def integrate(belief: Belief, observation: Observation, segmentation: Segmentation,
+              rays: FrameRays | None = None, labels: np.ndarray | None = None) -> Belief:
+    """Insert one frame into the belief (in place) and record each segment's voxels; the
+    labels and completed voxels of earlier frames are dropped (the baseline's belief, rebuilt
+    from each frame). rays: this frame already cast into belief.grid (else cast here); labels:
+    frame_labels of that cast (else computed here).
+
+    NaN or zero depth pixels are no return: they cast no ray and give no point.
+    """
+    rays = rays if rays is not None else cast_frame(belief.grid, observation)
+    apply_sensor(belief, rays)
+    belief.labels[:] = frame_labels(belief.grid, rays, segmentation) if labels is None else labels
+    belief.completed[:] = False
+    belief.remembered[:] = False
+    index_objects(belief, segmentation.target_label)
     belief.segmentation_source = segmentation.source
     return belief

@@ -350,4 +350,5 @@ class ActionPlanner:
             segments.append(TrajectorySegment(np.array([up, arm.arm.parked_q]), None,
                                               "return-home"))
         params = dict(cand.parameters)
-        return Action(cand.primitive, cand.label, params, terms, segments, is_target, arm.name)
+        return Action(cand.primitive, cand.label, params, terms, segments, is_target, arm.name,
+                      predicted_motion=cand.motion.copy())

@@ -265,20 +265,28 @@ class SimWorld:
                            world_from_camera=self.world_from_camera.copy(),
                            joint_positions=self.joint_positions(),
                            ground_truth_labels=labels.astype(np.int32),
-                           ground_truth_target_points=self.target_points())
+                           ground_truth_target_points=self.target_points(),
+                           ground_truth_object_points={o.label: self.object_points(o.label)
+                                                       for o in self.objects})
 
-    def target_points(self, spacing: float = 0.005) -> np.ndarray:
-        """(N, 3) float64 points on a `spacing` grid inside the target's true shape, metres,
-        world frame, at its current pose (ground truth: `oracle-target` and tests only)."""
-        if not hasattr(self, "_target_local"):
-            mesh = next(o for o in self.objects if o.spec.is_target).shape.mesh
+    def object_points(self, label: int, spacing: float = 0.005) -> np.ndarray:
+        """(N, 3) float64 points on a `spacing` grid inside object `label`'s true shape,
+        metres, world frame, at its current pose (ground truth: the references and tests
+        only). The local points are computed once per object."""
+        cache = self.__dict__.setdefault("_object_local", {})
+        if label not in cache:
+            mesh = next(o for o in self.objects if o.label == label).shape.mesh
             lo, hi = mesh.bounds
             axes = [np.arange(a + spacing / 2, b, spacing) for a, b in zip(lo, hi, strict=True)]
             grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
             inside = mesh.contains(grid) if mesh.is_watertight else np.ones(len(grid), bool)
-            self._target_local = grid[inside] if np.any(inside) else mesh.vertices.copy()
-        pose = self.world_from_object(self.target_label)
-        return self._target_local @ pose[:3, :3].T + pose[:3, 3]
+            cache[label] = grid[inside] if np.any(inside) else mesh.vertices.copy()
+        pose = self.world_from_object(label)
+        return cache[label] @ pose[:3, :3].T + pose[:3, 3]
+
+    def target_points(self, spacing: float = 0.005) -> np.ndarray:
+        """(N, 3) float64 points inside the target's true shape (see object_points)."""
+        return self.object_points(self.target_label, spacing)
 
     def set_gripper(self, arm: str, opening: float) -> None:
         idx = self._arms[arm]

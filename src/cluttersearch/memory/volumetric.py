@@ -1,0 +1,76 @@
+"""The memory agent's belief: one voxel map that lasts the episode (paper section 4.3).
+
+Each frame, in order: positive memory moves the object the last action held (its voxels
+follow the hand, from forward kinematics); the frame is inserted with the sensor model into
+the same log-odds map (negative memory: space once seen free stays free while hidden, since
+free voxels never decay); every voxel that memory held occupied and the frame did not hit
+decays (memory.decay); voxels the frame hit take the frame's object ids, the others keep the
+id they had. Shape completion, run after this, may mark remembered free space occupied for
+that frame (`Belief.free` excludes completed voxels).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..mapping.belief import Belief, FrameRays, SensorModel, apply_sensor, index_objects
+from ..mapping.grid import VoxelGrid
+from .decay import DecayConfig, decay_unconfirmed
+from .positive import move_object
+
+
+@dataclass(frozen=True)
+class MemoryConfig:
+    """positive: move held objects with the hand; decay: the authors' decay rates."""
+
+    positive: bool = True
+    decay: DecayConfig = field(default_factory=DecayConfig)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class MemoryUpdate:
+    """What one update did: voxels moved by positive memory, removed by decay (seen through,
+    hidden), and kept although this frame did not confirm them."""
+
+    moved: int = 0
+    removed_seen_through: int = 0
+    removed_hidden: int = 0
+    remembered: int = 0
+
+
+class VolumetricMemory:
+    """Holds the persistent belief of one episode (module docstring)."""
+
+    def __init__(self, grid: VoxelGrid, sensor: SensorModel, config: MemoryConfig | None = None):
+        self.config = config or MemoryConfig()
+        self.belief = Belief(grid, sensor)
+        self.last = MemoryUpdate()
+
+    def update(self, rays: FrameRays, labels: np.ndarray, target_label: int, source: str,
+               held: tuple[int, np.ndarray] | None = None) -> Belief:
+        """Insert a frame. rays: the frame cast into the grid; labels: (nx, ny, nz) int32 the
+        frame's object id per voxel its points fall in (0 none); held: (object id, (4, 4)
+        world_from_world) of the object the last action held, or None."""
+        b = self.belief
+        update = MemoryUpdate()
+        b.completed[:] = False
+        if held is not None and self.config.positive:
+            update.moved = move_object(b, held[0], held[1])
+        before = b.sensed_occupied
+        apply_sensor(b, rays)
+        unconfirmed = before & ~rays.hit
+        seen_through = unconfirmed & rays.carved
+        update.removed_seen_through, update.removed_hidden = decay_unconfirmed(
+            b, seen_through, unconfirmed & ~rays.carved, self.config.decay)
+        b.labels[rays.hit] = labels[rays.hit]
+        index_objects(b, target_label)
+        b.remembered = b.sensed_occupied & ~rays.hit & (b.labels > 0)
+        b.segmentation_source = source
+        update.remembered = int(b.remembered.sum())
+        self.last = update
+        return b
