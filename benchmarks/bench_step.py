@@ -1,7 +1,12 @@
-"""Per-step time by stage on a scene (default D1): observe, segment, map, shadows, plan,
-execute, over one baseline episode per seed.
+"""Per-step time by stage for each agent on a scene (default D1): observe, segment, map,
+track, memory, complete, shadows, plan, execute, over one episode per seed and agent.
 
-    python benchmarks/bench_step.py [--scene D1] [--seeds 0 1 2]
+    python benchmarks/bench_step.py [--scene D1] [--seeds 0 1 2] [--agents baseline full]
+
+Each agent's "decision" is segment + map + track + memory + complete + shadows + plan (what it
+spends between a frame and its action). The memory row is what memory adds over the baseline
+(the paper: about 0 s); the baseline is the reference every ratio is taken against, in the
+same run.
 """
 
 from __future__ import annotations
@@ -10,31 +15,51 @@ import argparse
 
 import numpy as np
 
+from cluttersearch.agent import AGENTS
 from cluttersearch.experiments.episode import run_sim_episode
 from cluttersearch.world.scene import find_scene, load_scene
+
+STAGES = ["observe", "segment", "map", "track", "memory", "complete", "shadows", "plan",
+          "execute"]
+DECISION = ["segment", "map", "track", "memory", "complete", "shadows", "plan"]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--scene", default="D1")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--agents", nargs="+", default=["baseline", "memory", "completion",
+                                                         "full"], choices=AGENTS)
     args = parser.parse_args()
     scene = load_scene(find_scene(args.scene))
-    run_sim_episode(scene, "baseline", seed=99)  # warm-up: numba compilation, caches
-    rows = []
-    for seed in args.seeds:
-        record = run_sim_episode(scene, "baseline", seed=seed)
-        rows += [s["timing_s"] for s in record["steps"]]
-        print(f"seed {seed}: success={record['success']} actions={record['actions']}")
-    stages = ["observe", "segment", "map", "shadows", "plan", "execute"]
-    print(f"{len(rows)} steps on scene {scene.name}; seconds per step (median, max):")
-    for stage in stages:
-        values = np.array([r[stage] for r in rows])
-        print(f"  {stage:8s} {np.median(values):6.3f} {values.max():6.3f}")
-    perception_planning = np.array([r["segment"] + r["map"] + r["shadows"] + r["plan"]
-                                    for r in rows])
-    print(f"  perception + planning: median {np.median(perception_planning):.3f} s per step "
-          f"(paper: 20.6 s; ratio {20.6 / np.median(perception_planning):.0f}x)")
+    for agent in dict.fromkeys(["baseline", *args.agents]):  # warm-up: numba, caches
+        run_sim_episode(scene, agent, seed=99, max_actions=1)
+    steps: dict[str, list[dict[str, float]]] = {}
+    for agent in dict.fromkeys(["baseline", *args.agents]):
+        rows = []
+        for seed in args.seeds:
+            record = run_sim_episode(scene, agent, seed=seed)
+            rows += [s["timing_s"] for s in record["steps"]]
+            print(f"{agent} seed {seed}: success={record['success']} "
+                  f"actions={record['actions']}")
+        steps[agent] = rows
+    agents = list(steps)
+    print(f"\nscene {scene.name}; seconds per step, median (steps: "
+          + ", ".join(f"{a} {len(steps[a])}" for a in agents) + ")")
+    print(f"  {'stage':10s}" + "".join(f"{a:>14s}" for a in agents))
+    for stage in STAGES:
+        cells = []
+        for agent in agents:
+            values = [r[stage] for r in steps[agent] if stage in r]
+            cells.append(f"{np.median(values):14.3f}" if values else f"{'-':>14s}")
+        print(f"  {stage:10s}" + "".join(cells))
+    decision = {a: np.median([sum(r.get(k, 0.0) for k in DECISION) for r in steps[a]])
+                for a in agents}
+    print(f"  {'decision':10s}" + "".join(f"{decision[a]:14.3f}" for a in agents))
+    print(f"  {'/ baseline':10s}" + "".join(f"{decision[a] / decision['baseline']:14.2f}"
+                                            for a in agents))
+    print(f"  decision = {' + '.join(DECISION)}; the paper's perception + planning: 20.6 s "
+          f"per step (baseline here: {20.6 / decision['baseline']:.0f}x faster)")
 
 
 if __name__ == "__main__":

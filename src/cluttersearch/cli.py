@@ -107,6 +107,33 @@ def cmd_experiment(args) -> int:
     return 0
 
 
+def cmd_paper(args) -> int:
+    from .agent import AgentNotAvailable, check_agent_name
+    from .completion.infer import WeightsUnreadable
+    from .experiments import paper
+    from .world.scene import SceneError
+
+    agents = tuple(args.agents or paper.AGENTS)
+    scenes = tuple(args.scenes or paper.SCENES)
+    try:
+        for agent in agents:
+            check_agent_name(agent)
+        if args.report_only:
+            report = paper.write_paper_report(args.out, agents, scenes, tuple(range(args.seeds)))
+        else:
+            report = paper.run_paper_experiment(args.out, args.seeds, args.workers, agents,
+                                                scenes)
+    except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print((args.out / "table1.md").read_text(), end="")
+    print()
+    print((args.out / "hypotheses.md").read_text(), end="")
+    print(f"wrote {args.out / 'table1.md'}, {args.out / 'table1.json'}, "
+          f"{args.out / 'hypotheses.md'} and {args.out / 'figure7.png'}")
+    return 0 if report["table"] else 1
+
+
 def cmd_compare(configs: list[str], reference: str | None, json_path: Path | None) -> int:
     import json
 
@@ -419,6 +446,19 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the variant that also moves clutter by pick-and-place")
     exp.add_argument("--out", type=Path, required=True,
                      help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")
+    paper = sub.add_parser("paper", help="the paper's experiment: every agent (references "
+                           "included) on the eight scenes; table 1, figure 7, H3-H6")
+    paper.add_argument("--seeds", type=int, default=10, help="trial seeds 0..N-1 (paper: 10)")
+    paper.add_argument("--agents", nargs="+", default=None,
+                       help="default: baseline memory completion full oracle-shape "
+                       "oracle-target")
+    paper.add_argument("--scenes", nargs="+", default=None, help="default: the eight scenes")
+    paper.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
+    paper.add_argument("--report-only", action="store_true",
+                       help="run nothing: write the report from the episodes already there")
+    paper.add_argument("--out", type=Path, default=Path("runs/paper"),
+                       help="OUT/AGENT/SCENE/seedN/episode.json; OUT/table1.md, "
+                       "OUT/hypotheses.md, OUT/figure7.png")
     cmp_ = sub.add_parser("compare", help="finished episodes of several configurations "
                           "against a reference: successes, mean actions, Welch's t-test")
     cmp_.add_argument("configs", nargs="+", metavar="LABEL=DIR",
@@ -541,6 +581,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_robot_reach(args.scene, args.out, args.json, args.step)
     if args.command == "experiment":
         return cmd_experiment(args)
+    if args.command == "paper":
+        return cmd_paper(args)
     if args.command == "compare":
         return cmd_compare(args.configs, args.reference, args.json)
     if args.command == "segment":

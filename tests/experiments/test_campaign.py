@@ -97,8 +97,10 @@ def test_completion_episodes_are_rerun_for_other_weights_or_threshold(tmp_path, 
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_threshold=0.95,
                           **quiet)
     assert len(ran) == 2 and ran[-1][1] == 0.95
-    other = tmp_path / "other.onnx"
-    other.write_bytes(b"not the same weights")
+    from cluttersearch.completion import WEIGHTS_DIR
+
+    other = tmp_path / "other.onnx"  # other (real) weights: the campaign loads them first
+    other.write_bytes((WEIGHTS_DIR / "d_free_clutter.onnx").read_bytes())
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_model=str(other),
                           completion_threshold=0.95, **quiet)
     assert len(ran) == 3 and ran[-1][0] == str(other)

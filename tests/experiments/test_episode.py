@@ -13,8 +13,8 @@ from cluttersearch.agent import (
     check_agent_name,
     describe,
 )
-from cluttersearch.completion import WEIGHTS_DIR
 from cluttersearch.cli import main
+from cluttersearch.completion import WEIGHTS_DIR
 from cluttersearch.experiments.episode import public, run_sim_episode
 from cluttersearch.world.scene import load_scene
 from tests.conftest import SCENES

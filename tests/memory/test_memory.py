@@ -62,7 +62,9 @@ def test_a_seen_object_that_becomes_hidden_decays_at_the_documented_rate_and_is_
     p = probability(belief, box)
     target = config.target_fraction * belief.sensor.occupancy_threshold
     hide = ((-0.02, -0.2, 0.0), (0.1, 0.2, 0.25), GREY, 2)  # in front of the box
-    for step in range(1, 10):
+    frames_hidden = 0
+    while frames_hidden < 10:
+        frames_hidden += 1
         belief, rays = insert(memory, frame(hide))
         hidden = box & ~rays.hit & ~rays.carved
         assert hidden.sum() > 0.8 * box.sum()
@@ -74,7 +76,7 @@ def test_a_seen_object_that_becomes_hidden_decays_at_the_documented_rate_and_is_
         assert belief.remembered[box][kept].all()
         assert (belief.labels[box][kept] == 1).all()  # remembered voxels keep their object
     # removed after step frames: unknown again (hidden), exactly when the formula says
-    assert step == 5  # 0.95 -> 0.84, 0.752, 0.682, 0.625, 0.58 (|0.58 - 0.4| < 0.2)
+    assert frames_hidden == 5  # 0.95 -> 0.84, 0.752, 0.682, 0.625, 0.58 (|0.58 - 0.4| < 0.2)
     hidden_now = box & ~rays.hit & ~rays.carved
     assert belief.unknown[hidden_now].all()
     assert 1 not in belief.object_voxels or len(belief.object_voxels[1]) < 0.2 * box.sum()

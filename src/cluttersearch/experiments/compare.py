@@ -51,7 +51,7 @@ def welch_t(a: list[float], b: list[float]) -> tuple[float, float] | tuple[None,
     return float(result.statistic), float(result.pvalue)
 
 
-def _cell(records: list[dict[str, Any]], by_scene: bool) -> dict[str, Any]:
+def cell_statistics(records: list[dict[str, Any]], by_scene: bool) -> dict[str, Any]:
     """Statistics of records; `seeds` is keyed by seed, or by "SCENE seed N" when by_scene."""
     actions = [r["actions"] for r in records if r["success"]]
     n = len(actions)
@@ -81,7 +81,7 @@ def compare(folders: dict[str, Path], reference: str) -> dict[str, Any]:
         rows = {}
         for scene in [*scenes, "all"]:
             keys = sorted(k for k in common if scene in ("all", k[0]))
-            rows[scene] = _cell([episodes[k] for k in keys], by_scene=scene == "all")
+            rows[scene] = cell_statistics([episodes[k] for k in keys], by_scene=scene == "all")
         table[label] = rows
     for label, rows in table.items():
         for scene, cell in rows.items():
