@@ -126,7 +126,8 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
     compares): its stages and the settings that change its behaviour."""
     out = {"agent": spec.name, "uses_simulator_truth": spec.uses_simulator_truth,
            "segmenter": config.segmenter,
-           "pick_place_non_targets": config.planner.pick_place_non_targets}
+           "pick_place_non_targets": config.planner.pick_place_non_targets,
+           "sensed_prisms": config.planner.sensed_prisms}
     if spec.completion == "network":
         from .experiments.episode import file_sha256
 

@@ -26,7 +26,8 @@ def _format_step(step) -> str:
 
 def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,
          depth_noise: str | None, overview: bool, completion_model: str | None = None,
-         completion_threshold: float | None = None, pick_place: bool = False) -> int:
+         completion_threshold: float | None = None, pick_place: bool = False,
+         sensed_prisms: bool = False) -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsMissing, WeightsUnreadable
     from .experiments.episode import run_sim_episode
@@ -49,7 +50,8 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
         return 1
     config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
                          completion_threshold=completion_threshold,
-                         planner=PlannerConfig(pick_place_non_targets=pick_place))
+                         planner=PlannerConfig(pick_place_non_targets=pick_place,
+                                               sensed_prisms=sensed_prisms))
     truth = " (a reference: uses the simulator's truth)" if spec.uses_simulator_truth else ""
     print(f"scene {scene.name} ({len(scene.objects)} objects + target, move limit "
           f"{scene.max_actions}), robot {scene.robot.model}, agent {agent}{truth}, segmenter "
@@ -98,7 +100,7 @@ def cmd_experiment(args) -> int:
         summary = run_campaign(args.agents, args.scenes, list(range(args.seeds)), args.out,
                                args.segmenter, args.completion_model, args.workers,
                                completion_threshold=args.completion_threshold,
-                               pick_place=args.pick_place)
+                               pick_place=args.pick_place, sensed_prisms=args.sensed_prisms)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -122,7 +124,7 @@ def cmd_paper(args) -> int:
             report = paper.write_paper_report(args.out, agents, scenes, tuple(range(args.seeds)))
         else:
             report = paper.run_paper_experiment(args.out, args.seeds, args.workers, agents,
-                                                scenes)
+                                                scenes, sensed_prisms=args.sensed_prisms)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -225,6 +227,27 @@ def cmd_robot_reach(scene_ref: str | None, out: Path, json_path: Path | None, st
         json_path.write_text(json.dumps(summary, indent=1))
         print(f"wrote {json_path}")
     return 0
+
+
+def cmd_scene_generate(count: int, density: str, seed: int, out: Path) -> int:
+    import time
+
+    from .world.generate import GenerationFailed, generate_scene, write_scene
+
+    failed = 0
+    for i in range(count):
+        started = time.perf_counter()
+        try:
+            generated = generate_scene(seed + i, density)
+        except GenerationFailed as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            failed += 1
+            continue
+        path = write_scene(generated, out)
+        print(f"{path}: {generated.objects} objects + target, attempt {generated.attempt}, "
+              f"{generated.touching} touching ({time.perf_counter() - started:.0f} s)",
+              flush=True)
+    return 1 if failed else 0
 
 
 def cmd_scene_render(path: str, out: Path, seed: int, renderer: str) -> int:
@@ -398,6 +421,10 @@ def cmd_completion_ship(args) -> int:
     return 0
 
 
+SENSED_PRISMS_HELP = ("plan grasps and push contacts on each object's sensed voxels only "
+                      "(completed voxels still count as obstacles and known space)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cluttersearch", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -421,6 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--pick-place", action="store_true",
                        help="the variant that also moves clutter by pick-and-place (off: "
                        "clutter moves only by Push and Slide, as in the paper)")
+        p.add_argument("--sensed-prisms", action="store_true",
+                       help=SENSED_PRISMS_HELP)
 
     demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
     episode_args(demo, "D1")
@@ -444,6 +473,8 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
     exp.add_argument("--pick-place", action="store_true",
                      help="the variant that also moves clutter by pick-and-place")
+    exp.add_argument("--sensed-prisms", action="store_true",
+                     help=SENSED_PRISMS_HELP)
     exp.add_argument("--out", type=Path, required=True,
                      help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")
     paper = sub.add_parser("paper", help="the paper's experiment: every agent (references "
@@ -454,6 +485,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "oracle-target")
     paper.add_argument("--scenes", nargs="+", default=None, help="default: the eight scenes")
     paper.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
+    paper.add_argument("--sensed-prisms", action="store_true",
+                       help=SENSED_PRISMS_HELP)
     paper.add_argument("--report-only", action="store_true",
                        help="run nothing: write the report from the episodes already there")
     paper.add_argument("--out", type=Path, default=Path("runs/paper"),
@@ -470,6 +503,13 @@ def build_parser() -> argparse.ArgumentParser:
     scene_sub = scene.add_subparsers(dest="scene_command", required=True)
     check = scene_sub.add_parser("check", help="validate scene files")
     check.add_argument("paths", nargs="+")
+    generate = scene_sub.add_parser("generate", help="random scene files over the reachable "
+                                    "table, each checked in simulation (target hidden, settles,"
+                                    " reachable; dense: most objects touch)")
+    generate.add_argument("--count", type=int, required=True)
+    generate.add_argument("--density", choices=("sparse", "dense"), required=True)
+    generate.add_argument("--seed", type=int, default=0, help="scene i uses seed SEED + i")
+    generate.add_argument("--out", type=Path, required=True, help="writes DENSITY-SEED.toml")
     render = scene_sub.add_parser("render", help="write the camera view and a top view")
     render.add_argument("path")
     render.add_argument("--out", type=Path, required=True)
@@ -571,12 +611,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "demo":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
                     args.depth_noise, overview=True, completion_model=args.completion_model,
-                    completion_threshold=args.completion_threshold, pick_place=args.pick_place)
+                    completion_threshold=args.completion_threshold, pick_place=args.pick_place,
+                    sensed_prisms=args.sensed_prisms)
     if args.command == "run":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
                     args.depth_noise, overview=args.overview,
                     completion_model=args.completion_model,
-                    completion_threshold=args.completion_threshold, pick_place=args.pick_place)
+                    completion_threshold=args.completion_threshold, pick_place=args.pick_place,
+                    sensed_prisms=args.sensed_prisms)
     if args.command == "robot":
         return cmd_robot_reach(args.scene, args.out, args.json, args.step)
     if args.command == "experiment":
@@ -604,6 +646,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "scene":
         if args.scene_command == "check":
             return cmd_scene_check(args.paths)
+        if args.scene_command == "generate":
+            return cmd_scene_generate(args.count, args.density, args.seed, args.out)
         return cmd_scene_render(args.path, args.out, args.seed, args.renderer)
     return 2
 

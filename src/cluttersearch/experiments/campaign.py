@@ -37,6 +37,11 @@ class EpisodeJob:
     expected: dict[str, Any]  # agent.describe(...) of this job: what a reusable record holds
 
 
+ADDED_KEYS = {"sensed_prisms": False}
+"""Description keys added after records were written: a record without one was made with
+this value (so that older campaigns stay reusable)."""
+
+
 def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path:
     return Path(out_root) / agent / scene_name / f"seed{seed}" / "episode.json"
 
@@ -51,7 +56,7 @@ def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
         return None
     if "wall_time_s" not in record or record.get("seed") != job.seed:
         return None
-    if any(record.get(key) != value for key, value in job.expected.items()):
+    if any(record.get(key, ADDED_KEYS.get(key)) != value for key, value in job.expected.items()):
         return None  # another agent, segmenter, variant, or completion weights / threshold
     return record
 
@@ -109,7 +114,7 @@ def markdown(summary: dict[str, Any]) -> str:
 def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
               segmenter: str = "scenecut", completion_model: str | None = None,
               workers: int = 1, progress=print, completion_threshold: float | None = None,
-              pick_place: bool = False) -> dict[str, Any]:
+              pick_place: bool = False, sensed_prisms: bool = False) -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
     pick_place: the variant that also moves clutter by pick-and-place."""
     from ..agent import AgentConfig, check_agent_name, describe
@@ -119,7 +124,8 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     out_root = Path(out_root)
     config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
                          completion_threshold=completion_threshold,
-                         planner=PlannerConfig(pick_place_non_targets=pick_place))
+                         planner=PlannerConfig(pick_place_non_targets=pick_place,
+                                               sensed_prisms=sensed_prisms))
     model, threshold = config.completion_model, config.completion_threshold
     specs = [check_agent_name(agent) for agent in agents]
     if any(spec.completion == "network" for spec in specs):  # a bad weights file fails here

@@ -52,6 +52,10 @@ class PlannerConfig:
     grasps_per_slide: int = 3
     motion: RRTConfig = field(default_factory=RRTConfig)  # approach paths (RRT-Connect)
     selection_rounds: int = 3  # when no candidate is feasible, resample without those objects
+    sensed_prisms: bool = False
+    """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
+    completed voxels still count as obstacles and as known space. Off: the paper's way, the
+    completed object is the object."""
 
 
 TARGET_OUT_OF_REACH = ("the target is visible but out of the robot's reach (no grasp of it has an "
@@ -131,6 +135,13 @@ class ActionPlanner:
         c = self._hand_local[:, :3] @ pose[:3, :3].T + pose[:3, 3]
         return np.column_stack([c, self._hand_local[:, 3]])
 
+    def _prism_voxels(self, belief: Belief, voxels: np.ndarray) -> np.ndarray:
+        """(M, 3) the voxels an object's primitives are planned on (PlannerConfig.sensed_prisms)."""
+        if not self.config.sensed_prisms:
+            return voxels
+        sensed = voxels[~belief.completed[tuple(voxels.T)]]
+        return sensed if len(sensed) else voxels
+
     # ----------------------------------------------------------- planning
     def plan(self, belief: Belief, shadows: Shadows, observation: Observation,
              rng: np.random.Generator) -> PlanResult:
@@ -141,7 +152,7 @@ class ActionPlanner:
         if not belief.object_voxels:
             return PlanResult(None, "the belief holds no object segments")
         ctx = reward.build_context(belief, shadows, observation)
-        prisms = {k: object_prism(grid.centers(v), grid.resolution)
+        prisms = {k: object_prism(grid.centers(self._prism_voxels(belief, v)), grid.resolution)
                   for k, v in belief.object_voxels.items()}
         occupied_all = (belief.labels > 0).astype(np.uint8)
         result = PlanResult(None, "")
