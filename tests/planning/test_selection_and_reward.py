@@ -123,3 +123,35 @@ def test_oracle_target_keeps_only_the_shadow_that_holds_the_target():
         len(centres) // 2])
     with pytest.raises(ValueError, match="simulator's target points"):
         target_shadows(shadows, belief, obs)
+
+
+def test_sensed_prisms_plan_grasps_on_what_the_camera_saw():
+    from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+    from cluttersearch.planning.prism import object_prism
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.world.scene import Workspace
+
+    obs, belief, shadows = two_boxes()
+    seen = belief.object_voxels[1]
+    grid = belief.grid
+    # completion adds a slab behind box 1 that widens it past the gripper's opening
+    behind = seen.copy()
+    behind[:, 0] -= np.ptp(seen[:, 0]) + 1
+    behind = np.vstack([behind - [k, 0, 0] for k in range(8)])
+    behind = behind[grid.inside(behind)]
+    belief.completed[tuple(behind.T)] = True
+    belief.labels[tuple(behind.T)] = 1
+    belief.object_voxels[1] = np.vstack([seen, behind])
+    paper = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
+    sensed = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(sensed_prisms=True))
+    whole = paper._prism_voxels(belief, belief.object_voxels[1])
+    only_seen = sensed._prism_voxels(belief, belief.object_voxels[1])
+    assert len(whole) == len(seen) + len(behind)
+    assert {tuple(v) for v in only_seen} == {tuple(v) for v in seen}
+
+    def depth_along_x(voxels):
+        lo, hi = object_prism(grid.centers(voxels), grid.resolution).extent_along(
+            np.array([1.0, 0.0]))
+        return hi - lo
+
+    assert depth_along_x(only_seen) < depth_along_x(whole) - 0.05
