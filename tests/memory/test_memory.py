@@ -135,6 +135,12 @@ def test_held_motion_is_the_hand_motion_between_grasp_and_release():
     push = Action("push", 1, {}, RewardTerms(0, 0, 0, 0, 0),
                   [TrajectorySegment(np.zeros((1, 7)), 0.0, "push")])
     assert held_motion(push, TranslationKinematics()) is None
+    # a Pick of the target keeps holding; a next frame means it did not lift the target
+    pick = Action("pick", 1, {}, RewardTerms(0, 0, 0, 0, 0), [
+        TrajectorySegment(np.zeros((1, 7)), 0.08, "descend"),
+        TrajectorySegment(np.zeros((1, 7)), 0.0, "close"),
+        TrajectorySegment(np.ones((1, 7)), None, "lift")], is_target=True)
+    assert held_motion(pick, TranslationKinematics()) is None
 
 
 def test_a_slid_object_appears_at_its_new_pose():

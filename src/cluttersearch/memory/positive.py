@@ -2,7 +2,10 @@
 
 The authors tracked SIFT features to get the held object's change of pose; here the robot's
 own forward kinematics gives it exactly: the hand's pose where the gripper closed on the object
-and where it let go (or where the action ended, for a Pick that keeps holding). A pushed
+and where it let go. A Pick of the target never lets go: when the next frame comes, the pick
+did not retrieve it, and memory leaves it where the frame shows it (moving its voxels up with
+the empty hand put a ghost of the target inside the hand, which then blocked every motion plan
+from the raised arm). A pushed
 object is not moved by memory: the next frame shows where it went, and its old voxels decay.
 """
 
@@ -15,8 +18,10 @@ from ..types import Action
 
 
 def held_interval(action: Action) -> tuple[int, int] | None:
-    """(segment that closes the gripper on the object, segment that ends the hold) indices
-    into action.segments, or None when the action holds nothing (Push)."""
+    """(segment that closes the gripper on the object, segment that releases it) indices into
+    action.segments, or None when the action sets nothing down: a Push holds nothing, and a
+    Pick of the target that is followed by another frame did not retrieve it (the episode
+    ends when it does), so the target was not carried."""
     labels = [segment.label for segment in action.segments]
     if "close" not in labels:
         return None
@@ -25,8 +30,7 @@ def held_interval(action: Action) -> tuple[int, int] | None:
         segment = action.segments[k]
         if segment.label == "release" or (segment.gripper_opening or 0.0) > 0.0:
             return close, k
-    last = max(k for k, label in enumerate(labels) if label != "return-home")
-    return close, last
+    return None
 
 
 def held_motion(action: Action, kinematics) -> np.ndarray | None:
