@@ -197,7 +197,7 @@ class Agent:
         self.memory = (VolumetricMemory(self.grid, self.config.sensor, self.config.memory)
                        if self.spec.memory else None)
         self._last: tuple[Action, int] | None = None  # the last action and its object id
-        self._target_id = 0
+        self._target_id = 0  # the object id last classified as the target
 
     def describe(self) -> dict:
         return describe(self.spec, self.config)
@@ -242,12 +242,14 @@ class Agent:
             lut = np.zeros(max([0, *ids, int(segmentation.labels.max())]) + 1, np.int32)
             for label, object_id in ids.items():
                 lut[label] = object_id
-            if ids.get(segmentation.target_label):
-                self._target_id = ids[segmentation.target_label]
+            target_id = ids.get(segmentation.target_label, 0)
+            if target_id:
+                self._target_id = target_id
+            if self.config.memory.remember_target:  # the target stays the target out of view
+                target_id = self._target_id
             segmentation = Segmentation(lut[segmentation.labels], segmentation.source,
                                         ids.get(segmentation.target_label, 0))
-            belief = self.memory.update(rays, lut[labels], self._target_id, segmentation.source,
-                                        held)
+            belief = self.memory.update(rays, lut[labels], target_id, segmentation.source, held)
             completion_free = belief.free & rays.carved  # this frame's free space
             memory_update = self.memory.last
             object_ids = {k: k for k in belief.object_voxels}

@@ -37,9 +37,18 @@ class EpisodeJob:
     expected: dict[str, Any]  # agent.describe(...) of this job: what a reusable record holds
 
 
-ADDED_KEYS = {"sensed_prisms": False}
-"""Description keys added after records were written: a record without one was made with
-this value (so that older campaigns stay reusable)."""
+ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False,
+                              "memory": {"remember_target": True, "release_seen": False}}
+"""Description keys (and keys inside a described dict) added after records were written: a
+record without one was made with this value (so that older campaigns stay reusable)."""
+
+
+def _recorded(record: dict[str, Any], key: str) -> Any:
+    value = record.get(key, ADDED_KEYS.get(key) if not isinstance(ADDED_KEYS.get(key), dict)
+                       else None)
+    if isinstance(value, dict) and isinstance(ADDED_KEYS.get(key), dict):
+        return {**ADDED_KEYS[key], **value}
+    return value
 
 
 def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path:
@@ -56,7 +65,7 @@ def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
         return None
     if "wall_time_s" not in record or record.get("seed") != job.seed:
         return None
-    if any(record.get(key, ADDED_KEYS.get(key)) != value for key, value in job.expected.items()):
+    if any(_recorded(record, key) != value for key, value in job.expected.items()):
         return None  # another agent, segmenter, variant, or completion weights / threshold
     return record
 

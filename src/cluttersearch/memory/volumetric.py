@@ -5,8 +5,9 @@ follow the hand, from forward kinematics); the frame is inserted with the sensor
 the same log-odds map (negative memory: space once seen free stays free while hidden, since
 free voxels never decay); every voxel that memory held occupied and the frame did not hit
 decays (memory.decay); voxels the frame hit take the frame's object ids, the others keep the
-id they had. Shape completion, run after this, may mark remembered free space occupied for
-that frame (`Belief.free` excludes completed voxels).
+id they had (`MemoryConfig.release_seen` makes an object in view only what the view
+shows). Shape completion, run after this, may mark remembered free space occupied for that
+frame (`Belief.free` excludes completed voxels).
 """
 
 from __future__ import annotations
@@ -23,10 +24,19 @@ from .positive import move_object
 
 @dataclass(frozen=True)
 class MemoryConfig:
-    """positive: move held objects with the hand; decay: the authors' decay rates."""
+    """positive: move held objects with the hand; decay: the authors' decay rates; the two
+    switches below are this project's, off the paper's text (defaults: as measured)."""
 
     positive: bool = True
     decay: DecayConfig = field(default_factory=DecayConfig)
+    remember_target: bool = True
+    """The object once classified as the target stays the target while it is out of view (its
+    remembered voxels can be picked at). Off: only the frame's classification counts."""
+    release_seen: bool = False
+    """On: a remembered voxel of an object the frame shows stays occupied but leaves the
+    object (label 0), so the object's shape is what the frame shows. Off (as measured): a
+    segment that merged two objects in one frame glues the other's hidden voxels to it for
+    frames (seen once: the target 14 x 23 cm wide, for the 9.5 cm ball, and not graspable)."""
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -68,8 +78,11 @@ class VolumetricMemory:
         update.removed_seen_through, update.removed_hidden = decay_unconfirmed(
             b, seen_through, unconfirmed & ~rays.carved, self.config.decay)
         b.labels[rays.hit] = labels[rays.hit]
-        index_objects(b, target_label)
         b.remembered = b.sensed_occupied & ~rays.hit & (b.labels > 0)
+        if self.config.release_seen:
+            shown = np.unique(labels[rays.hit])
+            b.labels[b.remembered & np.isin(b.labels, shown[shown > 0])] = 0
+        index_objects(b, target_label)
         b.segmentation_source = source
         update.remembered = int(b.remembered.sum())
         self.last = update
