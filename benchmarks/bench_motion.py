@@ -18,6 +18,7 @@ import numpy as np
 from cluttersearch.robot import iiwa7
 from cluttersearch.robot.collision import RobotSpheres
 from cluttersearch.robot.kinematics import RobotKinematics
+from cluttersearch.robot.model import single_iiwa7
 from cluttersearch.robot.motion import JointSpacePlanner
 
 ORIGIN = np.array([-0.4, -0.4, 0.0])
@@ -63,7 +64,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=20)
     args = parser.parse_args()
-    kin = RobotKinematics((0.5, 0.0, 0.0))
+    kin = RobotKinematics(single_iiwa7((0.5, 0.0, 0.0)).arm("arm"))  # the benchmark's one arm
     planner = JointSpacePlanner(RobotSpheres(kin), kin.lower, kin.upper)
     wall = np.zeros((80, 80, 60), np.uint8)
     wall[30:50, 10:70, 0:35] = 1
