@@ -10,7 +10,7 @@ import pytest
 import cluttersearch  # noqa: F401  (chooses MuJoCo's GL backend before any test imports mujoco)
 
 SHARED_YCB = Path(__file__).resolve().parents[2] / "shared" / "objects" / "ycb"
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
+SCENES = Path(__file__).resolve().parents[1] / "src" / "cluttersearch" / "scenes"
 
 
 @pytest.fixture(scope="session")

@@ -492,8 +492,9 @@ def check_meshes(scene: Scene) -> list[str]:
 
 
 def builtin_scene_dir() -> Path:
-    """The repository's scenes/ folder (built-in scenes A, B, C1-C3, D1-D3)."""
-    return Path(__file__).resolve().parents[3] / "scenes"
+    """The built-in scenes A, B, C1-C3, D1-D3: package data (cluttersearch/scenes), so that
+    `pip install .` has them; the repository's scenes/ links there."""
+    return Path(__file__).resolve().parents[1] / "scenes"
 
 
 def find_scene(name_or_path: str) -> Path:
