@@ -106,3 +106,19 @@ def test_completion_episodes_are_rerun_for_other_weights_or_threshold(tmp_path, 
     assert len(ran) == 3 and ran[-1][0] == str(other)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["completion_threshold"] == 0.95
+
+
+def test_progress_counts_done_and_successes_and_estimates_the_time_left():
+    from cluttersearch.experiments.campaign import Progress
+
+    now = [0.0]
+    tally = Progress(4, clock=lambda: now[0])
+    now[0] = 30.0
+    assert tally.add(_record("baseline", "A", 0, True, 2)) == (
+        "1/4 done, 1 successes, about 1 min 30 s left")
+    now[0] = 60.0
+    assert tally.add(_record("baseline", "A", 1, False, 9)) == (
+        "2/4 done, 1 successes, about 1 min 00 s left")
+    now[0] = 4000.0
+    tally.add(_record("baseline", "A", 2, True, 2))
+    assert tally.add(_record("baseline", "A", 3, True, 2)).endswith("3 successes, about 0 s left")

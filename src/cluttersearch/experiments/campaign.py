@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import logging
 import multiprocessing
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -68,6 +69,33 @@ def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
     if any(_recorded(record, key) != value for key, value in job.expected.items()):
         return None  # another agent, segmenter, variant, or completion weights / threshold
     return record
+
+
+class Progress:
+    """Episodes done of the total, successes so far, and the time left, estimated from the
+    campaign's wall time per finished episode so far (parallel workers included)."""
+
+    def __init__(self, total: int, clock=time.monotonic):
+        self.total, self.clock = total, clock
+        self.started = clock()
+        self.done = self.successes = 0
+
+    def add(self, record: dict[str, Any]) -> str:
+        self.done += 1
+        self.successes += bool(record["success"])
+        elapsed = self.clock() - self.started
+        left = elapsed / self.done * (self.total - self.done)
+        return (f"{self.done}/{self.total} done, {self.successes} successes, "
+                f"about {_duration(left)} left")
+
+
+def _duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    if seconds >= 3600:
+        return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
+    if seconds >= 60:
+        return f"{seconds // 60} min {seconds % 60:02d} s"
+    return f"{seconds} s"
 
 
 def run_job(job: EpisodeJob) -> dict[str, Any]:
@@ -156,11 +184,13 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                 else:
                     jobs.append(job)
     progress(f"{len(records)} episodes already done, {len(jobs)} to run")
+    tally = Progress(len(jobs))
 
     def report(record):
         result = "success" if record["success"] else f"failure ({record['failure']})"
         progress(f"{record['agent']} {record['scene']} seed {record['seed']}: {result} after "
-                 f"{record['actions']} actions, {record['wall_time_s']:.0f} s")
+                 f"{record['actions']} actions, {record['wall_time_s']:.0f} s "
+                 f"[{tally.add(record)}]")
 
     def crashed(job: EpisodeJob, exc: BaseException) -> dict[str, Any]:
         """An episode that raised: counted as a failure, and run again next time."""
