@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from cluttersearch.cli import main
 from cluttersearch.experiments.campaign import markdown, summarize
 
@@ -122,3 +124,46 @@ def test_progress_counts_done_and_successes_and_estimates_the_time_left():
     now[0] = 4000.0
     tally.add(_record("baseline", "A", 2, True, 2))
     assert tally.add(_record("baseline", "A", 3, True, 2)).endswith("3 successes, about 0 s left")
+
+
+def test_a_campaign_killed_and_started_again_loses_and_duplicates_nothing(tmp_path):
+    """kill -9 of a real campaign's driver while an episode runs; the rerun keeps the
+    finished episode, reruns the unfinished one, and counts each once."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    args = [sys.executable, "-m", "cluttersearch.cli", "experiment", "--agents", "baseline",
+            "--scenes", "C1", "--seeds", "2", "--out", str(out)]
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    first = out / "baseline" / "C1" / "seed0" / "episode.json"
+    second = out / "baseline" / "C1" / "seed1" / "episode.json"
+    driver = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline:  # until seed 0 is done and seed 1 is under way
+            if first.exists() and "wall_time_s" in json.loads(first.read_text() or "{}") \
+                    and second.exists():
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail("the campaign did not get to its second episode")
+        os.killpg(driver.pid, signal.SIGKILL)
+        driver.wait(timeout=30)
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+    record = json.loads(second.read_text())  # whatever was on disk is whole JSON
+    assert "wall_time_s" not in record  # an unfinished episode, not counted
+    stamp = first.stat().st_mtime_ns
+    rerun = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr[-2000:]
+    assert "1 episodes already done, 1 to run" in rerun.stdout
+    assert first.stat().st_mtime_ns == stamp
+    summary = json.loads((out / "summary.json").read_text())["summary"]["baseline"]["C1"]
+    assert summary["n"] == 2 and sorted(summary["seeds"]) == ["0", "1"]
+    assert not list(out.rglob("*.tmp"))

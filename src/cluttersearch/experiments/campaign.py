@@ -71,6 +71,12 @@ def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
     return record
 
 
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
 class Progress:
     """Episodes done of the total, successes so far, and the time left, estimated from the
     campaign's wall time per finished episode so far (parallel workers included)."""
@@ -218,9 +224,9 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                 report(records[-1])
     summary = summarize(records)
     out_root.mkdir(parents=True, exist_ok=True)
-    (out_root / "summary.json").write_text(json.dumps(
+    _write_atomic(out_root / "summary.json", json.dumps(
         {"segmenter": segmenter, "seeds": seeds, "completion_model": model,
          "completion_threshold": threshold, "pick_place_non_targets": pick_place,
          "summary": summary}, indent=1))
-    (out_root / "summary.md").write_text(markdown(summary))
+    _write_atomic(out_root / "summary.md", markdown(summary))
     return summary
