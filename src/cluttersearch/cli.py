@@ -100,8 +100,10 @@ def cmd_experiment(args) -> int:
         summary = run_campaign(args.agents, args.scenes, list(range(args.seeds)), args.out,
                                args.segmenter, args.completion_model, args.workers,
                                completion_threshold=args.completion_threshold,
-                               pick_place=args.pick_place, sensed_prisms=args.sensed_prisms)
-    except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable) as exc:
+                               pick_place=args.pick_place, sensed_prisms=args.sensed_prisms,
+                               backend=args.backend, address=args.address)
+    except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable,
+            ImportError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(markdown(summary), end="")
@@ -475,6 +477,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the variant that also moves clutter by pick-and-place")
     exp.add_argument("--sensed-prisms", action="store_true",
                      help=SENSED_PRISMS_HELP)
+    exp.add_argument("--backend", choices=("local", "ray"), default="local",
+                     help="local: a process pool of --workers (default); ray: every episode a "
+                     "Ray task (pip install 'cluttersearch[distributed]')")
+    exp.add_argument("--address", default=None,
+                     help="with --backend ray: join this Ray cluster (default: start Ray here "
+                     "with --workers CPUs)")
     exp.add_argument("--out", type=Path, required=True,
                      help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")
     paper = sub.add_parser("paper", help="the paper's experiment: every agent (references "

@@ -167,3 +167,37 @@ def test_a_campaign_killed_and_started_again_loses_and_duplicates_nothing(tmp_pa
     summary = json.loads((out / "summary.json").read_text())["summary"]["baseline"]["C1"]
     assert summary["n"] == 2 and sorted(summary["seeds"]) == ["0", "1"]
     assert not list(out.rglob("*.tmp"))
+
+
+TIMING_KEYS = {"wall_time_s", "loop_wall_time_s"}
+
+
+def _without_timings(record):
+    out = {k: v for k, v in record.items() if k not in TIMING_KEYS}
+    out["steps"] = [{k: v for k, v in step.items() if k != "timing_s"}
+                    for step in record["steps"]]
+    return out
+
+
+def test_ray_and_the_local_pool_write_the_same_episode_records(tmp_path):
+    pytest.importorskip("ray", reason="the Ray backend needs pip install "
+                        "'cluttersearch[distributed]'")
+    from cluttersearch.experiments import campaign
+
+    quiet = {"progress": lambda m: 0}
+    campaign.run_campaign(["baseline"], ["C1"], [0, 1], tmp_path / "local", workers=2, **quiet)
+    campaign.run_campaign(["baseline"], ["C1"], [0, 1], tmp_path / "ray", workers=2,
+                          backend="ray", **quiet)
+    for seed in (0, 1):
+        local, ray_ = (json.loads((tmp_path / b / "baseline" / "C1" / f"seed{seed}" /
+                                   "episode.json").read_text()) for b in ("local", "ray"))
+        assert local["steps"] and _without_timings(local) == _without_timings(ray_)
+    assert (json.loads((tmp_path / "ray" / "summary.json").read_text())["summary"] ==
+            json.loads((tmp_path / "local" / "summary.json").read_text())["summary"])
+
+
+def test_an_unknown_backend_is_refused(tmp_path):
+    from cluttersearch.experiments import campaign
+
+    with pytest.raises(ValueError, match="backend 'dask'"):
+        campaign.run_campaign(["baseline"], ["C1"], [0], tmp_path, backend="dask")

@@ -71,6 +71,40 @@ def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
     return record
 
 
+BACKENDS = ("local", "ray")
+
+
+def _run_on_ray(jobs: list[EpisodeJob], workers: int, address: str | None, crashed):
+    """Yield each job's record as its Ray task finishes (a task that raises: `crashed`)."""
+    import os
+
+    try:
+        import ray
+    except ImportError as exc:
+        raise ImportError("--backend ray needs Ray: pip install 'cluttersearch[distributed]'"
+                          ) from exc
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no telemetry, nothing online
+    started_here = not ray.is_initialized()
+    if started_here:
+        env = {k: os.environ[k] for k in ("MUJOCO_GL", "CLUTTERSEARCH_CACHE") if k in os.environ}
+        ray.init(address=address, num_cpus=None if address else max(1, workers),
+                 include_dashboard=False, log_to_driver=False,
+                 runtime_env={"env_vars": env} if env else None)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=0)(run_job)
+        refs = {task.remote(job): job for job in jobs}
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            try:
+                yield ray.get(done[0])
+            except Exception as exc:  # the task raised, or its worker died
+                yield crashed(refs[done[0]], exc)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
 def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
@@ -157,9 +191,14 @@ def markdown(summary: dict[str, Any]) -> str:
 def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
               segmenter: str = "scenecut", completion_model: str | None = None,
               workers: int = 1, progress=print, completion_threshold: float | None = None,
-              pick_place: bool = False, sensed_prisms: bool = False) -> dict[str, Any]:
+              pick_place: bool = False, sensed_prisms: bool = False, backend: str = "local",
+              address: str | None = None) -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
-    pick_place: the variant that also moves clutter by pick-and-place."""
+    pick_place: the variant that also moves clutter by pick-and-place. backend: "local" (a
+    process pool of `workers`) or "ray" (every episode a Ray task; `address` joins a running
+    Ray cluster, else Ray starts here with `workers` CPUs)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend {backend!r}: expected one of {BACKENDS}")
     from ..agent import AgentConfig, check_agent_name, describe
     from ..planning.planner import PlannerConfig
     from ..world.scene import find_scene, load_scene
@@ -205,7 +244,11 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                 "success": False, "actions": 0, "wall_time_s": 0.0,
                 "failure": f"crashed: {type(exc).__name__}: {exc}"}
 
-    if workers <= 1:
+    if backend == "ray":
+        for record in _run_on_ray(jobs, workers, address, crashed):
+            records.append(record)
+            report(record)
+    elif workers <= 1:
         for job in jobs:
             try:
                 records.append(run_job(job))
