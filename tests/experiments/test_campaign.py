@@ -201,3 +201,49 @@ def test_an_unknown_backend_is_refused(tmp_path):
 
     with pytest.raises(ValueError, match="backend 'dask'"):
         campaign.run_campaign(["baseline"], ["C1"], [0], tmp_path, backend="dask")
+
+
+def test_a_killed_worker_loses_nothing_and_its_episodes_are_not_counted(tmp_path):
+    """kill -9 of one worker of a real two-worker campaign: the finished episodes stay, the
+    ones in flight are not counted, and the same command finishes them."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    out = tmp_path / "out"
+    args = [sys.executable, "-m", "cluttersearch.cli", "experiment", "--agents", "baseline",
+            "--scenes", "C1", "--seeds", "4", "--workers", "2", "--out", str(out)]
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    driver = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                              text=True)
+    episodes = out / "baseline" / "C1"
+    deadline = time.monotonic() + 300
+    killed = False
+    while time.monotonic() < deadline and not killed:
+        started = list(episodes.glob("seed*/episode.json")) if episodes.exists() else []
+        running = [p for p in started if "wall_time_s" not in json.loads(p.read_text())]
+        if running:
+            children = subprocess.run(["pgrep", "-P", str(driver.pid)], capture_output=True,
+                                      text=True).stdout.split()
+            workers = [int(c) for c in children
+                       if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text(errors="ignore")]
+            if workers:
+                os.kill(workers[0], signal.SIGKILL)
+                killed = True
+        time.sleep(0.05)
+    assert killed, "no worker was found mid-episode"
+    stdout, _ = driver.communicate(timeout=300)
+    assert "did not finish (a worker died)" in stdout
+    finished = {p.parent.name for p in episodes.glob("seed*/episode.json")
+                if "wall_time_s" in json.loads(p.read_text())}
+    summary = json.loads((out / "summary.json").read_text())["summary"]
+    counted = summary.get("baseline", {}).get("C1", {"n": 0, "seeds": {}})
+    assert counted["n"] == len(finished) < 4  # in-flight episodes died with the pool
+    assert not any(str(v).startswith("F (crashed") for v in counted["seeds"].values())
+    rerun = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
+    assert f"{len(finished)} episodes already done, {4 - len(finished)} to run" in rerun.stdout
+    summary = json.loads((out / "summary.json").read_text())["summary"]["baseline"]["C1"]
+    assert summary["n"] == 4

@@ -20,6 +20,7 @@ import logging
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -75,7 +76,8 @@ BACKENDS = ("local", "ray")
 
 
 def _run_on_ray(jobs: list[EpisodeJob], workers: int, address: str | None, crashed):
-    """Yield each job's record as its Ray task finishes (a task that raises: `crashed`)."""
+    """Yield (job, record) as each Ray task finishes: a task that raises gives `crashed`, one
+    whose worker or node died gives None (not the episode's fault, and not counted)."""
     import os
 
     try:
@@ -96,10 +98,13 @@ def _run_on_ray(jobs: list[EpisodeJob], workers: int, address: str | None, crash
         pending = list(refs)
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
+            job = refs[done[0]]
             try:
-                yield ray.get(done[0])
-            except Exception as exc:  # the task raised, or its worker died
-                yield crashed(refs[done[0]], exc)
+                yield job, ray.get(done[0])
+            except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError):
+                yield job, None
+            except Exception as exc:  # the episode raised
+                yield job, crashed(job, exc)
     finally:
         if started_here:
             ray.shutdown()
@@ -244,8 +249,12 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                 "success": False, "actions": 0, "wall_time_s": 0.0,
                 "failure": f"crashed: {type(exc).__name__}: {exc}"}
 
+    unfinished: list[EpisodeJob] = []
     if backend == "ray":
-        for record in _run_on_ray(jobs, workers, address, crashed):
+        for job, record in _run_on_ray(jobs, workers, address, crashed):
+            if record is None:
+                unfinished.append(job)
+                continue
             records.append(record)
             report(record)
     elif workers <= 1:
@@ -262,9 +271,15 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
             for future in as_completed(futures):
                 try:
                     records.append(future.result())
+                except BrokenProcessPool:  # a worker died (killed): not the episode's fault
+                    unfinished.append(futures[future])
+                    continue
                 except Exception as exc:
                     records.append(crashed(futures[future], exc))
                 report(records[-1])
+    if unfinished:
+        progress(f"{len(unfinished)} episodes did not finish (a worker died); they are not "
+                 "counted: run the same command again to finish them")
     summary = summarize(records)
     out_root.mkdir(parents=True, exist_ok=True)
     _write_atomic(out_root / "summary.json", json.dumps(
