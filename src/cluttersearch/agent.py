@@ -84,8 +84,6 @@ AGENT_SPECS: dict[str, AgentSpec] = {spec.name: spec for spec in (
               target_oracle=True),
 )}
 AGENTS = tuple(AGENT_SPECS)
-PAPER_AGENTS = ("baseline", "memory", "completion", "full")
-REFERENCE_AGENTS = ("oracle-shape", "oracle-target")
 
 
 class AgentNotAvailable(ValueError):

@@ -6,15 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cluttersearch.robot.kinematics import tool_pose_down
-from cluttersearch.robot.reach import ArmReach
+from cluttersearch.robot.reach import ArmReach, reachable_from_above
+from cluttersearch.world.generate import touching_objects
 from cluttersearch.world.scene import load_scene
 from cluttersearch.world.sim import SimWorld, scene_robot_hidden_share
 from tests.conftest import SCENES
 
 JITTER_SEEDS = range(10)
 SCENE_NAMES = ["A", "B", "C1", "C2", "C3", "D1", "D2", "D3"]
-GRASP_YAWS = (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4)
 
 
 @pytest.mark.parametrize("name", SCENE_NAMES)
@@ -29,8 +28,7 @@ def test_scene_settles_hides_the_target_and_is_reachable(name):
         for state in world.object_states():
             x, y = state.position[:2]
             assert state.bottom_z > -0.01 and scene.workspace.contains_xy(x, y)
-            assert any(r.solve(tool_pose_down((x, y, 0.10), yaw)) is not None
-                       for r in reaches for yaw in GRASP_YAWS), (name, seed, state.name)
+            assert reachable_from_above(reaches, x, y), (name, seed, state.name)
         assert np.isfinite(obs.depth).all() and obs.rgb.dtype == np.uint8
         world.close()
 
@@ -42,23 +40,10 @@ def test_the_parked_robot_leaves_the_table_in_view(name):
 
 def test_dense_scenes_are_dense():
     """D scenes: most objects touch another (within 3 mm) after settling, seed 0."""
-    import mujoco
-
     for name in ("D1", "D2", "D3"):
         world = SimWorld(load_scene(SCENES / f"{name}.toml"), np.random.default_rng(0),
                          depth_noise="none")
-        m, d = world.model, world.data
-        body_label = {int(b): o.label for o, b in zip(world.objects, world._body_ids,
-                                                       strict=True)}
-        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in body_label
-                 and m.geom_contype[g]]
-        touching: set[int] = set()
-        fromto = np.zeros(6)
-        for a in geoms:
-            for b in geoms:
-                if a < b and m.geom_bodyid[a] != m.geom_bodyid[b] and mujoco.mj_geomDistance(
-                        m, d, a, b, 0.003, fromto) < 0.003:
-                    touching |= {body_label[m.geom_bodyid[a]], body_label[m.geom_bodyid[b]]}
+        touching = touching_objects(world, within=0.003)
         assert len(touching) >= 4, (name, sorted(touching))
         world.close()
 

@@ -46,11 +46,11 @@ record without one was made with this value (so that older campaigns stay reusab
 
 
 def _recorded(record: dict[str, Any], key: str) -> Any:
-    value = record.get(key, ADDED_KEYS.get(key) if not isinstance(ADDED_KEYS.get(key), dict)
-                       else None)
-    if isinstance(value, dict) and isinstance(ADDED_KEYS.get(key), dict):
-        return {**ADDED_KEYS[key], **value}
-    return value
+    default = ADDED_KEYS.get(key)
+    if isinstance(default, dict):  # keys added inside a described dict
+        value = record.get(key)
+        return {**default, **value} if isinstance(value, dict) else value
+    return record.get(key, default)
 
 
 def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path:

@@ -20,10 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..agent import AGENTS as AGENT_NAMES
 from .compare import cell_statistics, load_episodes, welch_t
 
 SCENES = ("A", "B", "C1", "C2", "C3", "D1", "D2", "D3")
-AGENTS = ("baseline", "memory", "completion", "full", "oracle-shape", "oracle-target")
+AGENTS = AGENT_NAMES  # every registered agent, the references included
 
 # the paper's table 1: scene -> (augmented mean, s.e., baseline mean, s.e., augmented
 # success ratio, baseline success ratio); its real robot, 182 trials in all

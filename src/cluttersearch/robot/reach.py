@@ -86,6 +86,17 @@ class ArmReach:
         return None
 
 
+GRASP_YAWS = (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4)  # radians, a gripper's yaws mod pi
+
+
+def reachable_from_above(reaches: list[ArmReach], x: float, y: float, height: float = 0.10
+                         ) -> bool:
+    """True when some arm reaches (x, y, height) metres, table frame, with the hand pointing
+    down at one of GRASP_YAWS (how a scene's objects are checked to be within reach)."""
+    return any(r.solve(tool_pose_down((x, y, height), yaw)) is not None
+               for r in reaches for yaw in GRASP_YAWS)
+
+
 def _cache_file(robot: RobotModel, arm: ArmSpec) -> Path:
     key = repr((_TABLE_VERSION, robot.name, arm, robot.frame, SEED_GRID_XY.tolist(),
                 SEED_HEIGHTS, SEED_YAWS, SEED_RESTARTS))

@@ -166,8 +166,7 @@ def touching_objects(world, within: float = 0.003) -> set[int]:
 
 def check_draw(scene: Scene, density: str) -> tuple[str | None, int]:
     """(why the draw is rejected or None, objects touching another)."""
-    from ..robot.kinematics import tool_pose_down
-    from ..robot.reach import ArmReach
+    from ..robot.reach import ArmReach, reachable_from_above
     from .sim import SimulationUnstable, SimWorld
 
     try:
@@ -181,8 +180,7 @@ def check_draw(scene: Scene, density: str) -> tuple[str | None, int]:
         reaches = [ArmReach(robot, arm) for arm in robot.arms]
         for state in world.object_states():
             x, y = state.position[:2]
-            if not any(r.solve(tool_pose_down((x, y, 0.10), yaw)) is not None
-                       for r in reaches for yaw in (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4)):
+            if not reachable_from_above(reaches, x, y):
                 return f"{state.name} is out of reach", 0
         touching = len(touching_objects(world))
     if density == "dense" and touching < (len(scene.objects) + 1) / 2:

@@ -8,6 +8,7 @@ referee (`SimReferee`: success and failure) and the tests.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import mujoco
@@ -64,6 +65,35 @@ class _ArmIndices:
 
 ROBOT_GROUP = np.array([0, 0, 1, 0, 0, 0], dtype=np.uint8)  # the robot and its frame
 TABLE_CHECK_XY = ((-0.4, 0.4), (-0.4, 0.4))  # metres: the table area the robot must not hide
+
+
+TRUTH_POINT_SPACING = 0.005  # metres between the ground-truth points inside an object
+
+
+def _posed(local: np.ndarray, world_from_object: np.ndarray) -> np.ndarray:
+    return local @ world_from_object[:3, :3].T + world_from_object[:3, 3]
+
+
+class PosedObjectPoints(Mapping):
+    """Observation.ground_truth_object_points: label -> (N, 3) float64 points inside the
+    object's true shape at the pose it had when the frame was taken (world frame, metres).
+    The poses are taken with the frame; the points are made only when a reference asks for
+    them, so agents that never read the truth pay nothing for it."""
+
+    def __init__(self, local_points, poses: dict[int, np.ndarray]):
+        self._local_points, self._poses = local_points, poses
+        self._points: dict[int, np.ndarray] = {}
+
+    def __getitem__(self, label: int) -> np.ndarray:
+        if label not in self._points:
+            self._points[label] = _posed(self._local_points(label), self._poses[label])
+        return self._points[label]
+
+    def __iter__(self):
+        return iter(self._poses)
+
+    def __len__(self) -> int:
+        return len(self._poses)
 
 
 def hidden_share(model: mujoco.MjModel, data: mujoco.MjData, world_from_camera: np.ndarray,
@@ -125,6 +155,7 @@ class SimWorld:
         self.rng = rng
         self.robot: RobotModel = scene.robot.build()
         self.objects: list[PlacedObject] = place_objects(scene, rng)
+        self._object_local: dict[int, np.ndarray] = {}  # see _local_points
         xml, assets = build_mjcf(scene, self.objects, self.robot, timestep)
         try:
             self.model = mujoco.MjModel.from_xml_string(xml, assets)
@@ -266,27 +297,28 @@ class SimWorld:
                            joint_positions=self.joint_positions(),
                            ground_truth_labels=labels.astype(np.int32),
                            ground_truth_target_points=self.target_points(),
-                           ground_truth_object_points={o.label: self.object_points(o.label)
-                                                       for o in self.objects})
+                           ground_truth_object_points=PosedObjectPoints(
+                               self._local_points,
+                               {o.label: self.world_from_object(o.label) for o in self.objects}))
 
-    def object_points(self, label: int, spacing: float = 0.005) -> np.ndarray:
-        """(N, 3) float64 points on a `spacing` grid inside object `label`'s true shape,
-        metres, world frame, at its current pose (ground truth: the references and tests
-        only). The local points are computed once per object."""
-        cache = self.__dict__.setdefault("_object_local", {})
-        if label not in cache:
+    def _local_points(self, label: int) -> np.ndarray:
+        """(N, 3) float64 points on a TRUTH_POINT_SPACING grid inside object `label`'s true
+        shape, in its own frame; computed once per object (trimesh's contains)."""
+        if label not in self._object_local:
             mesh = next(o for o in self.objects if o.label == label).shape.mesh
             lo, hi = mesh.bounds
-            axes = [np.arange(a + spacing / 2, b, spacing) for a, b in zip(lo, hi, strict=True)]
+            step = TRUTH_POINT_SPACING
+            axes = [np.arange(a + step / 2, b, step) for a, b in zip(lo, hi, strict=True)]
             grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
             inside = mesh.contains(grid) if mesh.is_watertight else np.ones(len(grid), bool)
-            cache[label] = grid[inside] if np.any(inside) else mesh.vertices.copy()
-        pose = self.world_from_object(label)
-        return cache[label] @ pose[:3, :3].T + pose[:3, 3]
+            self._object_local[label] = grid[inside] if np.any(inside) else mesh.vertices.copy()
+        return self._object_local[label]
 
-    def target_points(self, spacing: float = 0.005) -> np.ndarray:
-        """(N, 3) float64 points inside the target's true shape (see object_points)."""
-        return self.object_points(self.target_label, spacing)
+    def target_points(self) -> np.ndarray:
+        """(N, 3) float64 points inside the target's true shape at its current pose, metres,
+        world frame (ground truth: `oracle-target` and tests only)."""
+        return _posed(self._local_points(self.target_label),
+                      self.world_from_object(self.target_label))
 
     def set_gripper(self, arm: str, opening: float) -> None:
         idx = self._arms[arm]
