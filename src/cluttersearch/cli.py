@@ -27,7 +27,7 @@ def _format_step(step) -> str:
 def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,
          depth_noise: str | None, overview: bool, completion_model: str | None = None,
          completion_threshold: float | None = None, pick_place: bool = False,
-         sensed_prisms: bool = False) -> int:
+         sensed_prisms: bool = False, record_path: Path | None = None) -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsMissing, WeightsUnreadable
     from .experiments.episode import run_sim_episode
@@ -57,10 +57,25 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
           f"{scene.max_actions}), robot {scene.robot.model}, agent {agent}{truth}, segmenter "
           f"{segmenter}, seed {seed}")
     snapshots = {}
+    panels = []
+    recording = None
+    if record_path is not None:
+        from .viz.recording import EpisodeRecording, MissingExtra
+
+        try:
+            recording = EpisodeRecording(record_path, scene.robot.build())
+        except MissingExtra as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
 
     def keep(decision, observation):
         snapshots["first"] = snapshots.get("first") or (decision, observation)
-        snapshots["last"] = (decision, observation)
+        if overview:
+            from .viz.strip import strip_panel
+
+            panels.append(strip_panel(decision, len(panels) + 1))
+        if recording is not None:
+            recording.decision(decision, observation)
 
     try:
         record = run_sim_episode(scene, agent, seed, out, config, renderer, depth_noise,
@@ -72,6 +87,9 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
     except (WeightsMissing, WeightsUnreadable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if recording is not None:
+            recording.close()
     result = "SUCCESS" if record["success"] else f"FAILURE ({record['failure']})"
     print(f"result: {result} after {record['actions']} actions "
           f"(wall {record['wall_time_s']:.1f} s, simulated {record['sim_time_s']:.1f} s)")
@@ -85,7 +103,48 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
                              f"scene {scene.name}, first observation (segmenter "
                              f"{decision.segmentation.source})")
         print(f"wrote {path}")
+    if overview and panels:
+        from .viz.strip import save_strip
+
+        result = "success" if record["success"] else f"failure: {record['failure']}"
+        path = save_strip(out / "strip.png", panels, f"{scene.name}, agent {agent}, seed "
+                          f"{seed}: {result} after {record['actions']} actions")
+        print(f"wrote {path}")
+    if recording is not None:
+        print(f"wrote {record_path} ({recording.steps} steps; open it with "
+              f"`cluttersearch view {record_path}`)")
     return 0
+
+
+def cmd_view(path: Path, summary: bool) -> int:
+    """Open a recording in the rerun viewer, or (--summary) print what it holds."""
+    from .viz.recording import MissingExtra, recording_steps
+
+    if not path.is_file():
+        print(f"error: {path}: no such recording", file=sys.stderr)
+        return 1
+    try:
+        steps = recording_steps(path)
+    except MissingExtra as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # rerun's reader: not an .rrd, or damaged
+        print(f"error: {path}: not a readable rerun recording ({exc})", file=sys.stderr)
+        return 1
+    if summary:
+        count = max((len(v) for v in steps.values()), default=0)
+        print(f"{path}: {count} steps, {len(steps)} entities")
+        for entity, at in steps.items():
+            print(f"  {entity}: {len(at)} steps")
+        return 0
+    import subprocess
+
+    try:
+        return subprocess.call([sys.executable, "-m", "rerun", str(path)])
+    except OSError as exc:
+        print(f"error: could not start the rerun viewer ({exc}); `rerun {path}` opens it "
+              "where a display is available", file=sys.stderr)
+        return 1
 
 
 def cmd_experiment(args) -> int:
@@ -459,7 +518,15 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one episode and write DIR/episode.json")
     episode_args(run)
     run.add_argument("--out", type=Path, required=True)
-    run.add_argument("--overview", action="store_true", help="also write DIR/overview.png")
+    run.add_argument("--overview", action="store_true",
+                     help="also write DIR/overview.png and DIR/strip.png (a top view per step)")
+    run.add_argument("--record", type=Path, default=None, metavar="FILE.rrd",
+                     help="write a 3D recording of every step for the rerun viewer (needs "
+                     "[viz])")
+    view = sub.add_parser("view", help="open a recording (run --record) in the rerun viewer")
+    view.add_argument("recording", type=Path)
+    view.add_argument("--summary", action="store_true",
+                      help="print its steps and entities instead of opening the viewer")
     exp = sub.add_parser("experiment", help="agents x scenes x seeds, resumable, with a "
                          "summary table")
     exp.add_argument("--agents", nargs="+", default=["baseline"])
@@ -626,7 +693,9 @@ def main(argv: list[str] | None = None) -> int:
                     args.depth_noise, overview=args.overview,
                     completion_model=args.completion_model,
                     completion_threshold=args.completion_threshold, pick_place=args.pick_place,
-                    sensed_prisms=args.sensed_prisms)
+                    sensed_prisms=args.sensed_prisms, record_path=args.record)
+    if args.command == "view":
+        return cmd_view(args.recording, args.summary)
     if args.command == "robot":
         return cmd_robot_reach(args.scene, args.out, args.json, args.step)
     if args.command == "experiment":

@@ -39,13 +39,16 @@ def test_the_parked_robot_leaves_the_table_in_view(name):
 
 
 def test_dense_scenes_are_dense():
-    """D scenes: most objects touch another (within 3 mm) after settling, seed 0."""
+    """D scenes: after settling, most objects (more than half) touch another within 3 mm, the
+    target among them, for every jitter seed 0-9."""
     for name in ("D1", "D2", "D3"):
-        world = SimWorld(load_scene(SCENES / f"{name}.toml"), np.random.default_rng(0),
-                         depth_noise="none")
-        touching = touching_objects(world, within=0.003)
-        assert len(touching) >= 4, (name, sorted(touching))
-        world.close()
+        scene = load_scene(SCENES / f"{name}.toml")
+        for seed in JITTER_SEEDS:
+            world = SimWorld(scene, np.random.default_rng(seed), depth_noise="none")
+            touching = touching_objects(world, within=0.003)
+            assert len(touching) > len(world.objects) / 2, (name, seed, sorted(touching))
+            assert world.target_label in touching, (name, seed)
+            world.close()
 
 
 def test_catalogue_shapes_settle(rng):

@@ -67,8 +67,11 @@ def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
         return None
     if "wall_time_s" not in record or record.get("seed") != job.seed:
         return None
-    if any(_recorded(record, key) != value for key, value in job.expected.items()):
-        return None  # another agent, segmenter, variant, or completion weights / threshold
+    for key, value in job.expected.items():
+        if key == "scene_sha256" and key not in record:
+            continue  # written before scene hashes were recorded: reused on trust (counted)
+        if _recorded(record, key) != value:
+            return None  # another scene file, agent, segmenter, variant, or weights
     return record
 
 
@@ -207,6 +210,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     from ..agent import AgentConfig, check_agent_name, describe
     from ..planning.planner import PlannerConfig
     from ..world.scene import find_scene, load_scene
+    from .episode import file_sha256
 
     out_root = Path(out_root)
     config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
@@ -222,18 +226,24 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     expected = {spec.name: describe(spec, config) for spec in specs}
     jobs, records = [], []
     for scene_ref in scenes:
-        scene_name = load_scene(find_scene(scene_ref)).name  # fails early on a bad scene
+        scene = load_scene(find_scene(scene_ref))  # fails early on a bad scene
+        scene_name = scene.name
+        scene_sha = file_sha256(scene.path) if scene.path else None
         for agent in agents:
             for seed in seeds:
                 path = episode_path(out_root, agent, scene_name, seed)
                 job = EpisodeJob(agent, scene_ref, scene_name, seed, path.parent, config,
-                                 expected[agent])
+                                 {**expected[agent], "scene_sha256": scene_sha})
                 done = _finished(path, job)
                 if done is not None:
                     records.append(done)
                 else:
                     jobs.append(job)
     progress(f"{len(records)} episodes already done, {len(jobs)} to run")
+    unhashed = sum("scene_sha256" not in record for record in records)
+    if unhashed:
+        progress(f"{unhashed} of the reused records predate scene hashes: they are trusted to "
+                 "come from today's scene files (delete them to run them again)")
     tally = Progress(len(jobs))
 
     def report(record):

@@ -43,7 +43,8 @@ def episode_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
 
 
 def file_sha256(path: str | Path) -> str:
-    """Hex SHA-256 of a file (recorded for the completion model an episode used)."""
+    """Hex SHA-256 of a file (recorded for the scene file and completion model an episode
+    used)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
@@ -154,6 +155,7 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
     with SimWorld(scene, world_rng, renderer=renderer, depth_noise=depth_noise) as world:
         record: dict[str, Any] = {
             "scene": scene.name, "scene_file": str(scene.path) if scene.path else None,
+            "scene_sha256": file_sha256(scene.path) if scene.path else None,
             **agent.describe(), "seed": seed, "robot": world.robot.name,
             "renderer": world.renderer.name, "version": __version__, "steps": [],
         }

@@ -68,12 +68,25 @@ def _out_of_reach(why: str) -> bool:
 
 
 @dataclass
+class ScoredCandidate:
+    """A candidate the planner scored, with its reward (exact once the arm's path is known,
+    else the hand-path estimate used to order the feasibility checks)."""
+
+    candidate: Candidate
+    reward: RewardTerms
+
+
+@dataclass
 class PlanResult:
+    """action: the chosen one (None with `reason` when none is feasible); scored / checked:
+    candidates scored and IK-checked; candidates: every scored one, in the order scored."""
+
     action: Action | None
     reason: str
     scored: int = 0
     checked: int = 0
     notes: list[str] = field(default_factory=list)
+    candidates: list[ScoredCandidate] = field(default_factory=list)
 
 
 class ArmPlanner:
@@ -243,6 +256,7 @@ class ActionPlanner:
         queue = []
         for cand in candidates:
             terms = self._score(cand, ctx, belief, None, None)
+            result.candidates.append(ScoredCandidate(cand, terms))
             heapq.heappush(queue, (-terms.total, next(counter), False, cand, terms, None))
         while queue:
             _, _, exact, cand, terms, arm_plan = heapq.heappop(queue)
@@ -275,6 +289,7 @@ class ActionPlanner:
         g = belief.grid
         scored = sorted(((self._score(cand, ctx, belief, arm, phases), arm, phases)
                          for arm, phases in feasible), key=lambda t: -t[0].total)
+        result.candidates.append(ScoredCandidate(cand, scored[0][0]))
         whys = []
         for terms, arm, joint_phases in scored:
             approach, why = arm.motion.plan(current[arm.name], joint_phases[0][0], occupied_all,

@@ -1,0 +1,68 @@
+"""`run --record`: a rerun recording that holds every entity at every step (read back with
+rerun's own reader), `view --summary`, and the per-episode strip."""
+
+from __future__ import annotations
+
+import pytest
+from PIL import Image
+
+from cluttersearch.cli import main
+from tests.conftest import SCENES
+
+
+@pytest.fixture(scope="module")
+def recorded_episode(tmp_path_factory):
+    pytest.importorskip("rerun", reason="recordings need the [viz] extra (rerun-sdk)")
+    out = tmp_path_factory.mktemp("recorded")
+    assert main(["run", "--scene", str(SCENES / "C1.toml"), "--seed", "0", "--out", str(out),
+                 "--overview", "--record", str(out / "episode.rrd")]) == 0
+    return out
+
+
+def test_the_recording_holds_every_entity_at_every_step(recorded_episode):
+    import json
+
+    from cluttersearch.viz.recording import ENTITIES, recording_steps
+
+    record = json.loads((recorded_episode / "episode.json").read_text())
+    decisions = record["actions"]  # the episode ended with a pick, so one decision per action
+    assert record["success"] and decisions >= 2
+    steps = recording_steps(recorded_episode / "episode.rrd")
+    for entity in ENTITIES:
+        assert steps.get(entity) == list(range(decisions)), entity
+
+
+def test_view_summary_reads_a_recording_and_rejects_other_files(recorded_episode, capsys,
+                                                                 tmp_path):
+    assert main(["view", str(recorded_episode / "episode.rrd"), "--summary"]) == 0
+    assert "world/belief/seen" in capsys.readouterr().out
+    assert main(["view", str(tmp_path / "missing.rrd")]) == 1
+    not_rrd = tmp_path / "episode.rrd"
+    not_rrd.write_text("not a recording")
+    assert main(["view", str(not_rrd), "--summary"]) == 1
+    assert "not a readable rerun recording" in capsys.readouterr().err
+
+
+def test_the_strip_has_one_panel_per_decision(recorded_episode, tmp_path):
+    import numpy as np
+
+    from cluttersearch.viz.strip import StripPanel, save_strip
+
+    assert Image.open(recorded_episode / "strip.png").width > 0
+
+    def panels(n):
+        return [StripPanel(np.ones((80, 120, 3)) * 0.9, (-0.6, 0.6, -0.4, 0.4), f"{i}: push 1",
+                           (0.0, 0.0)) for i in range(n)]
+
+    one = Image.open(save_strip(tmp_path / "one.png", panels(1)))
+    three = Image.open(save_strip(tmp_path / "three.png", panels(3)))
+    twelve = Image.open(save_strip(tmp_path / "twelve.png", panels(12), columns=8))
+    assert three.width > 2.5 * one.width and three.height == one.height
+    assert twelve.height > 1.8 * one.height  # rows of `columns` panels
+
+
+def test_a_strip_needs_a_decision(tmp_path):
+    from cluttersearch.viz.strip import save_strip
+
+    with pytest.raises(ValueError, match="at least one decision"):
+        save_strip(tmp_path / "strip.png", [])
