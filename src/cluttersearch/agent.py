@@ -140,6 +140,18 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
 
 
 @dataclass
+class Perception:
+    """What the agent made of one frame before planning; timing_s: seconds per stage."""
+
+    segmentation: Segmentation
+    belief: Belief
+    shadows: Shadows
+    timing_s: dict[str, float]
+    object_ids: dict[int, int]
+    memory: MemoryUpdate | None
+
+
+@dataclass
 class Decision:
     """What the agent decided and what it saw; timing_s: seconds per stage. object_ids: the
     belief's label -> object id (identity across the episode); memory: what memory did on
@@ -209,6 +221,26 @@ class Agent:
         return held_motion(action, self._kinematics[action.arm])
 
     def act(self, observation: Observation, rng: np.random.Generator) -> Decision:
+        """Perceive the frame, plan, and remember the chosen action as the one executed."""
+        seen = self.perceive(observation)
+        t = time.perf_counter()
+        plan = self.planner.plan(seen.belief, seen.shadows, observation, rng)
+        seen.timing_s["plan"] = time.perf_counter() - t
+        decision = Decision(plan.action, plan, seen.segmentation, seen.belief, seen.shadows,
+                            seen.timing_s, seen.object_ids, seen.memory)
+        self.will_execute(plan.action, seen.object_ids)
+        return decision
+
+    def will_execute(self, action: Action | None, object_ids: dict[int, int]) -> None:
+        """Tell the agent which action (planned on the last perceived frame, whose belief
+        labels -> object ids are `object_ids`) runs before the next frame: memory and
+        identity follow its object. None: nothing moves."""
+        self._last = ((action, object_ids.get(action.object_label, 0))
+                      if action is not None else None)
+
+    def perceive(self, observation: Observation) -> Perception:
+        """Everything before planning: segment, map, follow identity, remember, complete,
+        shadows (the belief the planner, or a caller choosing its own action, acts on)."""
         timing = {}
         t = time.perf_counter()
         segmentation = self.segmenter.segment(observation)
@@ -271,14 +303,7 @@ class Agent:
         if self.spec.target_oracle:
             shadows = target_shadows(shadows, belief, observation)
         timing["shadows"] = time.perf_counter() - t
-        t = time.perf_counter()
-        plan = self.planner.plan(belief, shadows, observation, rng)
-        timing["plan"] = time.perf_counter() - t
-        decision = Decision(plan.action, plan, segmentation, belief, shadows, timing,
-                            object_ids, memory_update)
-        self._last = ((plan.action, decision.action_object_id)
-                      if plan.action is not None else None)
-        return decision
+        return Perception(segmentation, belief, shadows, timing, object_ids, memory_update)
 
 
 def target_shadows(shadows: Shadows, belief: Belief, observation: Observation) -> Shadows:

@@ -156,17 +156,52 @@ class ActionPlanner:
         return sensed if len(sensed) else voxels
 
     # ----------------------------------------------------------- planning
+    def prisms(self, belief: Belief) -> dict[int, Prism]:
+        """Segment label -> the convex prism the primitives are built on."""
+        return {k: object_prism(belief.grid.centers(self._prism_voxels(belief, v)),
+                                belief.grid.resolution) for k, v in belief.object_voxels.items()}
+
+    def scored_candidates(self, belief: Belief, shadows: Shadows, observation: Observation,
+                          rng: np.random.Generator) -> list[ScoredCandidate]:
+        """One round of the planner's candidates (the target's picks when it is seen, then
+        the sampled pushes and slides of objects the selector draws), each scored by its
+        hand-path estimate, best first; none is checked for feasibility yet (see `exact`)."""
+        if not belief.object_voxels:
+            return []
+        cfg = self.config
+        ctx = reward.build_context(belief, shadows, observation)
+        prisms = self.prisms(belief)
+        candidates = []
+        if belief.target_label:
+            prism = prisms[belief.target_label]
+            candidates += [make_pick(belief.target_label, prism, g, self.workspace, rng, True)
+                           for g in prism_grasps(prism, self.max_opening)]
+        selector = ObjectSelector(belief, shadows, cfg.tau_greedy, None, frozenset())
+        candidates += self._sample_candidates(selector, prisms, rng)
+        scored = [ScoredCandidate(c, self._score(c, ctx, belief, None, None))
+                  for c in candidates]
+        return sorted(scored, key=lambda s: -s.reward.total)
+
+    def exact(self, candidate: Candidate, belief: Belief, shadows: Shadows,
+              observation: Observation, rng: np.random.Generator
+              ) -> tuple[Action | None, str]:
+        """(the executable action for one candidate, "") when an arm can run it and reach its
+        start, else (None, why not); its reward is exact for that arm's path."""
+        ctx = reward.build_context(belief, shadows, observation)
+        occupied_all = (belief.labels > 0).astype(np.uint8)
+        return self._try_exact(candidate, ctx, belief, occupied_all,
+                               observation.joint_positions, PlanResult(None, ""),
+                               rng.spawn(1)[0])
+
     def plan(self, belief: Belief, shadows: Shadows, observation: Observation,
              rng: np.random.Generator) -> PlanResult:
         cfg = self.config
         current = observation.joint_positions
-        grid = belief.grid
         motion_rng = rng.spawn(1)[0]  # approach paths; leaves rng's own stream as it is
         if not belief.object_voxels:
             return PlanResult(None, "the belief holds no object segments")
         ctx = reward.build_context(belief, shadows, observation)
-        prisms = {k: object_prism(grid.centers(self._prism_voxels(belief, v)), grid.resolution)
-                  for k, v in belief.object_voxels.items()}
+        prisms = self.prisms(belief)
         occupied_all = (belief.labels > 0).astype(np.uint8)
         result = PlanResult(None, "")
         blockers = None

@@ -72,8 +72,14 @@ def _line(a: np.ndarray, b: np.ndarray, step: float) -> list[np.ndarray]:
 
 
 def make_push(label: int, prism: Prism, rng: np.random.Generator) -> Candidate:
+    """A push in a direction drawn uniformly, of PUSH_STEPS steps drawn uniformly."""
     angle = float(rng.uniform(-np.pi, np.pi))
     steps = int(rng.integers(PUSH_STEPS[0], PUSH_STEPS[1] + 1))
+    return push_candidate(label, prism, angle, steps)
+
+
+def push_candidate(label: int, prism: Prism, angle: float, steps: int) -> Candidate:
+    """A push of the object along `angle` (radians, table frame) for `steps` PUSH_STEP steps."""
     d = np.array([np.cos(angle), np.sin(angle)])
     c = prism.centroid_xy
     start_xy = c - PUSH_BACKOFF * d
@@ -127,8 +133,16 @@ def _grasp_phases(grasp: Grasp) -> tuple[list[Phase], float]:
 
 def make_slide(label: int, prism: Prism, grasp: Grasp, workspace, rng: np.random.Generator
                ) -> Candidate:
+    """A slide to a goal drawn on the table (sample_table_goal) with a yaw drawn uniformly."""
     goal_xy = sample_table_goal(workspace, rng)
     dyaw = float(rng.uniform(-SLIDE_MAX_YAW, SLIDE_MAX_YAW))
+    return slide_candidate(label, prism, grasp, goal_xy, dyaw)
+
+
+def slide_candidate(label: int, prism: Prism, grasp: Grasp, goal_xy: np.ndarray, dyaw: float
+                    ) -> Candidate:
+    """Grasp, drag to goal_xy (2,) metres turning by dyaw radians, release."""
+    goal_xy = np.asarray(goal_xy, np.float64)
     phases, opening = _grasp_phases(grasp)
     g = grasp.position
     lifted = g + [0, 0, SLIDE_LIFT]
