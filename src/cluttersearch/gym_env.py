@@ -228,9 +228,10 @@ class CandidateActions(gym.Wrapper):
     in its own order (the target's picks first, then best estimate first) until `slots` are
     executable or its IK budget is spent; slot i holds the i-th executable one in that order
     (the target's picks first, then by exact reward), so slot 0 is what the planner would do.
-    The observation gains "candidates" (slots, 10) float64: one-hot primitive (3), the acted-on object's centroid x, y (m), the reward terms (information,
-    dispersion, direction, collisions, total), zeros in unused slots; and "action_mask"
-    (slots,) int8, 1 where a candidate is. An unused slot moves nothing and costs a step."""
+    The observation gains "candidates" (slots, 10) float64: one-hot primitive (3), the
+    acted-on object's centroid x, y (m), the reward terms (information, dispersion,
+    direction, collisions, total), zeros in unused slots; and "action_mask" (slots,) int8, 1
+    where a candidate is. An unused slot moves nothing and costs a step."""
 
     FEATURES = 10
 
