@@ -94,6 +94,7 @@ class ClutterSearchEnv(gym.Env):
             "turn": _box(-SLIDE_MAX_YAW, SLIDE_MAX_YAW, (1,)),
         })
         self.world: SimWorld | None = None
+        self._generated: dict[int, Scene] = {}  # random scenes by seed
 
     # ------------------------------------------------------------------ episode
     def _template_scene(self) -> Scene:
@@ -109,7 +110,9 @@ class ClutterSearchEnv(gym.Env):
         if self.scene_ref in RANDOM_SCENES:
             from .world.generate import generate_scene
 
-            return generate_scene(seed, RANDOM_SCENES[self.scene_ref]).scene
+            if seed not in self._generated:  # generating checks by simulating: seconds
+                self._generated[seed] = generate_scene(seed, RANDOM_SCENES[self.scene_ref]).scene
+            return self._generated[seed]
         return load_scene(find_scene(self.scene_ref))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

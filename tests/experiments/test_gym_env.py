@@ -57,3 +57,14 @@ def test_the_environment_is_registered():
     env = gym.make("cluttersearch/Search-v0", scene="C1")
     assert isinstance(env.unwrapped, ClutterSearchEnv)
     env.close()
+
+
+def test_a_random_scene_is_made_from_the_reset_seed():
+    env = ClutterSearchEnv("random-sparse")
+    obs, info = env.reset(seed=3)
+    assert info["scene"] == "sparse-0003" and env.observation_space.contains(obs)
+    first = [s.position for s in env.world.object_states()]
+    env.reset(seed=3)
+    assert all(np.allclose(a, b.position) for a, b in zip(first, env.world.object_states(),
+                                                          strict=True))
+    env.close()
