@@ -18,7 +18,7 @@ demo: install
 	$(BIN)/cluttersearch demo
 
 test: install-test
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples tools
 	$(BIN)/python -m pytest -q
 
 bench: $(BIN)/activate

@@ -197,6 +197,34 @@ def cmd_paper(args) -> int:
     return 0 if report["table"] else 1
 
 
+def cmd_benchmark(args) -> int:
+    from .agent import AgentNotAvailable, check_agent_name
+    from .completion.infer import WeightsUnreadable
+    from .experiments import benchmark
+    from .world.generate import GenerationFailed
+    from .world.scene import SceneError
+
+    if args.name not in benchmark.BENCHMARKS:
+        print(f"error: unknown benchmark {args.name!r} (known: "
+              f"{', '.join(benchmark.BENCHMARKS)})", file=sys.stderr)
+        return 2
+    try:
+        for agent in args.agents:
+            check_agent_name(agent)
+        if args.report_only:
+            report = benchmark.write_benchmark_report(benchmark.BENCHMARKS[args.name],
+                                                      args.out, args.agents)
+        else:
+            report = benchmark.run_benchmark(args.name, args.agents, args.out, args.workers,
+                                             args.backend, args.address)
+    except (SceneError, AgentNotAvailable, WeightsUnreadable, GenerationFailed) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(benchmark.report_markdown(report), end="")
+    print(f"wrote {args.out / 'benchmark.md'} and {args.out / 'benchmark.json'}")
+    return 0 if report["complete"] else 1
+
+
 def cmd_compare(configs: list[str], reference: str | None, json_path: Path | None) -> int:
     import json
 
@@ -567,6 +595,22 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--out", type=Path, default=Path("runs/paper"),
                        help="OUT/AGENT/SCENE/seedN/episode.json; OUT/table1.md, "
                        "OUT/hypotheses.md, OUT/figure7.png")
+    bench = sub.add_parser("benchmark", help="a named random-scene benchmark: every agent on "
+                           "its generated scenes; success and actions with 95 % intervals, "
+                           "paired tests")
+    bench.add_argument("--name", default="random-v1",
+                       help="random-v1 (100 sparse + 100 dense scenes) or random-v1-quick "
+                       "(10 + 10)")
+    bench.add_argument("--agents", nargs="+", default=["baseline", "memory", "completion",
+                                                       "full"])
+    bench.add_argument("--workers", type=int, default=1)
+    bench.add_argument("--backend", default="local", choices=("local", "ray"))
+    bench.add_argument("--address", default=None, help="a running Ray cluster to join")
+    bench.add_argument("--report-only", action="store_true",
+                       help="run nothing: write the report from the episodes already there")
+    bench.add_argument("--out", type=Path, required=True,
+                       help="OUT/scenes/*.toml, OUT/episodes/AGENT/SCENE/seed0, "
+                       "OUT/benchmark.md, OUT/benchmark.json")
     cmp_ = sub.add_parser("compare", help="finished episodes of several configurations "
                           "against a reference: successes, mean actions, Welch's t-test")
     cmp_.add_argument("configs", nargs="+", metavar="LABEL=DIR",
@@ -702,6 +746,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_experiment(args)
     if args.command == "paper":
         return cmd_paper(args)
+    if args.command == "benchmark":
+        return cmd_benchmark(args)
     if args.command == "compare":
         return cmd_compare(args.configs, args.reference, args.json)
     if args.command == "segment":
