@@ -225,6 +225,21 @@ def cmd_benchmark(args) -> int:
     return 0 if report["complete"] else 1
 
 
+def cmd_reproduce(args) -> int:
+    from .completion.infer import WeightsUnreadable
+    from .experiments.reproduce import reproduce
+    from .world.generate import GenerationFailed
+    from .world.scene import SceneError
+
+    try:
+        path = reproduce(args.quick, args.out, args.results, args.workers)
+    except (SceneError, WeightsUnreadable, GenerationFailed) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {path}")
+    return 0
+
+
 def cmd_compare(configs: list[str], reference: str | None, json_path: Path | None) -> int:
     import json
 
@@ -600,7 +615,7 @@ def build_parser() -> argparse.ArgumentParser:
                            "paired tests")
     bench.add_argument("--name", default="random-v1",
                        help="random-v1 (100 sparse + 100 dense scenes) or random-v1-quick "
-                       "(10 + 10)")
+                       "(5 + 5)")
     bench.add_argument("--agents", nargs="+", default=["baseline", "memory", "completion",
                                                        "full"])
     bench.add_argument("--workers", type=int, default=1)
@@ -611,6 +626,16 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", type=Path, required=True,
                        help="OUT/scenes/*.toml, OUT/episodes/AGENT/SCENE/seed0, "
                        "OUT/benchmark.md, OUT/benchmark.json")
+    rep = sub.add_parser("reproduce", help="run (or read back) every campaign and evaluation "
+                         "behind the published figures; write docs/results.md")
+    rep.add_argument("--quick", action="store_true",
+                     help="a small version of each part, in minutes (results in OUT/results.md)")
+    rep.add_argument("--workers", type=int, default=1)
+    rep.add_argument("--out", type=Path, default=None,
+                     help="default runs/reproduce (runs/reproduce-quick with --quick)")
+    rep.add_argument("--results", type=Path, default=None,
+                     help="the results page (default docs/results.md; OUT/results.md with "
+                     "--quick)")
     cmp_ = sub.add_parser("compare", help="finished episodes of several configurations "
                           "against a reference: successes, mean actions, Welch's t-test")
     cmp_.add_argument("configs", nargs="+", metavar="LABEL=DIR",
@@ -746,6 +771,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_experiment(args)
     if args.command == "paper":
         return cmd_paper(args)
+    if args.command == "reproduce":
+        return cmd_reproduce(args)
     if args.command == "benchmark":
         return cmd_benchmark(args)
     if args.command == "compare":

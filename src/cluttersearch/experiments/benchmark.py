@@ -13,7 +13,7 @@ OUT/benchmark.md and OUT/benchmark.json:
   two-sided p, and the successes one had and the other did not, with McNemar's exact p.
 
 Benchmarks: `random-v1` (seeds 1000-1099 sparse, 2000-2099 dense) and `random-v1-quick`
-(its first 10 of each).
+(its first 5 of each).
 """
 
 from __future__ import annotations
@@ -41,8 +41,8 @@ class BenchmarkSpec:
 
 BENCHMARKS = {
     "random-v1": BenchmarkSpec("random-v1", tuple(range(1000, 1100)), tuple(range(2000, 2100))),
-    "random-v1-quick": BenchmarkSpec("random-v1-quick", tuple(range(1000, 1010)),
-                                     tuple(range(2000, 2010))),
+    "random-v1-quick": BenchmarkSpec("random-v1-quick", tuple(range(1000, 1005)),
+                                     tuple(range(2000, 2005))),
 }
 
 
