@@ -92,14 +92,16 @@ def _free(x: float, y: float, r: float, placed, min_gap: float) -> bool:
     return inside and all(np.hypot(x - px, y - py) - r - pr >= min_gap for px, py, pr in placed)
 
 
-def draw(rng: np.random.Generator, density: str, name: str) -> dict[str, Any]:
-    """One draw of a scene's TOML data (not yet checked)."""
+def draw(rng: np.random.Generator, density: str, name: str, objects: int | None = None
+         ) -> dict[str, Any]:
+    """One draw of a scene's TOML data (not yet checked). objects: how many to try to place
+    (default: drawn in OBJECTS); one that finds no free place is left out."""
     if density not in DENSITIES:
         raise ValueError(f"density {density!r}: expected one of {DENSITIES}")
     dense = density == "dense"
-    n = int(rng.integers(OBJECTS[0], OBJECTS[1] + 1))
+    n = int(rng.integers(OBJECTS[0], OBJECTS[1] + 1)) if objects is None else int(objects)
     placed: list[tuple[float, float, float]] = []
-    objects = []
+    objects: list[dict[str, Any]] = []
     for _ in range(n):
         spec, r = _object(rng)
         for _ in range(200):
