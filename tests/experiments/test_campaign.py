@@ -247,3 +247,57 @@ def test_a_killed_worker_loses_nothing_and_its_episodes_are_not_counted(tmp_path
     assert f"{len(finished)} episodes already done, {4 - len(finished)} to run" in rerun.stdout
     summary = json.loads((out / "summary.json").read_text())["summary"]["baseline"]["C1"]
     assert summary["n"] == 4
+
+
+def test_a_killed_ray_worker_loses_nothing_and_its_episode_is_not_counted(tmp_path):
+    """kill -9 of the Ray worker running an episode of a real campaign on the Ray backend:
+    the finished episodes stay, the killed one is not counted (Ray does not retry it), and the
+    same command finishes it."""
+    pytest.importorskip("ray", reason="the Ray backend needs pip install "
+                        "'cluttersearch[distributed]'")
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    out = tmp_path / "out"
+    args = [sys.executable, "-m", "cluttersearch.cli", "experiment", "--agents", "baseline",
+            "--scenes", "C1", "--seeds", "3", "--workers", "1", "--backend", "ray",
+            "--out", str(out)]
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    driver = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                              text=True, start_new_session=True)
+    episodes = out / "baseline" / "C1"
+    deadline = time.monotonic() + 300
+    killed = False
+    try:
+        while time.monotonic() < deadline and not killed:
+            started = list(episodes.glob("seed*/episode.json")) if episodes.exists() else []
+            if any("wall_time_s" not in json.loads(p.read_text() or "{}") for p in started):
+                for proc in Path("/proc").glob("[0-9]*"):
+                    try:
+                        title = (proc / "cmdline").read_text(errors="ignore")
+                    except OSError:
+                        continue
+                    if title.startswith("ray::run_job"):  # the worker running an episode
+                        os.kill(int(proc.name), signal.SIGKILL)
+                        killed = True
+                        break
+            time.sleep(0.05)
+        assert killed, "no Ray worker was found mid-episode"
+        stdout, _ = driver.communicate(timeout=300)
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+    assert "did not finish (a worker died)" in stdout
+    finished = {p.parent.name for p in episodes.glob("seed*/episode.json")
+                if "wall_time_s" in json.loads(p.read_text())}
+    counted = json.loads((out / "summary.json").read_text())["summary"].get(
+        "baseline", {}).get("C1", {"n": 0, "seeds": {}})
+    assert counted["n"] == len(finished) < 3
+    assert not any(str(v).startswith("F (crashed") for v in counted["seeds"].values())
+    rerun = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
+    assert f"{len(finished)} episodes already done, {3 - len(finished)} to run" in rerun.stdout
+    assert json.loads((out / "summary.json").read_text())["summary"]["baseline"]["C1"]["n"] == 3
