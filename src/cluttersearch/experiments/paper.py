@@ -226,7 +226,7 @@ def write_paper_report(out_root: Path, agents=AGENTS, scenes=SCENES,
         p = f"{r['p']:.2g}" if r["p"] is not None else "-"
         lines.append(f"| {r['name']}: {r['claim']} | {r['agent']} | {'+'.join(r['scenes'])} "
                      f"| {t} | {p} | {r['paper_t']} | {r['paper_p']:g} | "
-                     f"{'yes' if r['holds'] else 'no'} |")
+                     f"{'untested' if r['t'] is None else 'yes' if r['holds'] else 'no'} |")
     text = ("Welch's t on the actions of successful episodes, t > 0: fewer actions than the "
             "baseline (the paper's sign).\n\n" + "\n".join(lines) + "\n\n"
             + "\n".join(f"- {verdict(r)}" for r in hypotheses) + "\n")

@@ -223,8 +223,8 @@ figure below comes from the runs in `{out}`, which the same command reads back.
 {quick}
 ## The paper's experiment (table 1)
 
-{len(plan.paper_agents)} agents x {len(plan.paper_scenes)} scenes x {plan.paper_seeds} trial
-seeds (`{out}/paper`).
+Agents {', '.join(plan.paper_agents)} on scenes {', '.join(plan.paper_scenes)}, trial seeds
+0-{plan.paper_seeds - 1} (`{out}/paper`).
 
 {table1_markdown(paper_report['table'], plan.paper_scenes)}
 
@@ -250,15 +250,15 @@ the robot's time). The paper's figures are its real robot's.
 
 ## Segmentation (scenecut against the simulator's ground truth)
 
-{seg_scenes} x {plan.segmentation_seeds} jitter seeds and {plan.segmentation_random}
-random scenes, first frames.
+First frames of {seg_scenes} (jitter seeds 0-{plan.segmentation_seeds - 1}) and of
+{plan.segmentation_random} random scenes.
 
 {seg['table']}
 
 ## Shape completion in the agent's own inputs
 
-The first frames of {', '.join(plan.completion_scenes)} with jitter seeds
-0-{plan.completion_seeds - 1}, segmented and mapped as in an episode, against each object's
+The first frames of {', '.join(plan.completion_scenes)} (jitter seeds
+0-{plan.completion_seeds - 1}), segmented and mapped as in an episode, against each object's
 true shape ({comp['examples']} objects; threshold {comp['threshold']}; the shipped weights).
 
 {completion_markdown(comp)}
