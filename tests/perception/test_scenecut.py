@@ -65,7 +65,7 @@ def test_box_in_front_of_a_cylinder_of_the_same_colour():
          "position": [-0.08, 0.0]}])
     labels = segmenter().segment(obs).labels
     assert n_segments(labels) == 3  # with the small target sphere
-    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > 0.85
+    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > f_min
 
 
 def test_empty_table_gives_no_segment():
@@ -126,8 +126,10 @@ def test_deterministic():
     assert np.array_equal(a, b) and n_segments(a) == 3  # with the small target sphere
 
 
-@pytest.mark.parametrize("name", ["C1", "D1"])
-def test_builtin_scene_quality(name):
+@pytest.mark.parametrize("name, f_min", [("C1", 0.85), ("D1", 0.80)])
+def test_builtin_scene_quality(name, f_min):
+    """The goals of docs/segmentation.md, per frame: sparse clutter above 0.85 (its mean goal
+    0.90), packed dense clutter above 0.80 (its goal)."""
     from cluttersearch.world.scene import load_scene
     from tests.conftest import SCENES
 
@@ -135,7 +137,7 @@ def test_builtin_scene_quality(name):
     world = SimWorld(scene, np.random.default_rng(0))
     obs = world.observe()
     labels = segmenter().segment(obs).labels
-    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > 0.85
+    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > f_min
 
 
 def test_table_plane_is_found_under_clutter_covering_most_of_it():
