@@ -65,7 +65,7 @@ def test_box_in_front_of_a_cylinder_of_the_same_colour():
          "position": [-0.08, 0.0]}])
     labels = segmenter().segment(obs).labels
     assert n_segments(labels) == 3  # with the small target sphere
-    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > f_min
+    assert score_segmentation(labels, obs.ground_truth_labels).f_measure > 0.85
 
 
 def test_empty_table_gives_no_segment():
