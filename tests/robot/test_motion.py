@@ -129,3 +129,31 @@ def test_goal_in_collision_is_reported(arm):
     path, why = arm.plan(iiwa7.READY_CONFIGURATION, iiwa7.READY_CONFIGURATION, obstacles,
                          WALL_ORIGIN, 0.01, np.random.default_rng(0))
     assert path is None and "goal configuration collides" in why
+
+
+def _spheres_hit_static_reference(spheres, static_spheres, boxes, margin=0.0):
+    """numpy, obviously correct: every sphere against every static sphere and box."""
+    hit = np.zeros(len(spheres), dtype=bool)
+    if len(static_spheres):
+        d = np.linalg.norm(spheres[:, None, :3] - static_spheres[None, :, :3], axis=-1)
+        hit |= np.any(d < spheres[:, None, 3] + static_spheres[None, :, 3] + margin, axis=1)
+    if len(boxes):
+        c = spheres[:, None, :3]
+        gap = np.maximum(np.maximum(boxes[None, :, 0] - c, c - boxes[None, :, 1]), 0.0)
+        hit |= np.any(np.linalg.norm(gap, axis=-1) < spheres[:, None, 3] + margin, axis=1)
+    return hit
+
+
+def test_spheres_hit_static_matches_the_reference():
+    from cluttersearch.robot.collision import spheres_hit_static
+
+    rng = np.random.default_rng(3)
+    for trial in range(50):
+        spheres = np.column_stack([rng.uniform(-0.5, 0.5, (40, 3)), rng.uniform(0.01, 0.08, 40)])
+        statics = np.column_stack([rng.uniform(-0.5, 0.5, (trial % 7, 3)),
+                                   rng.uniform(0.01, 0.08, trial % 7)])
+        lo = rng.uniform(-0.5, 0.3, (trial % 4, 3))
+        boxes = np.stack([lo, lo + rng.uniform(0.02, 0.3, lo.shape)], axis=1)
+        margin = float(rng.choice([0.0, 0.01]))
+        assert np.array_equal(spheres_hit_static(spheres, statics, boxes, margin),
+                              _spheres_hit_static_reference(spheres, statics, boxes, margin))

@@ -109,17 +109,40 @@ def spheres_hit_voxels(spheres, obstacles, grid_origin, res):
     return out
 
 
+@numba.njit(cache=True)
+def _spheres_hit_static(spheres, static_spheres, boxes, margin):
+    out = np.zeros(spheres.shape[0], dtype=np.bool_)
+    for s in range(spheres.shape[0]):
+        cx, cy, cz, r = spheres[s, 0], spheres[s, 1], spheres[s, 2], spheres[s, 3]
+        hit = False
+        for m in range(static_spheres.shape[0]):
+            dx = cx - static_spheres[m, 0]
+            dy = cy - static_spheres[m, 1]
+            dz = cz - static_spheres[m, 2]
+            if np.sqrt(dx * dx + dy * dy + dz * dz) < r + static_spheres[m, 3] + margin:
+                hit = True
+                break
+        if not hit:
+            for b in range(boxes.shape[0]):
+                gx = max(max(boxes[b, 0, 0] - cx, cx - boxes[b, 1, 0]), 0.0)
+                gy = max(max(boxes[b, 0, 1] - cy, cy - boxes[b, 1, 1]), 0.0)
+                gz = max(max(boxes[b, 0, 2] - cz, cz - boxes[b, 1, 2]), 0.0)
+                if np.sqrt(gx * gx + gy * gy + gz * gz) < r + margin:
+                    hit = True
+                    break
+        out[s] = hit
+    return out
+
+
 def spheres_hit_static(spheres: np.ndarray, static_spheres: np.ndarray, boxes: np.ndarray,
                        margin: float = 0.0) -> np.ndarray:
     """(S, 4) spheres against fixed obstacles -> (S,) bool, True where a sphere comes within
     `margin` metres of one of `static_spheres` (M, 4) or of an axis-aligned box of `boxes`
-    (B, 2, 3) (lower and upper corners). All world frame, metres."""
-    hit = np.zeros(len(spheres), dtype=bool)
-    if len(static_spheres):
-        d = np.linalg.norm(spheres[:, None, :3] - static_spheres[None, :, :3], axis=-1)
-        hit |= np.any(d < spheres[:, None, 3] + static_spheres[None, :, 3] + margin, axis=1)
-    if len(boxes):
-        c = spheres[:, None, :3]
-        gap = np.maximum(np.maximum(boxes[None, :, 0] - c, c - boxes[None, :, 1]), 0.0)
-        hit |= np.any(np.linalg.norm(gap, axis=-1) < spheres[:, None, 3] + margin, axis=1)
-    return hit
+    (B, 2, 3) (lower and upper corners). All world frame, metres. A numba loop (the motion
+    planner calls it for every configuration it checks); the numpy reference is in
+    tests/robot/test_motion.py."""
+    return _spheres_hit_static(np.ascontiguousarray(spheres, dtype=np.float64),
+                               np.ascontiguousarray(static_spheres, dtype=np.float64).reshape(
+                                   -1, 4),
+                               np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 2, 3),
+                               float(margin))
