@@ -68,11 +68,12 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
             print(f"error: {exc}", file=sys.stderr)
             return 2
 
+    if overview:
+        from .viz.strip import strip_panel
+
     def keep(decision, observation):
         snapshots["first"] = snapshots.get("first") or (decision, observation)
         if overview:
-            from .viz.strip import strip_panel
-
             panels.append(strip_panel(decision, len(panels) + 1))
         if recording is not None:
             recording.decision(decision, observation)

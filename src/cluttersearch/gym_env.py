@@ -43,7 +43,13 @@ except ImportError as exc:  # pragma: no cover - the message is the point
 
 from .agent import AgentConfig, make_agent
 from .experiments.episode import LIFT_HEIGHT, episode_rngs
-from .planning.primitives import PUSH_STEPS, SLIDE_MAX_YAW, push_candidate, slide_candidate
+from .planning.primitives import (
+    PUSH_STEPS,
+    SLIDE_MAX_YAW,
+    make_pick,
+    push_candidate,
+    slide_candidate,
+)
 from .planning.prism import prism_grasps
 from .types import Observation
 from .world.scene import Scene, find_scene, load_scene
@@ -170,8 +176,6 @@ class ClutterSearchEnv(gym.Env):
             return slide_candidate(label, prism, grasp, np.asarray(action["goal"]), turn), ""
         if label != belief.target_label:
             return None, f"Pick is for the target; object {label} is not it"
-        from .planning.primitives import make_pick
-
         return make_pick(label, prism, grasp, self.scene.workspace, self._agent_rng, True), ""
 
     def step(self, action: dict[str, Any]):
@@ -258,13 +262,13 @@ class CandidateActions(gym.Wrapper):
         scored.sort(key=lambda s: (not (s.candidate.primitive == "pick"
                                         and s.candidate.label == target), -s.reward.total))
         self.actions = []
-        for checked, candidate in enumerate(scored):
-            if len(self.actions) == self.slots or checked >= planner.config.max_ik_checks:
-                break
-            action, _ = planner.exact(candidate.candidate, seen.belief, seen.shadows,
-                                      env.observation, env._agent_rng)
+        checks = planner.exact_each([c.candidate for c in scored[:planner.config.max_ik_checks]],
+                                    seen.belief, seen.shadows, env.observation, env._agent_rng)
+        for action, _ in checks:
             if action is not None:
                 self.actions.append(action)
+                if len(self.actions) == self.slots:
+                    break
         # as the planner chooses: a pick of the target when there is one, else the best reward
         self.actions.sort(key=lambda a: (not a.is_target, -a.reward.total))
         features = np.zeros((self.slots, self.FEATURES))

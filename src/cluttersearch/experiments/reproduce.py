@@ -109,7 +109,7 @@ def _cached(path: Path, make) -> Any:
 
 def segmentation(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:
     from ..world.scene import builtin_scene_dir, find_scene, load_scene
-    from .segment_eval import evaluate
+    from .segment_eval import evaluate, summary_table
 
     def make():
         paths = ([find_scene(s) for s in plan.segmentation_scenes] if plan.segmentation_scenes
@@ -117,16 +117,10 @@ def segmentation(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:
         scenes = [load_scene(p) for p in paths]
         result = evaluate(scenes, plan.segmentation_seeds, plan.segmentation_random,
                           progress=None)
-        return {**result.as_dict(), "table": _segmentation_table(result)}
+        return {**result.as_dict(), "table": summary_table(result)}
 
     progress("segmentation evaluation")
     return _cached(out / "segmentation.json", make)
-
-
-def _segmentation_table(result) -> str:
-    from .segment_eval import summary_table
-
-    return summary_table(result)
 
 
 def completion(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:

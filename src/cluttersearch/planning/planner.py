@@ -187,11 +187,18 @@ class ActionPlanner:
               ) -> tuple[Action | None, str]:
         """(the executable action for one candidate, "") when an arm can run it and reach its
         start, else (None, why not); its reward is exact for that arm's path."""
+        return next(self.exact_each([candidate], belief, shadows, observation, rng))
+
+    def exact_each(self, candidates: list[Candidate], belief: Belief, shadows: Shadows,
+                   observation: Observation, rng: np.random.Generator):
+        """`exact` for each candidate in turn, lazily, with the reward context and obstacle
+        grid of the belief made once: yields (action or None, why not)."""
         ctx = reward.build_context(belief, shadows, observation)
         occupied_all = (belief.labels > 0).astype(np.uint8)
-        return self._try_exact(candidate, ctx, belief, occupied_all,
-                               observation.joint_positions, PlanResult(None, ""),
-                               rng.spawn(1)[0])
+        for candidate in candidates:
+            yield self._try_exact(candidate, ctx, belief, occupied_all,
+                                  observation.joint_positions, PlanResult(None, ""),
+                                  rng.spawn(1)[0])
 
     def plan(self, belief: Belief, shadows: Shadows, observation: Observation,
              rng: np.random.Generator) -> PlanResult:
