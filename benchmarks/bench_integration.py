@@ -1,5 +1,8 @@
-"""Belief integration of one 640x480 depth frame at 1 cm: cluttersearch's numba kernel against
-pyoctomap's insertPointCloud on the same points, in the same run.
+"""Belief integration of one 640x480 depth frame at 1 cm: cluttersearch's `integrate` (one ray
+per distinct end voxel, numba) against pyoctomap's insertPointCloud on the same points, in the
+same run, both with one ray per point (its default) and with discretize=True (one ray per end
+voxel, what `integrate` does). Also the exact one-ray-per-point kernel (carve_rays), and how far
+the discretized free space is from the exact one.
 
     python benchmarks/bench_integration.py [--repeats 5]
 """
@@ -13,7 +16,7 @@ import numpy as np
 
 from cluttersearch.mapping.belief import Belief, integrate
 from cluttersearch.mapping.grid import VoxelGrid
-from cluttersearch.mapping.raycast import carve_rays
+from cluttersearch.mapping.raycast import carve_rays, carve_voxel_rays
 from cluttersearch.perception.segmenters import OracleSegmenter
 from cluttersearch.sensing.camera import backproject
 from cluttersearch.world.scene import find_scene, load_scene
@@ -48,27 +51,42 @@ def main() -> None:
     origin = obs.camera_position.astype(np.float64)
     lo, hi = np.array(scene.workspace.lower), np.array(scene.workspace.upper)
     inside = np.all((points >= lo) & (points <= hi), axis=1)
+    exact_free, exact_hit = carve_rays(origin, np.ascontiguousarray(points), grid.origin,
+                                       grid.resolution, grid.shape)
+    exact = exact_free.astype(bool) & ~exact_hit.astype(bool)
+    _, carved = carve_voxel_rays(origin, np.ascontiguousarray(points), grid.origin,
+                                 grid.resolution, grid.shape)
+    print(f"free voxels, one ray per point {exact.sum()}, one per voxel {carved.sum()}: "
+          f"{(exact & ~carved).sum()} only the first, {(carved & ~exact).sum()} only the second")
     for label, cloud in (("all valid points", points), ("points inside the workspace box",
                                                          points[inside])):
-        theirs = []
-        for _ in range(args.repeats):
-            tree = pyoctomap.OcTree(0.01)
-            tree.setProbHit(0.95)
-            tree.setProbMiss(0.05)
-            t = time.perf_counter()
-            tree.insertPointCloud(np.ascontiguousarray(cloud, dtype=np.float64), origin)
-            theirs.append(time.perf_counter() - t)
-        ours_kernel = []
-        for _ in range(args.repeats):
-            t = time.perf_counter()
-            carve_rays(origin, np.ascontiguousarray(cloud), grid.origin, grid.resolution,
-                       grid.shape)
-            ours_kernel.append(time.perf_counter() - t)
+        cloud = np.ascontiguousarray(cloud, dtype=np.float64)
+        theirs = {False: [], True: []}
+        for discretize in (False, True):
+            for _ in range(args.repeats):
+                tree = pyoctomap.OcTree(0.01)
+                tree.setProbHit(0.95)
+                tree.setProbMiss(0.05)
+                t = time.perf_counter()
+                tree.insertPointCloud(cloud, origin, discretize=discretize)
+                theirs[discretize].append(time.perf_counter() - t)
+        kernels = {"carve_rays (one ray per point)": carve_rays,
+                   "carve_voxel_rays (one per voxel)": carve_voxel_rays}
+        kernel_ms = {}
+        for name, kernel in kernels.items():
+            times = []
+            for _ in range(args.repeats):
+                t = time.perf_counter()
+                kernel(origin, cloud, grid.origin, grid.resolution, grid.shape)
+                times.append(time.perf_counter() - t)
+            kernel_ms[name] = np.median(times) * 1000
+        per_point, per_voxel = (np.median(theirs[d]) for d in (False, True))
         print(f"{label} ({len(cloud)}): pyoctomap insertPointCloud median "
-              f"{np.median(theirs) * 1000:.1f} ms; cluttersearch carve_rays median "
-              f"{np.median(ours_kernel) * 1000:.1f} ms; full integrate median "
-              f"{np.median(ours) * 1000:.1f} ms; speed-up of full integrate "
-              f"{np.median(theirs) / np.median(ours):.1f}x")
+              f"{per_point * 1000:.1f} ms, discretize=True {per_voxel * 1000:.1f} ms; "
+              + "; ".join(f"{k} {v:.1f} ms" for k, v in kernel_ms.items())
+              + f"; full integrate (every point of the frame) {np.median(ours) * 1000:.1f} ms: "
+              f"{per_point / np.median(ours):.1f}x insertPointCloud, "
+              f"{per_voxel / np.median(ours):.1f}x its discretize=True")
 
 
 if __name__ == "__main__":

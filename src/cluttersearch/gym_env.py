@@ -208,6 +208,9 @@ class ClutterSearchEnv(gym.Env):
             info.update(primitive=executable.primitive, object=executable.object_label,
                         arm=executable.arm, reward_terms=executable.reward.as_dict())
         success = self.referee.target_lifted()
+        recovery = None if success or executable is None else executable.recovery()
+        if recovery is not None:  # a target Pick that did not lift it: let go, go home
+            self.world.execute(recovery)
         left = not self.referee.target_in_workspace()
         terminated = success or left
         truncated = not terminated and self.actions >= self.max_actions

@@ -107,6 +107,16 @@ class Action:
     """The arm that runs every segment (a name of the robot model)."""
     predicted_motion: np.ndarray | None = None
     """(4, 4) world_from_world rigid motion the planner predicts for the object."""
+    recover: list[TrajectorySegment] = field(default_factory=list)
+    """Segments to run after a target Pick that did not lift the target: open the hand where it
+    stopped and go home (empty for every other action, which ends at home)."""
+
+    def recovery(self) -> Action | None:
+        """The action that runs `recover` on the same arm, or None when there is none."""
+        if not self.recover:
+            return None
+        return Action("recover", self.object_label, {}, self.reward, self.recover, False,
+                      self.arm)
 
 
 @dataclass
@@ -130,6 +140,9 @@ class StepRecord:
     """Ids of the objects segmented in the frame the decision was made on."""
     memory: dict[str, int] | None = None
     """What memory did on that frame (voxels moved, removed, remembered); None without."""
+    recovered: bool = False
+    """A target Pick that did not lift the target, after which the hand let go and went home
+    (Action.recover)."""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

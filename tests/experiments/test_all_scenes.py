@@ -16,7 +16,7 @@ from tests.conftest import SCENES
 
 STEP_KEYS = {"index", "primitive", "object", "object_is_target", "arm", "reward", "parameters",
              "timing_s", "candidates_scored", "candidates_checked", "object_id", "objects_seen",
-             "memory"}
+             "memory", "recovered"}
 QUICK_LIMIT = 2  # actions: enough to check every stage; whole episodes are measured elsewhere
 
 

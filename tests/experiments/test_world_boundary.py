@@ -10,7 +10,7 @@ import numpy as np
 from cluttersearch.agent import Decision
 from cluttersearch.experiments.episode import run_episode
 from cluttersearch.planning.planner import PlanResult
-from cluttersearch.types import Action, RewardTerms, Segmentation
+from cluttersearch.types import Action, RewardTerms, Segmentation, TrajectorySegment
 from tests.synthetic import render_boxes
 
 
@@ -97,3 +97,24 @@ def test_the_loop_stops_at_the_move_limit_and_when_the_target_leaves():
     record = run_episode(world, PushingAgent(), CountingReferee(world, None, leave_after=1),
                          None, 3, {})
     assert record["failure"] == "target left the workspace" and record["actions"] == 1
+
+
+class PickingAgent(PushingAgent):
+    """Picks the target every time; each pick carries its recovery (let go, go home)."""
+
+    def act(self, observation, rng):
+        decision = super().act(observation, rng)
+        action = decision.action
+        action.primitive, action.object_label, action.is_target = "pick", 2, True
+        action.recover = [TrajectorySegment(np.zeros((1, 7)), 0.08, "release")]
+        return decision
+
+
+def test_a_target_pick_that_does_not_lift_it_is_followed_by_its_recovery():
+    world = StandInWorld()
+    record = run_episode(world, PickingAgent(), CountingReferee(world, lift_after=3), None, 5,
+                         {})
+    # the first pick does not lift it (1 executed): recover; the second does (3 executed)
+    assert [a.primitive for a in world.executed] == ["pick", "recover", "pick"]
+    assert record["success"] and record["actions"] == 2
+    assert [s["recovered"] for s in record["steps"]] == [True, False]

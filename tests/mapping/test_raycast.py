@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from cluttersearch.mapping.grid import VoxelGrid
-from cluttersearch.mapping.raycast import carve_rays, first_occupied_toward
+from cluttersearch.mapping.raycast import (
+    backproject_valid,
+    carve_rays,
+    carve_voxel_rays,
+    first_occupied_toward,
+)
+from cluttersearch.sensing.camera import backproject
 
 
 def segment_hits_box(a, b, lo, hi) -> bool:
@@ -82,3 +88,92 @@ def test_first_occupied_matches_brute_force():
             if ok and t0 < best_t:
                 best_t, best = t0, int(np.ravel_multi_index(idx, grid.shape))
         assert flat == best
+
+
+def segment_exit(a, b, lo, hi) -> float | None:
+    """Largest t in [0, 1] with a + t (b - a) in the box [lo, hi], or None (reference)."""
+    d = b - a
+    t0, t1 = 0.0, 1.0
+    for k in range(3):
+        if abs(d[k]) < 1e-15:
+            if a[k] < lo[k] or a[k] > hi[k]:
+                return None
+            continue
+        ta, tb = (lo[k] - a[k]) / d[k], (hi[k] - a[k]) / d[k]
+        t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
+    return t1 if t0 <= t1 else None
+
+
+def reference_voxel_carve(origin, endpoints, grid: VoxelGrid):
+    """One measured ray per distinct voxel, spelled out: the first point of each hit voxel,
+    and the first outside point of each voxel where rays to outside points leave the grid;
+    their rays carve as every ray does (reference_carve); hit voxels are every point's."""
+    kept, ends, leaves = [], set(), set()
+    for e in endpoints:
+        idx = tuple(int(i) for i in grid.index_of(e[None])[0])
+        if grid.inside(np.array([idx]))[0]:
+            if idx not in ends:
+                ends.add(idx)
+                kept.append(e)
+            continue
+        t = segment_exit(origin, e, grid.origin, grid.upper)
+        if t is None:
+            continue
+        out = np.clip(grid.index_of((origin + t * (e - origin))[None])[0], 0,
+                      np.asarray(grid.shape) - 1)
+        if tuple(out) not in leaves:
+            leaves.add(tuple(out))
+            kept.append(e)
+    free, _ = reference_carve(origin, np.array(kept), grid)
+    _, hit = reference_carve(origin, endpoints, grid)
+    return hit.astype(bool), free.astype(bool) & ~hit.astype(bool)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_voxel_carve_equals_reference_one_ray_per_voxel(seed):
+    rng = np.random.default_rng(10 + seed)
+    grid = VoxelGrid(np.array([-0.05, -0.04, 0.0]), 0.01, (7, 9, 5))
+    origin = np.array([0.3, 0.2, 0.25]) + rng.uniform(-0.02, 0.02, 3)
+    inside = rng.uniform(grid.origin, grid.upper, size=(int(rng.integers(10, 30)), 3))
+    # repeated voxels: several points per voxel, as a depth image gives
+    inside = np.vstack([inside, inside[:5] + rng.uniform(-0.002, 0.002, (5, 3))])
+    outside = rng.uniform(grid.origin - 0.1, grid.upper + 0.1, size=(20, 3))
+    endpoints = rng.permutation(np.vstack([inside, outside]))
+    hit, carved = carve_voxel_rays(origin, endpoints, grid.origin, grid.resolution, grid.shape)
+    ref_hit, ref_carved = reference_voxel_carve(origin, endpoints, grid)
+    assert np.array_equal(hit, ref_hit)
+    assert np.array_equal(carved, ref_carved)
+    # the hit voxels are exactly those of one ray per point
+    _, exact_hit = carve_rays(origin, endpoints, grid.origin, grid.resolution, grid.shape)
+    assert np.array_equal(hit, exact_hit.astype(bool))
+
+
+def test_voxel_carve_is_close_to_one_ray_per_point():
+    """Dense points on a plane (a depth image's table): one ray per voxel misses a few of the
+    free voxels that one ray per point carves, and adds none."""
+    grid = VoxelGrid(np.zeros(3), 0.01, (20, 20, 10))
+    xs, ys = np.meshgrid(np.linspace(0.001, 0.199, 120), np.linspace(0.001, 0.199, 120))
+    plane = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.015)])
+    origin = np.array([0.5, 0.1, 0.6])
+    free, hit = carve_rays(origin, plane, grid.origin, grid.resolution, grid.shape)
+    exact = free.astype(bool) & ~hit.astype(bool)
+    _, carved = carve_voxel_rays(origin, plane, grid.origin, grid.resolution, grid.shape)
+    assert carved.sum() > 1000
+    assert not (carved & ~exact).any()  # measured rays only: never more free space
+    assert (exact & ~carved).sum() < 0.05 * exact.sum()
+
+
+def test_backproject_valid_matches_numpy_backproject():
+    rng = np.random.default_rng(4)
+    depth = rng.uniform(0.3, 1.5, (12, 16)).astype(np.float32)
+    depth[2, 3] = np.nan
+    depth[5, :4] = 0.0
+    K = np.array([[20.0, 0, 8.0], [0, 21.0, 6.0], [0, 0, 1]])
+    angle = 0.7
+    world_from_camera = np.eye(4)
+    world_from_camera[:3, :3] = [[np.cos(angle), -np.sin(angle), 0],
+                                 [np.sin(angle), np.cos(angle), 0], [0, 0, 1]]
+    world_from_camera[:3, 3] = [0.2, -0.1, 0.9]
+    points, valid = backproject_valid(depth, K, world_from_camera)
+    assert np.array_equal(valid, np.isfinite(depth) & (depth > 0))
+    np.testing.assert_allclose(points, backproject(depth, K, world_from_camera), atol=1e-12)

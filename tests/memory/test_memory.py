@@ -83,11 +83,16 @@ def test_a_seen_object_that_becomes_hidden_decays_at_the_documented_rate_and_is_
 
 
 def test_an_object_that_vanishes_in_plain_view_is_removed_at_once():
+    # at the camera's 640x480: one ray per voxel (mapping.raycast.voxel_rays) needs a depth
+    # image at least as dense as the voxels to see through every voxel of the box
+    def full_frame(*boxes):
+        return render_boxes(list(boxes), width=640, height=480)
+
     memory = VolumetricMemory(GRID, SensorModel())
-    insert(memory, frame(BOX))
-    belief, _ = insert(memory, frame(BOX))  # seen twice: log-odds at the clamp, p = 0.971
+    insert(memory, full_frame(BOX))
+    belief, _ = insert(memory, full_frame(BOX))  # seen twice: log-odds at the clamp, p = 0.971
     box = belief.labels == 1
-    belief, rays = insert(memory, frame())  # the box is gone; the camera sees through it
+    belief, rays = insert(memory, full_frame())  # the box is gone; the camera sees through it
     seen_through = box & rays.carved
     assert seen_through.sum() > 0.5 * box.sum()
     # one miss alone would leave p = 0.64 (occupied); the decay (alpha 0.1) removes it

@@ -48,7 +48,9 @@ def run(world, planner, cand, belief, obs, shadows):
     approach, why = arm.motion.plan(obs.joint_positions[arm.name], phases[0][0], occupied,
                                     g.origin, g.resolution, np.random.default_rng(0))
     assert approach is not None, why
-    world.execute(planner._action(cand, terms, arm, approach, phases, belief))
+    action = planner._action(cand, terms, arm, approach, phases, belief)
+    world.execute(action)
+    return action
 
 
 def first_feasible(make, planner, belief, occupied, obs, tries=40):
@@ -100,3 +102,23 @@ def test_agent_config_defaults_are_the_papers():
     assert cfg.planner.tau_greedy == 0.9 and cfg.detector.tau_target == 0.5
     assert cfg.planner.weights == (1 / 2000, 1.0, 3.0, -5.0)
     assert cfg.resolution == 0.01
+
+
+def test_a_target_pick_recovers_by_letting_go_and_going_home():
+    """After a target Pick the arm holds the target up; its recovery (run when the pick did
+    not lift the target) opens the hand there and parks the arm, so the next plan starts at
+    home and nothing stays in the hand."""
+    scene, world, obs, belief, shadows, planner, label, prism = one_box_world()
+    belief.target_label = label
+    grasp = prism_grasps(prism, 0.14)[0]
+    occupied = (belief.labels > 0).astype(np.uint8)
+    cand = first_feasible(lambda r: make_pick(label, prism, grasp, scene.workspace, r, True),
+                          planner, belief, occupied, obs)
+    action = run(world, planner, cand, belief, obs, shadows)
+    assert action.is_target and SimReferee(world).target_lifted()
+    assert [s.label for s in action.recover] == ["release", "return-home"]
+    world.execute(action.recovery())
+    parked = scene.robot.build().arm(action.arm).parked_q
+    np.testing.assert_allclose(world.joint_positions()[action.arm], parked, atol=0.05)
+    assert not SimReferee(world).target_lifted()  # let go: it fell back to the table
+    assert world.held_labels() == set()

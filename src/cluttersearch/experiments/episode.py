@@ -89,9 +89,12 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
             action = decision.action
             t = time.perf_counter()
             world.execute(action)
-            execute_s = time.perf_counter() - t
             record["actions"] += 1
             success = referee.target_lifted()
+            recovery = None if success else action.recovery()
+            if recovery is not None:  # a target Pick that did not lift it: let go, go home
+                world.execute(recovery)
+            execute_s = time.perf_counter() - t
             t = time.perf_counter()
             if not success:
                 observation = world.observe()
@@ -104,7 +107,7 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                           **{k: round(v, 4) for k, v in decision.timing_s.items()},
                           "execute": round(execute_s, 4)},
                 candidates_scored=decision.plan.scored, candidates_checked=decision.plan.checked,
-                object_id=decision.action_object_id,
+                object_id=decision.action_object_id, recovered=recovery is not None,
                 objects_seen=sorted({decision.object_ids.get(k, k)
                                      for k in decision.segmentation.segment_ids}),
                 memory=(None if decision.memory is None else

@@ -1,8 +1,10 @@
 """The voxel belief: log-odds occupancy (OctoMap's sensor model) and per-segment voxels.
 
-Each observation's valid depth pixels are cast as rays from the camera: voxels a ray passes are
-updated with log(miss / (1 - miss)), the voxel of its end point with log(hit / (1 - hit)), each
-voxel at most once per scan with occupied winning (as OctoMap's insertPointCloud does), and
+Each observation's valid depth pixels are cast as rays from the camera, one per distinct end
+voxel (OctoMap's insertPointCloud with discretize=True; 16k rays instead of 283k on D1, the
+same hit voxels): voxels a ray passes are updated with log(miss / (1 - miss)), the voxel of its
+end point with log(hit / (1 - hit)), each voxel at most once per scan with occupied winning (as
+OctoMap's insertPointCloud does), and
 log-odds clamped to OctoMap's [0.1192, 0.971] probability bounds. A voxel never updated is
 unknown; occupied when its probability exceeds the occupancy threshold, free otherwise.
 """
@@ -13,10 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..sensing.camera import backproject
 from ..types import Observation, Segmentation
 from .grid import VoxelGrid
-from .raycast import carve_rays, label_points
+from .raycast import backproject_valid, carve_voxel_rays, label_points
 
 
 def logit(p: float) -> float:
@@ -104,14 +105,16 @@ class FrameRays:
 
 
 def cast_frame(grid: VoxelGrid, observation: Observation) -> FrameRays:
-    """Cast every valid depth pixel (NaN or 0 = no return: no ray) from the camera."""
-    depth = np.where(np.isfinite(observation.depth), observation.depth, 0.0)
-    points = backproject(depth, observation.K, observation.world_from_camera)
+    """Cast the frame's valid depth pixels (NaN or 0 = no return: no ray) from the camera, one
+    ray per distinct end voxel as OctoMap's discretized insertPointCloud does
+    (raycast.carve_voxel_rays): every voxel holding a point is hit, as with one ray per pixel;
+    the carved voxels are those of rays to voxel centres."""
+    points, valid = backproject_valid(observation.depth, observation.K,
+                                      np.ascontiguousarray(observation.world_from_camera,
+                                                           dtype=np.float64))
     camera = observation.camera_position.astype(np.float64)
-    free, hit = carve_rays(camera, np.ascontiguousarray(points), grid.origin, grid.resolution,
-                           grid.shape)
-    hit_b = hit.astype(bool)
-    return FrameRays(points, depth > 0, hit_b, free.astype(bool) & ~hit_b, camera)
+    hit, carved = carve_voxel_rays(camera, points, grid.origin, grid.resolution, grid.shape)
+    return FrameRays(points, valid, hit, carved, camera)
 
 
 def apply_sensor(belief: Belief, rays: FrameRays) -> None:

@@ -202,3 +202,124 @@ def splat_zbuffer(points_cam, fx, fy, cx, cy, width, height, half_size):
                 if front < z[vv, uu]:
                     z[vv, uu] = front
     return z
+
+
+@numba.njit(cache=True)
+def backproject_valid(depth, K, world_from_camera):
+    """depth: (H, W) float metres (NaN or <= 0: no return) -> ((N, 3) float64 world points of
+    the valid pixels in row-major order, (H, W) bool valid). The compiled form of
+    sensing.camera.backproject (the same arithmetic, one pass, no temporaries)."""
+    height, width = depth.shape
+    valid = np.zeros((height, width), np.bool_)
+    count = 0
+    for v in range(height):
+        for u in range(width):
+            z = depth[v, u]
+            if np.isfinite(z) and z > 0:
+                valid[v, u] = True
+                count += 1
+    points = np.empty((count, 3), np.float64)
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    r = world_from_camera
+    n = 0
+    for v in range(height):
+        for u in range(width):
+            if valid[v, u]:
+                z = np.float64(depth[v, u])
+                x = (u - cx) / fx * z
+                y = (v - cy) / fy * z
+                points[n, 0] = r[0, 0] * x + r[0, 1] * y + r[0, 2] * z + r[0, 3]
+                points[n, 1] = r[1, 0] * x + r[1, 1] * y + r[1, 2] * z + r[1, 3]
+                points[n, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + r[2, 3]
+                n += 1
+    return points, valid
+
+
+@numba.njit(cache=True)
+def voxel_rays(origin_point, endpoints, grid_origin, res, shape):
+    """The measured rays that stand for all the others: one per distinct end voxel.
+
+    An end point inside the grid marks its voxel hit; the first point of each hit voxel is kept.
+    Of the points outside the grid whose rays cross it, the first of each voxel where such rays
+    leave the grid is kept. Kept rays are measured rays, so none passes through a surface the
+    camera saw. Returns (kept (M,) int64 indices into endpoints, in order; hit (nx, ny, nz)
+    bool).
+    """
+    nx, ny, nz = shape
+    hit = np.zeros(shape, np.bool_)
+    leaves = np.zeros(shape, np.bool_)
+    n = endpoints.shape[0]
+    kept = np.empty(n, np.int64)
+    lo = grid_origin
+    hi = grid_origin + np.array([nx, ny, nz]) * res
+    ox, oy, oz = origin_point[0], origin_point[1], origin_point[2]
+    m = 0
+    for r in range(n):
+        ex, ey, ez = endpoints[r, 0], endpoints[r, 1], endpoints[r, 2]
+        ei = int(np.floor((ex - lo[0]) / res))
+        ej = int(np.floor((ey - lo[1]) / res))
+        ek = int(np.floor((ez - lo[2]) / res))
+        if 0 <= ei < nx and 0 <= ej < ny and 0 <= ek < nz:
+            if hit[ei, ej, ek]:
+                continue
+            hit[ei, ej, ek] = True
+        else:
+            dx, dy, dz, length = _direction(ox, oy, oz, ex, ey, ez)
+            if length == 0.0:
+                continue
+            t0, t1 = _clip(ox, oy, oz, dx, dy, dz, length, lo, hi)
+            if t0 > t1:
+                continue
+            ei = min(max(int(np.floor((ox + dx * t1 - lo[0]) / res)), 0), nx - 1)
+            ej = min(max(int(np.floor((oy + dy * t1 - lo[1]) / res)), 0), ny - 1)
+            ek = min(max(int(np.floor((oz + dz * t1 - lo[2]) / res)), 0), nz - 1)
+            if leaves[ei, ej, ek]:
+                continue
+            leaves[ei, ej, ek] = True
+        kept[m] = r
+        m += 1
+    return kept[:m], hit
+
+
+@numba.njit(cache=True, parallel=True)
+def carve_voxel_rays(origin_point, endpoints, grid_origin, res, shape):
+    """carve_rays on the rays `voxel_rays` keeps (one per end voxel, like OctoMap's
+    discretize=True but casting the measured ray, not one to the voxel's centre): the same hit
+    voxels as every ray gives, and free voxels a subset of every ray's: on D1's first frame
+    (283k points, 21k rays kept) 307,873 of one ray per point's 309,096 (0.4 % missed, all
+    within a voxel or two of a seen surface, where a voxel's bundle of rays is widest). The
+    depth image must be at least as dense as the voxels where it matters: at 160x120 a box's
+    bottom voxels, seen through once it is gone, are crossed only by rays left out.
+
+    origin_point: (3,) float64 sensor position; endpoints: (N, 3) float64 metres, grid frame.
+    Returns (hit, carved): (nx, ny, nz) bool each, disjoint.
+    """
+    nx, ny, nz = shape
+    kept, hit = voxel_rays(origin_point, endpoints, grid_origin, res, shape)
+    free = np.zeros(shape, np.uint8)
+    none = np.zeros((0, 0, 0), np.uint8)
+    lo = grid_origin
+    hi = grid_origin + np.array([nx, ny, nz]) * res
+    ox, oy, oz = origin_point[0], origin_point[1], origin_point[2]
+    for m in numba.prange(kept.shape[0]):
+        r = kept[m]
+        ex, ey, ez = endpoints[r, 0], endpoints[r, 1], endpoints[r, 2]
+        dx, dy, dz, length = _direction(ox, oy, oz, ex, ey, ez)
+        ei = int(np.floor((ex - lo[0]) / res))
+        ej = int(np.floor((ey - lo[1]) / res))
+        ek = int(np.floor((ez - lo[2]) / res))
+        end_flat = -1
+        if 0 <= ei < nx and 0 <= ej < ny and 0 <= ek < nz:
+            end_flat = (ei * ny + ej) * nz + ek
+        if length == 0.0:
+            continue
+        t0, t1 = _clip(ox, oy, oz, dx, dy, dz, length, lo, hi)
+        if t0 <= t1:
+            _walk(ox, oy, oz, dx, dy, dz, t0, t1, lo, res, nx, ny, nz, free, none,
+                  end_flat, -1)
+    carved = np.zeros(shape, np.bool_)
+    for i in numba.prange(nx):
+        for j in range(ny):
+            for k in range(nz):
+                carved[i, j, k] = free[i, j, k] != 0 and not hit[i, j, k]
+    return hit, carved

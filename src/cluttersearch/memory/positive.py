@@ -2,10 +2,10 @@
 
 The authors tracked SIFT features to get the held object's change of pose; here the robot's
 own forward kinematics gives it exactly: the hand's pose where the gripper closed on the object
-and where it let go. A Pick of the target never lets go: when the next frame comes, the pick
-did not retrieve it, and memory leaves it where the frame shows it (moving its voxels up with
-the empty hand put a ghost of the target inside the hand, which then blocked every motion plan
-from the raised arm). A pushed
+and where it let go. A Pick of the target carries nothing in memory: when the next frame
+comes, the pick did not lift it (the hand let go and went home, Action.recover), and memory
+leaves it where the frame shows it (moving its voxels up with the hand put a ghost of the
+target in the air). A pushed
 object is not moved by memory: the next frame shows where it went, and its old voxels decay.
 """
 

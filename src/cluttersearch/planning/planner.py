@@ -412,11 +412,14 @@ class ActionPlanner:
         for phase, q in zip(cand.phases, joint_phases, strict=True):
             segments.append(TrajectorySegment(q, phase.gripper_opening, phase.label, phase.hold_s))
         is_target = cand.label == belief.target_label and cand.primitive == "pick"
-        if not is_target:
-            last = joint_phases[-1][-1]
-            up = last.copy()
-            segments.append(TrajectorySegment(np.array([up, arm.arm.parked_q]), None,
-                                              "return-home"))
+        last = joint_phases[-1][-1]
+        home = TrajectorySegment(np.array([last.copy(), arm.arm.parked_q]), None, "return-home")
+        recover = []
+        if is_target:  # it ends holding the target up; when it did not lift it, let go, go home
+            recover = [TrajectorySegment(np.array([last.copy()]), first_opening, "release",
+                                         hold_s=0.3), home]
+        else:
+            segments.append(home)
         params = dict(cand.parameters)
         return Action(cand.primitive, cand.label, params, terms, segments, is_target, arm.name,
-                      predicted_motion=cand.motion.copy())
+                      predicted_motion=cand.motion.copy(), recover=recover)
