@@ -15,18 +15,25 @@ from cluttersearch.mapping.raycast import (
 from cluttersearch.sensing.camera import backproject
 
 
-def segment_hits_box(a, b, lo, hi) -> bool:
-    """Slab test: does the segment a->b touch the box [lo, hi]? (reference)"""
+def segment_slab(a, b, lo, hi) -> tuple[float, float] | None:
+    """Slab test (reference): (t0, t1), the part of a + t (b - a), t in [0, 1], inside the box
+    [lo, hi], or None when the segment misses it."""
     d = b - a
     t0, t1 = 0.0, 1.0
     for k in range(3):
         if abs(d[k]) < 1e-15:
             if a[k] < lo[k] or a[k] > hi[k]:
-                return False
+                return None
             continue
         ta, tb = (lo[k] - a[k]) / d[k], (hi[k] - a[k]) / d[k]
         t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
-    return t0 < t1
+    return (t0, t1) if t0 <= t1 else None
+
+
+def segment_hits_box(a, b, lo, hi) -> bool:
+    """Does the segment a->b pass through the box [lo, hi] (more than touch it)?"""
+    part = segment_slab(a, b, lo, hi)
+    return part is not None and part[0] < part[1]
 
 
 def reference_carve(origin, endpoints, grid: VoxelGrid):
@@ -92,16 +99,8 @@ def test_first_occupied_matches_brute_force():
 
 def segment_exit(a, b, lo, hi) -> float | None:
     """Largest t in [0, 1] with a + t (b - a) in the box [lo, hi], or None (reference)."""
-    d = b - a
-    t0, t1 = 0.0, 1.0
-    for k in range(3):
-        if abs(d[k]) < 1e-15:
-            if a[k] < lo[k] or a[k] > hi[k]:
-                return None
-            continue
-        ta, tb = (lo[k] - a[k]) / d[k], (hi[k] - a[k]) / d[k]
-        t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
-    return t1 if t0 <= t1 else None
+    part = segment_slab(a, b, lo, hi)
+    return None if part is None else part[1]
 
 
 def reference_voxel_carve(origin, endpoints, grid: VoxelGrid):
