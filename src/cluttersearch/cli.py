@@ -233,7 +233,8 @@ def cmd_reproduce(args) -> int:
     from .world.scene import SceneError
 
     try:
-        path = reproduce(args.quick, args.out, args.results, args.workers)
+        path = reproduce(args.quick, args.out, args.results, args.workers,
+                         benchmark_agents=tuple(args.benchmark_agents or ()) or None)
     except (SceneError, WeightsUnreadable, GenerationFailed) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -637,6 +638,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--results", type=Path, default=None,
                      help="the results page (default docs/results.md; OUT/results.md with "
                      "--quick)")
+    rep.add_argument("--benchmark-agents", nargs="+", default=None, metavar="AGENT",
+                     help="run the random-scene benchmark with these agents only (default: "
+                     "baseline memory completion full; the page names those left out)")
     cmp_ = sub.add_parser("compare", help="finished episodes of several configurations "
                           "against a reference: successes, mean actions, Welch's t-test")
     cmp_.add_argument("configs", nargs="+", metavar="LABEL=DIR",

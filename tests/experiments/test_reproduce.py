@@ -34,6 +34,17 @@ def test_reproduce_writes_every_table_and_reads_back(tmp_path, monkeypatch, caps
     assert "0 to run" in capsys.readouterr().out
     assert all(p.stat().st_mtime_ns == t for p, t in first.items()
                if p.name in ("episode.json", "segmentation.json", "completion.json"))
+    # a benchmark with fewer agents than the plan names: the page says which were left out
+    wider = ReproducePlan(*(getattr(TINY, f) for f in ("paper_seeds", "paper_agents",
+                                                       "paper_scenes", "benchmark")),
+                          ("baseline", "memory"), 1, 0, ("A",), 1, segmentation_scenes=("C1",))
+    monkeypatch.setattr(reproduce, "plans", lambda: {"quick": wider, "full": wider})
+    assert main(["reproduce", "--quick", "--out", str(out), "--results", str(page),
+                 "--benchmark-agents", "baseline"]) == 0
+    text = page.read_text()
+    assert "Not run here: memory" in text and "--benchmark-agents baseline" in text
+    bench_section = text.split("## Random-scene benchmark")[1].split("## Time per action")[0]
+    assert "| baseline |" in bench_section and "| memory |" not in bench_section
 
 
 def test_stage_timing_adds_the_records_stages_into_the_papers(tmp_path):

@@ -196,7 +196,7 @@ def benchmark_figure(report: dict[str, Any], path: Path) -> Path:
 
 def write_results(path: Path, plan_name: str, plan: ReproducePlan, out: Path,
                   paper_report: dict, bench: dict, timing: dict, seg: dict, comp: dict,
-                  command: str) -> Path:
+                  command: str, benchmark_agents: tuple[str, ...] | None = None) -> Path:
     from .benchmark import report_markdown
     from .paper import table1_markdown
 
@@ -210,6 +210,12 @@ def write_results(path: Path, plan_name: str, plan: ReproducePlan, out: Path,
              if plan_name == "quick" else "")
     hypotheses = (out / "paper" / "hypotheses.md").read_text()
     seg_scenes = ", ".join(plan.segmentation_scenes or ("the built-in scenes",))
+    ran = tuple(benchmark_agents or plan.benchmark_agents)
+    left = [a for a in plan.benchmark_agents if a not in ran]
+    bench_scope = (f"Agents {', '.join(ran)} (`{out}/benchmark`)."
+                   + (f" Not run here: {', '.join(left)}, which the plan also names "
+                      f"(`cluttersearch benchmark --name {plan.benchmark} --agents "
+                      f"{' '.join(left)} --out {out}/benchmark` adds them)." if left else ""))
     text = f"""# Results
 
 Written by `{command}` (cluttersearch {__version__}, {time.strftime('%Y-%m-%d')}); every
@@ -229,6 +235,8 @@ Agents {', '.join(plan.paper_agents)} on scenes {', '.join(plan.paper_scenes)}, 
 {hypotheses}
 
 ## Random-scene benchmark
+
+{bench_scope}
 
 {report_markdown(bench).split(chr(10), 2)[2]}
 ![benchmark]({bench_png.name})
@@ -262,8 +270,11 @@ true shape ({comp['examples']} objects; threshold {comp['threshold']}; the shipp
 
 
 def reproduce(quick: bool, out: Path | None = None, results: Path | None = None,
-              workers: int = 1, progress=print) -> Path:
-    """Run or read back every part of the plan and write the results page; returns its path."""
+              workers: int = 1, progress=print,
+              benchmark_agents: tuple[str, ...] | None = None) -> Path:
+    """Run or read back every part of the plan and write the results page; returns its path.
+    benchmark_agents: run the benchmark with these agents only (default: the plan's); the
+    page names the plan's agents left out."""
     from .benchmark import run_benchmark
     from .paper import run_paper_experiment
 
@@ -275,11 +286,13 @@ def reproduce(quick: bool, out: Path | None = None, results: Path | None = None,
     paper_report = run_paper_experiment(out / "paper", plan.paper_seeds, workers,
                                         plan.paper_agents, plan.paper_scenes)
     progress(f"benchmark {plan.benchmark} -> {out / 'benchmark'}")
-    bench = run_benchmark(plan.benchmark, plan.benchmark_agents, out / "benchmark", workers,
-                          progress=progress)
+    bench = run_benchmark(plan.benchmark, tuple(benchmark_agents or plan.benchmark_agents),
+                          out / "benchmark", workers, progress=progress)
     timing = stage_timing(out / "paper", plan.paper_agents)
     seg = segmentation(plan, out, progress)
     comp = completion(plan, out, progress)
-    command = "cluttersearch reproduce" + (" --quick" if quick else "")
+    command = ("cluttersearch reproduce" + (" --quick" if quick else "")
+               + (f" --benchmark-agents {' '.join(benchmark_agents)}" if benchmark_agents
+                  else ""))
     return write_results(results, name, plan, out, paper_report, bench, timing, seg, comp,
-                         command)
+                         command, benchmark_agents)
