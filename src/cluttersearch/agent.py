@@ -125,7 +125,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
     out = {"agent": spec.name, "uses_simulator_truth": spec.uses_simulator_truth,
            "segmenter": config.segmenter,
            "pick_place_non_targets": config.planner.pick_place_non_targets,
-           "sensed_prisms": config.planner.sensed_prisms}
+           "sensed_prisms": config.planner.sensed_prisms, "rays": config.sensor.rays}
     if spec.completion == "network":
         from .experiments.episode import file_sha256
 
@@ -248,7 +248,7 @@ class Agent:
         timing["segment"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        rays = cast_frame(self.grid, observation)
+        rays = cast_frame(self.grid, observation, self.config.sensor.rays)
         labels = frame_labels(self.grid, rays, segmentation)
         timing["map"] = time.perf_counter() - t
 

@@ -27,10 +27,12 @@ def _format_step(step) -> str:
 def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,
          depth_noise: str | None, overview: bool, completion_model: str | None = None,
          completion_threshold: float | None = None, pick_place: bool = False,
-         sensed_prisms: bool = False, record_path: Path | None = None) -> int:
+         sensed_prisms: bool = False, record_path: Path | None = None,
+         rays: str = "per-voxel") -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsMissing, WeightsUnreadable
     from .experiments.episode import run_sim_episode
+    from .mapping.belief import SensorModel
     from .planning.planner import PlannerConfig
     from .world.meshes import MeshLoadError
     from .world.scene import SceneError, check_meshes, find_scene, load_scene
@@ -50,6 +52,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
         return 1
     config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
                          completion_threshold=completion_threshold,
+                         sensor=SensorModel(rays=rays),
                          planner=PlannerConfig(pick_place_non_targets=pick_place,
                                                sensed_prisms=sensed_prisms))
     truth = " (a reference: uses the simulator's truth)" if spec.uses_simulator_truth else ""
@@ -161,7 +164,7 @@ def cmd_experiment(args) -> int:
                                args.segmenter, args.completion_model, args.workers,
                                completion_threshold=args.completion_threshold,
                                pick_place=args.pick_place, sensed_prisms=args.sensed_prisms,
-                               backend=args.backend, address=args.address)
+                               backend=args.backend, address=args.address, rays=args.rays)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable,
             ImportError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -186,7 +189,8 @@ def cmd_paper(args) -> int:
             report = paper.write_paper_report(args.out, agents, scenes, tuple(range(args.seeds)))
         else:
             report = paper.run_paper_experiment(args.out, args.seeds, args.workers, agents,
-                                                scenes, sensed_prisms=args.sensed_prisms)
+                                                scenes, sensed_prisms=args.sensed_prisms,
+                                                rays=args.rays)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -529,6 +533,10 @@ def cmd_completion_ship(args) -> int:
 
 SENSED_PRISMS_HELP = ("plan grasps and push contacts on each object's sensed voxels only "
                       "(completed voxels still count as obstacles and known space)")
+RAY_MODES = ("per-voxel", "per-point")  # mapping.belief.RAY_MODES, without importing numba
+RAYS_HELP = ("per-voxel (default): the belief casts one measured ray per distinct end voxel; "
+             "per-point: every depth pixel's ray (exact, 5x slower; the figures before "
+             "session 8)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -556,6 +564,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "clutter moves only by Push and Slide, as in the paper)")
         p.add_argument("--sensed-prisms", action="store_true",
                        help=SENSED_PRISMS_HELP)
+        p.add_argument("--rays", choices=RAY_MODES, default="per-voxel", help=RAYS_HELP)
 
     demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
     episode_args(demo, "D1")
@@ -589,6 +598,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the variant that also moves clutter by pick-and-place")
     exp.add_argument("--sensed-prisms", action="store_true",
                      help=SENSED_PRISMS_HELP)
+    exp.add_argument("--rays", choices=RAY_MODES, default="per-voxel", help=RAYS_HELP)
     exp.add_argument("--backend", choices=("local", "ray"), default="local",
                      help="local: a process pool of --workers (default); ray: every episode a "
                      "Ray task (pip install 'cluttersearch[distributed]')")
@@ -607,6 +617,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
     paper.add_argument("--sensed-prisms", action="store_true",
                        help=SENSED_PRISMS_HELP)
+    paper.add_argument("--rays", choices=RAY_MODES, default="per-voxel", help=RAYS_HELP)
     paper.add_argument("--report-only", action="store_true",
                        help="run nothing: write the report from the episodes already there")
     paper.add_argument("--out", type=Path, default=Path("runs/paper"),
@@ -761,13 +772,13 @@ def main(argv: list[str] | None = None) -> int:
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
                     args.depth_noise, overview=True, completion_model=args.completion_model,
                     completion_threshold=args.completion_threshold, pick_place=args.pick_place,
-                    sensed_prisms=args.sensed_prisms)
+                    sensed_prisms=args.sensed_prisms, rays=args.rays)
     if args.command == "run":
         return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
                     args.depth_noise, overview=args.overview,
                     completion_model=args.completion_model,
                     completion_threshold=args.completion_threshold, pick_place=args.pick_place,
-                    sensed_prisms=args.sensed_prisms, record_path=args.record)
+                    sensed_prisms=args.sensed_prisms, record_path=args.record, rays=args.rays)
     if args.command == "view":
         return cmd_view(args.recording, args.summary)
     if args.command == "robot":

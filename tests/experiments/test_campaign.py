@@ -301,3 +301,10 @@ def test_a_killed_ray_worker_loses_nothing_and_its_episode_is_not_counted(tmp_pa
     rerun = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
     assert f"{len(finished)} episodes already done, {3 - len(finished)} to run" in rerun.stdout
     assert json.loads((out / "summary.json").read_text())["summary"]["baseline"]["C1"]["n"] == 3
+
+
+def test_a_record_from_before_the_ray_mode_was_recorded_counts_as_one_ray_per_point():
+    from cluttersearch.experiments.campaign import _recorded
+
+    assert _recorded({"agent": "baseline"}, "rays") == "per-point"
+    assert _recorded({"rays": "per-voxel"}, "rays") == "per-voxel"

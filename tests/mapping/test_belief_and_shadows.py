@@ -65,3 +65,29 @@ def test_two_box_shadows_match_hand_computation():
     # every shadow voxel lies above the table and is unknown
     assert np.all(grid.centers(shadows.voxels)[:, 2] > 0)
     assert belief.unknown[tuple(shadows.voxels.T)].all()
+
+
+def test_ray_modes_per_point_is_every_pixel_and_per_voxel_never_adds_free_space():
+    import pytest
+
+    from cluttersearch.cli import RAY_MODES as CLI_RAY_MODES
+    from cluttersearch.mapping.belief import RAY_MODES, SensorModel, cast_frame
+    from cluttersearch.mapping.raycast import carve_rays
+    from cluttersearch.sensing.camera import backproject
+
+    obs, seg = box_scene_observation([((-0.05, -0.05, 0.0), (0.05, 0.05, 0.10))], 320, 240)
+    grid = VoxelGrid.over_box((-0.2, -0.2, -0.02), (0.2, 0.2, 0.3), 0.01)
+    exact = integrate(Belief(grid, SensorModel(rays="per-point")), obs, seg)
+    fast = integrate(Belief(grid, SensorModel(rays="per-voxel")), obs, seg)
+    points = backproject(obs.depth, obs.K, obs.world_from_camera)
+    free, hit = carve_rays(obs.camera_position.astype(np.float64), points, grid.origin,
+                           grid.resolution, grid.shape)
+    assert np.array_equal(exact.observed, free.astype(bool) | hit.astype(bool))
+    assert np.array_equal(exact.sensed_occupied, fast.sensed_occupied)  # the same hits
+    assert not (fast.free & ~exact.free).any()
+    assert fast.free.sum() > 0.9 * exact.free.sum()
+    with pytest.raises(ValueError, match="SensorModel.rays"):
+        SensorModel(rays="every")
+    with pytest.raises(ValueError, match="rays"):
+        cast_frame(grid, obs, "every")
+    assert CLI_RAY_MODES == RAY_MODES

@@ -39,7 +39,7 @@ class EpisodeJob:
     expected: dict[str, Any]  # agent.describe(...) of this job: what a reusable record holds
 
 
-ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False,
+ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point",
                               "memory": {"remember_target": True, "release_seen": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
 record without one was made with this value (so that older campaigns stay reusable)."""
@@ -200,7 +200,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
               segmenter: str = "scenecut", completion_model: str | None = None,
               workers: int = 1, progress=print, completion_threshold: float | None = None,
               pick_place: bool = False, sensed_prisms: bool = False, backend: str = "local",
-              address: str | None = None) -> dict[str, Any]:
+              address: str | None = None, rays: str = "per-voxel") -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
     pick_place: the variant that also moves clutter by pick-and-place. backend: "local" (a
     process pool of `workers`) or "ray" (every episode a Ray task; `address` joins a running
@@ -208,6 +208,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r}: expected one of {BACKENDS}")
     from ..agent import AgentConfig, check_agent_name, describe
+    from ..mapping.belief import SensorModel
     from ..planning.planner import PlannerConfig
     from ..world.scene import find_scene, load_scene
     from .episode import file_sha256
@@ -215,6 +216,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     out_root = Path(out_root)
     config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
                          completion_threshold=completion_threshold,
+                         sensor=SensorModel(rays=rays),
                          planner=PlannerConfig(pick_place_non_targets=pick_place,
                                                sensed_prisms=sensed_prisms))
     model, threshold = config.completion_model, config.completion_threshold

@@ -17,7 +17,9 @@ import numpy as np
 
 from ..types import Observation, Segmentation
 from .grid import VoxelGrid
-from .raycast import backproject_valid, carve_voxel_rays, label_points
+from .raycast import backproject_valid, carve_rays, carve_voxel_rays, label_points
+
+RAY_MODES = ("per-voxel", "per-point")
 
 
 def logit(p: float) -> float:
@@ -33,6 +35,13 @@ class SensorModel:
     occupancy_threshold: float = 0.5
     clamp_min: float = 0.1192
     clamp_max: float = 0.971
+    rays: str = "per-voxel"
+    """"per-voxel": one measured ray per distinct end voxel (raycast.carve_voxel_rays, the
+    default since session 8); "per-point": every valid pixel's ray (raycast.carve_rays)."""
+
+    def __post_init__(self) -> None:
+        if self.rays not in RAY_MODES:
+            raise ValueError(f"SensorModel.rays {self.rays!r}: expected one of {RAY_MODES}")
 
 
 @dataclass
@@ -104,16 +113,24 @@ class FrameRays:
     camera_position: np.ndarray
 
 
-def cast_frame(grid: VoxelGrid, observation: Observation) -> FrameRays:
-    """Cast the frame's valid depth pixels (NaN or 0 = no return: no ray) from the camera, one
-    ray per distinct end voxel as OctoMap's discretized insertPointCloud does
-    (raycast.carve_voxel_rays): every voxel holding a point is hit, as with one ray per pixel;
-    the carved voxels are those of rays to voxel centres."""
+def cast_frame(grid: VoxelGrid, observation: Observation, rays: str = "per-voxel"
+               ) -> FrameRays:
+    """Cast the frame's valid depth pixels (NaN or 0 = no return: no ray) from the camera.
+    rays "per-voxel": one measured ray per distinct end voxel (raycast.carve_voxel_rays; the
+    same hit voxels as every ray, 0.4 % fewer free ones on D1, 5x faster); "per-point": every
+    pixel's ray (raycast.carve_rays)."""
     points, valid = backproject_valid(observation.depth, observation.K,
                                       np.ascontiguousarray(observation.world_from_camera,
                                                            dtype=np.float64))
     camera = observation.camera_position.astype(np.float64)
-    hit, carved = carve_voxel_rays(camera, points, grid.origin, grid.resolution, grid.shape)
+    if rays == "per-point":
+        free, hit_u8 = carve_rays(camera, points, grid.origin, grid.resolution, grid.shape)
+        hit = hit_u8.astype(bool)
+        carved = free.astype(bool) & ~hit
+    elif rays == "per-voxel":
+        hit, carved = carve_voxel_rays(camera, points, grid.origin, grid.resolution, grid.shape)
+    else:
+        raise ValueError(f"rays {rays!r}: expected one of {RAY_MODES}")
     return FrameRays(points, valid, hit, carved, camera)
 
 
@@ -170,7 +187,8 @@ def integrate(belief: Belief, observation: Observation, segmentation: Segmentati
 
     NaN or zero depth pixels are no return: they cast no ray and give no point.
     """
-    rays = rays if rays is not None else cast_frame(belief.grid, observation)
+    rays = rays if rays is not None else cast_frame(belief.grid, observation,
+                                                    belief.sensor.rays)
     apply_sensor(belief, rays)
     belief.labels[:] = frame_labels(belief.grid, rays, segmentation) if labels is None else labels
     belief.completed[:] = False
