@@ -73,7 +73,7 @@ def test_an_episode_that_raises_is_a_failure_and_the_campaign_goes_on(tmp_path, 
     assert (tmp_path / "summary.md").exists()
 
 
-def test_completion_episodes_are_rerun_for_other_weights_or_threshold(tmp_path, monkeypatch):
+def test_completion_episodes_are_rerun_for_other_weights_threshold_or_rays(tmp_path, monkeypatch):
     from cluttersearch.experiments import campaign
     from cluttersearch.experiments.episode import file_sha256
 
@@ -86,7 +86,8 @@ def test_completion_episodes_are_rerun_for_other_weights_or_threshold(tmp_path, 
                   "completion_model": job.config.completion_model,
                   "completion_model_sha256": file_sha256(job.config.completion_model),
                   "completion_threshold": job.config.completion_threshold,
-                  "uses_simulator_truth": False, "pick_place_non_targets": False}
+                  "uses_simulator_truth": False, "pick_place_non_targets": False,
+                  "rays": job.config.sensor.rays}
         job.out_dir.mkdir(parents=True, exist_ok=True)
         (job.out_dir / "episode.json").write_text(json.dumps(record))
         return record
@@ -106,6 +107,9 @@ def test_completion_episodes_are_rerun_for_other_weights_or_threshold(tmp_path, 
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_model=str(other),
                           completion_threshold=0.95, **quiet)
     assert len(ran) == 3 and ran[-1][0] == str(other)
+    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_model=str(other),
+                          completion_threshold=0.95, rays="per-point", **quiet)
+    assert len(ran) == 4  # the other ray mode: another belief, run again
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["completion_threshold"] == 0.95
 
