@@ -21,7 +21,8 @@ def _format_step(step) -> str:
     return (f"action {step.index:2d}: {step.primitive:5s} object {step.object}{target} "
             f"({step.arm} arm) | reward "
             f"{r['total']:+.3f} = info {r['information']:.0f}, disp {r['dispersion']:.3f}, "
-            f"dir {r['direction']:+.3f}, coll {r['collision']:.0f} | {times}")
+            f"dir {r['direction']:+.3f}, coll {r['collision']:.0f} | {times}"
+            + (" | not lifted: let go, arm home" if step.recovered else ""))
 
 
 def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,

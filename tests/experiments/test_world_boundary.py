@@ -118,3 +118,9 @@ def test_a_target_pick_that_does_not_lift_it_is_followed_by_its_recovery():
     assert [a.primitive for a in world.executed] == ["pick", "recover", "pick"]
     assert record["success"] and record["actions"] == 2
     assert [s["recovered"] for s in record["steps"]] == [True, False]
+    from cluttersearch.cli import _format_step
+    from cluttersearch.types import StepRecord
+
+    lines = [_format_step(StepRecord(**s)) for s in record["steps"]]
+    assert lines[0].endswith("not lifted: let go, arm home")
+    assert "not lifted" not in lines[1]
