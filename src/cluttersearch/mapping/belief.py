@@ -1,12 +1,12 @@
 """The voxel belief: log-odds occupancy (OctoMap's sensor model) and per-segment voxels.
 
-Each observation's valid depth pixels are cast as rays from the camera, one per distinct end
-voxel (OctoMap's insertPointCloud with discretize=True; 16k rays instead of 283k on D1, the
-same hit voxels): voxels a ray passes are updated with log(miss / (1 - miss)), the voxel of its
-end point with log(hit / (1 - hit)), each voxel at most once per scan with occupied winning (as
-OctoMap's insertPointCloud does), and
-log-odds clamped to OctoMap's [0.1192, 0.971] probability bounds. A voxel never updated is
-unknown; occupied when its probability exceeds the occupancy threshold, free otherwise.
+Each observation's valid depth pixels are cast as rays from the camera (SensorModel.rays: by
+default one measured ray per distinct end voxel, 21k rays instead of 283k on D1 with the same
+hit voxels; "per-point" casts every pixel's ray): voxels a ray passes are updated with
+log(miss / (1 - miss)), the voxel of its end point with log(hit / (1 - hit)), each voxel at
+most once per scan with occupied winning (as OctoMap's insertPointCloud does), and log-odds
+clamped to OctoMap's [0.1192, 0.971] probability bounds. A voxel never updated is unknown;
+occupied when its probability exceeds the occupancy threshold, free otherwise.
 """
 
 from __future__ import annotations

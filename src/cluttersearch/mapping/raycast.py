@@ -242,14 +242,16 @@ def voxel_rays(origin_point, endpoints, grid_origin, res, shape):
     An end point inside the grid marks its voxel hit; the first point of each hit voxel is kept.
     Of the points outside the grid whose rays cross it, the first of each voxel where such rays
     leave the grid is kept. Kept rays are measured rays, so none passes through a surface the
-    camera saw. Returns (kept (M,) int64 indices into endpoints, in order; hit (nx, ny, nz)
-    bool).
+    camera saw. Returns (kept (M,) int64 indices into endpoints, in order; end_flat (M,)
+    int64 flat index of each kept ray's end voxel, -1 when it ends outside the grid; hit
+    (nx, ny, nz) bool).
     """
     nx, ny, nz = shape
     hit = np.zeros(shape, np.bool_)
     leaves = np.zeros(shape, np.bool_)
     n = endpoints.shape[0]
     kept = np.empty(n, np.int64)
+    end_flat = np.empty(n, np.int64)
     lo = grid_origin
     hi = grid_origin + np.array([nx, ny, nz]) * res
     ox, oy, oz = origin_point[0], origin_point[1], origin_point[2]
@@ -263,6 +265,7 @@ def voxel_rays(origin_point, endpoints, grid_origin, res, shape):
             if hit[ei, ej, ek]:
                 continue
             hit[ei, ej, ek] = True
+            end_flat[m] = (ei * ny + ej) * nz + ek
         else:
             dx, dy, dz, length = _direction(ox, oy, oz, ex, ey, ez)
             if length == 0.0:
@@ -276,9 +279,10 @@ def voxel_rays(origin_point, endpoints, grid_origin, res, shape):
             if leaves[ei, ej, ek]:
                 continue
             leaves[ei, ej, ek] = True
+            end_flat[m] = -1
         kept[m] = r
         m += 1
-    return kept[:m], hit
+    return kept[:m], end_flat[:m], hit
 
 
 @numba.njit(cache=True, parallel=True)
@@ -295,7 +299,7 @@ def carve_voxel_rays(origin_point, endpoints, grid_origin, res, shape):
     Returns (hit, carved): (nx, ny, nz) bool each, disjoint.
     """
     nx, ny, nz = shape
-    kept, hit = voxel_rays(origin_point, endpoints, grid_origin, res, shape)
+    kept, end_flat, hit = voxel_rays(origin_point, endpoints, grid_origin, res, shape)
     free = np.zeros(shape, np.uint8)
     none = np.zeros((0, 0, 0), np.uint8)
     lo = grid_origin
@@ -305,18 +309,12 @@ def carve_voxel_rays(origin_point, endpoints, grid_origin, res, shape):
         r = kept[m]
         ex, ey, ez = endpoints[r, 0], endpoints[r, 1], endpoints[r, 2]
         dx, dy, dz, length = _direction(ox, oy, oz, ex, ey, ez)
-        ei = int(np.floor((ex - lo[0]) / res))
-        ej = int(np.floor((ey - lo[1]) / res))
-        ek = int(np.floor((ez - lo[2]) / res))
-        end_flat = -1
-        if 0 <= ei < nx and 0 <= ej < ny and 0 <= ek < nz:
-            end_flat = (ei * ny + ej) * nz + ek
         if length == 0.0:
             continue
         t0, t1 = _clip(ox, oy, oz, dx, dy, dz, length, lo, hi)
         if t0 <= t1:
             _walk(ox, oy, oz, dx, dy, dz, t0, t1, lo, res, nx, ny, nz, free, none,
-                  end_flat, -1)
+                  end_flat[m], -1)
     carved = np.zeros(shape, np.bool_)
     for i in numba.prange(nx):
         for j in range(ny):
