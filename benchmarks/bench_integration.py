@@ -1,8 +1,8 @@
-"""Belief integration of one 640x480 depth frame at 1 cm: cluttersearch's `integrate` (one ray
-per distinct end voxel, numba) against pyoctomap's insertPointCloud on the same points, in the
-same run, both with one ray per point (its default) and with discretize=True (one ray per end
-voxel, what `integrate` does). Also the exact one-ray-per-point kernel (carve_rays), and how far
-the discretized free space is from the exact one.
+"""Belief integration of one 640x480 depth frame at 1 cm: cluttersearch's `integrate` in both
+ray modes (the default "per-point", every pixel's ray; "per-voxel", one measured ray per
+distinct end voxel) against pyoctomap's insertPointCloud on the same points, in the same run,
+both with one ray per point (its default) and with discretize=True (one ray per end voxel).
+Also the bare kernels, and how far the per-voxel free space is from the exact one.
 
     python benchmarks/bench_integration.py [--repeats 5]
 """
@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from cluttersearch.mapping.belief import Belief, integrate
+from cluttersearch.mapping.belief import RAY_MODES, Belief, SensorModel, integrate
 from cluttersearch.mapping.grid import VoxelGrid
 from cluttersearch.mapping.raycast import carve_rays, carve_voxel_rays
 from cluttersearch.perception.segmenters import OracleSegmenter
@@ -33,16 +33,20 @@ def main() -> None:
     obs = world.observe()
     seg = OracleSegmenter().segment(obs)
     grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
-    integrate(Belief(grid), obs, seg)  # compile
-    ours = []
-    for _ in range(args.repeats):
-        t = time.perf_counter()
-        integrate(Belief(grid), obs, seg)
-        ours.append(time.perf_counter() - t)
+    ours = {}
+    for mode in RAY_MODES:
+        sensor = SensorModel(rays=mode)
+        integrate(Belief(grid, sensor), obs, seg)  # compile
+        ours[mode] = []
+        for _ in range(args.repeats):
+            t = time.perf_counter()
+            integrate(Belief(grid, sensor), obs, seg)
+            ours[mode].append(time.perf_counter() - t)
     points = backproject(obs.depth, obs.K, obs.world_from_camera)
     print(f"scene {scene.name}: {len(points)} valid depth points, grid {grid.shape} at 1 cm")
-    print(f"cluttersearch integrate: median {np.median(ours) * 1000:.1f} ms "
-          f"(min {min(ours) * 1000:.1f} ms) over {args.repeats} runs")
+    for mode, times in ours.items():
+        print(f"cluttersearch integrate, rays {mode}: median {np.median(times) * 1000:.1f} ms "
+              f"(min {min(times) * 1000:.1f} ms) over {args.repeats} runs")
     try:
         import pyoctomap
     except ImportError:
@@ -83,10 +87,12 @@ def main() -> None:
         per_point, per_voxel = (np.median(theirs[d]) for d in (False, True))
         print(f"{label} ({len(cloud)}): pyoctomap insertPointCloud median "
               f"{per_point * 1000:.1f} ms, discretize=True {per_voxel * 1000:.1f} ms; "
-              + "; ".join(f"{k} {v:.1f} ms" for k, v in kernel_ms.items())
-              + f"; full integrate (every point of the frame) {np.median(ours) * 1000:.1f} ms: "
-              f"{per_point / np.median(ours):.1f}x insertPointCloud, "
-              f"{per_voxel / np.median(ours):.1f}x its discretize=True")
+              + "; ".join(f"{k} {v:.1f} ms" for k, v in kernel_ms.items()))
+        for mode, times in ours.items():
+            mine = np.median(times)
+            print(f"    full integrate, rays {mode} (every point of the frame) "
+                  f"{mine * 1000:.1f} ms: {per_point / mine:.1f}x insertPointCloud, "
+                  f"{per_voxel / mine:.1f}x its discretize=True")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
          depth_noise: str | None, overview: bool, completion_model: str | None = None,
          completion_threshold: float | None = None, pick_place: bool = False,
          sensed_prisms: bool = False, record_path: Path | None = None,
-         rays: str = "per-voxel") -> int:
+         rays: str = "per-point") -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsMissing, WeightsUnreadable
     from .experiments.episode import run_sim_episode
@@ -534,10 +534,10 @@ def cmd_completion_ship(args) -> int:
 
 SENSED_PRISMS_HELP = ("plan grasps and push contacts on each object's sensed voxels only "
                       "(completed voxels still count as obstacles and known space)")
-RAY_MODES = ("per-voxel", "per-point")  # mapping.belief.RAY_MODES, without importing numba
-RAYS_HELP = ("per-voxel (default): the belief casts one measured ray per distinct end voxel; "
-             "per-point: every depth pixel's ray (exact, 5x slower; the figures before "
-             "session 8)")
+RAY_MODES = ("per-point", "per-voxel")  # mapping.belief.RAY_MODES, without importing numba
+RAYS_HELP = ("per-point (default): the belief casts every depth pixel's ray (exact); "
+             "per-voxel: one measured ray per distinct end voxel (5x faster integration, "
+             "0.4 %% fewer free voxels; measured to cost successes, see docs/benchmarks.md)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -565,7 +565,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "clutter moves only by Push and Slide, as in the paper)")
         p.add_argument("--sensed-prisms", action="store_true",
                        help=SENSED_PRISMS_HELP)
-        p.add_argument("--rays", choices=RAY_MODES, default="per-voxel", help=RAYS_HELP)
+        p.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
 
     demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
     episode_args(demo, "D1")
@@ -599,7 +599,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the variant that also moves clutter by pick-and-place")
     exp.add_argument("--sensed-prisms", action="store_true",
                      help=SENSED_PRISMS_HELP)
-    exp.add_argument("--rays", choices=RAY_MODES, default="per-voxel", help=RAYS_HELP)
+    exp.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
     exp.add_argument("--backend", choices=("local", "ray"), default="local",
                      help="local: a process pool of --workers (default); ray: every episode a "
                      "Ray task (pip install 'cluttersearch[distributed]')")
@@ -618,7 +618,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
     paper.add_argument("--sensed-prisms", action="store_true",
                        help=SENSED_PRISMS_HELP)
-    paper.add_argument("--rays", choices=RAY_MODES, default="per-voxel", help=RAYS_HELP)
+    paper.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
     paper.add_argument("--report-only", action="store_true",
                        help="run nothing: write the report from the episodes already there")
     paper.add_argument("--out", type=Path, default=Path("runs/paper"),

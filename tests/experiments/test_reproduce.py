@@ -60,3 +60,17 @@ def test_stage_timing_adds_the_records_stages_into_the_papers(tmp_path):
     row = timing["baseline"]
     assert row["steps"] == 2 and abs(row["preprocessing"] - 0.5) < 1e-9
     assert abs(row["action selection"] - 0.7) < 1e-9 and row["shape completion"] == 0.0
+
+
+def test_an_evaluation_made_with_another_ray_mode_is_made_again(tmp_path):
+    path = tmp_path / "completion.json"
+    made = []
+
+    def make():
+        made.append(1)
+        return {"score": len(made), "rays": "per-point"}
+
+    path.write_text(json.dumps({"score": 0, "rays": "per-voxel"}))  # an older default's
+    assert reproduce._cached(path, make, {"rays": "per-point"})["score"] == 1
+    assert reproduce._cached(path, make, {"rays": "per-point"})["score"] == 1  # read back
+    assert json.loads(path.read_text())["rays"] == "per-point" and made == [1]

@@ -86,6 +86,11 @@ def test_ray_modes_per_point_is_every_pixel_and_per_voxel_never_adds_free_space(
     assert np.array_equal(exact.sensed_occupied, fast.sensed_occupied)  # the same hits
     assert not (fast.free & ~exact.free).any()
     assert fast.free.sum() > 0.9 * exact.free.sum()
+    # the default belief is the exact one, in the library and on the command line
+    assert SensorModel().rays == "per-point" == RAY_MODES[0]
+    assert np.array_equal(integrate(Belief(grid), obs, seg).free, exact.free)
+    from cluttersearch.cli import build_parser
+    assert build_parser().parse_args(["paper"]).rays == "per-point"
     with pytest.raises(ValueError, match="SensorModel.rays"):
         SensorModel(rays="every")
     with pytest.raises(ValueError, match="rays"):

@@ -200,7 +200,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
               segmenter: str = "scenecut", completion_model: str | None = None,
               workers: int = 1, progress=print, completion_threshold: float | None = None,
               pick_place: bool = False, sensed_prisms: bool = False, backend: str = "local",
-              address: str | None = None, rays: str = "per-voxel") -> dict[str, Any]:
+              address: str | None = None, rays: str = "per-point") -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
     pick_place: the variant that also moves clutter by pick-and-place. backend: "local" (a
     process pool of `workers`) or "ray" (every episode a Ray task; `address` joins a running

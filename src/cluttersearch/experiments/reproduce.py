@@ -5,8 +5,9 @@ Into OUT (default runs/reproduce, or runs/reproduce-quick):
 - `paper/`: the paper's experiment (`paper.run_paper_experiment`): table 1, figure 7, H3-H6;
 - `benchmark/`: the named random-scene benchmark (`benchmark.run_benchmark`);
 - `segmentation.json`: scenecut against the simulator's ground truth (`segment_eval`);
-- `data/scenes.npz` and `completion.json`: the shipped completion networks and the two
-  learning-free baselines on the agent's own first-frame inputs in the built-in scenes;
+- `data/scenes-RAYS.npz` and `completion.json`: the shipped completion networks and the two
+  learning-free baselines on the agent's own first-frame inputs in the built-in scenes (made
+  again when the belief's default ray mode, RAYS, is not the one recorded);
 and the results page (docs/results.md for the full run, OUT/results.md for --quick) with its
 PNG figures beside it. The per-stage timing table (the paper's section 5.4) is computed from
 the paper experiment's episode records. Everything finished is read back, not rerun (the
@@ -95,10 +96,13 @@ def timing_markdown(timing: dict[str, dict[str, float]]) -> str:
     return "\n".join(lines)
 
 
-def _cached(path: Path, make) -> Any:
-    """The JSON at path, or make() written there."""
+def _cached(path: Path, make, expect: dict[str, Any] | None = None) -> Any:
+    """The JSON at path when it holds every key of `expect` with its value (an evaluation made
+    with another configuration is made again), else make() written there."""
     if path.exists():
-        return json.loads(path.read_text())
+        value = json.loads(path.read_text())
+        if all(value.get(k) == v for k, v in (expect or {}).items()):
+            return value
     value = make()
     from .campaign import _write_atomic
 
@@ -128,9 +132,11 @@ def completion(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:
     from ..completion.data import save_dataset
     from ..completion.evaluate import evaluate_sets
     from ..completion.scenes import scene_dataset
+    from ..mapping.belief import SensorModel
     from ..world.scene import find_scene
 
-    data_path = out / "data" / "scenes.npz"
+    rays = SensorModel().rays  # the agent's belief: the inputs depend on its free space
+    data_path = out / "data" / f"scenes-{rays}.npz"
 
     def make():
         if not data_path.exists():
@@ -143,10 +149,10 @@ def completion(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:
         result = evaluate_sets(models, {"scenes": str(data_path)})
         return {"summary": result["summary"], "t_tests": result["t_tests"],
                 "threshold": result["threshold"], "examples": len(result["rows"]),
-                "models": {k: Path(v).name for k, v in models.items()}}
+                "models": {k: Path(v).name for k, v in models.items()}, "rays": rays}
 
     progress("completion evaluation")
-    return _cached(out / "completion.json", make)
+    return _cached(out / "completion.json", make, {"rays": rays})
 
 
 def completion_markdown(result: dict[str, Any]) -> str:
@@ -260,7 +266,8 @@ First frames of {seg_scenes} (jitter seeds 0-{plan.segmentation_seeds - 1}) and 
 ## Shape completion in the agent's own inputs
 
 The first frames of {', '.join(plan.completion_scenes)} (jitter seeds
-0-{plan.completion_seeds - 1}), segmented and mapped as in an episode, against each object's
+0-{plan.completion_seeds - 1}), segmented and mapped as in an episode (rays
+{comp.get('rays', 'per-voxel')}), against each object's
 true shape ({comp['examples']} objects; threshold {comp['threshold']}; the shipped weights).
 
 {completion_markdown(comp)}

@@ -1,8 +1,9 @@
 """The voxel belief: log-odds occupancy (OctoMap's sensor model) and per-segment voxels.
 
 Each observation's valid depth pixels are cast as rays from the camera (SensorModel.rays: by
-default one measured ray per distinct end voxel, 21k rays instead of 283k on D1 with the same
-hit voxels; "per-point" casts every pixel's ray): voxels a ray passes are updated with
+default "per-point", every pixel's ray; "per-voxel" casts one measured ray per distinct end
+voxel, 21k rays instead of 283k on D1, the same hit voxels and 0.4 % fewer free ones, which
+measurably cost the agents successes: docs/benchmarks.md): voxels a ray passes are updated with
 log(miss / (1 - miss)), the voxel of its end point with log(hit / (1 - hit)), each voxel at
 most once per scan with occupied winning (as OctoMap's insertPointCloud does), and log-odds
 clamped to OctoMap's [0.1192, 0.971] probability bounds. A voxel never updated is unknown;
@@ -19,7 +20,7 @@ from ..types import Observation, Segmentation
 from .grid import VoxelGrid
 from .raycast import backproject_valid, carve_rays, carve_voxel_rays, label_points
 
-RAY_MODES = ("per-voxel", "per-point")
+RAY_MODES = ("per-point", "per-voxel")
 
 
 def logit(p: float) -> float:
@@ -35,9 +36,10 @@ class SensorModel:
     occupancy_threshold: float = 0.5
     clamp_min: float = 0.1192
     clamp_max: float = 0.971
-    rays: str = "per-voxel"
-    """"per-voxel": one measured ray per distinct end voxel (raycast.carve_voxel_rays, the
-    default since session 8); "per-point": every valid pixel's ray (raycast.carve_rays)."""
+    rays: str = "per-point"
+    """"per-point" (the default): every valid pixel's ray (raycast.carve_rays); "per-voxel":
+    one measured ray per distinct end voxel (raycast.carve_voxel_rays; 5x faster, 0.4 % fewer
+    free voxels, 16 fewer successes in 254 episodes of the paper's scenes)."""
 
     def __post_init__(self) -> None:
         if self.rays not in RAY_MODES:
@@ -113,12 +115,12 @@ class FrameRays:
     camera_position: np.ndarray
 
 
-def cast_frame(grid: VoxelGrid, observation: Observation, rays: str = "per-voxel"
+def cast_frame(grid: VoxelGrid, observation: Observation, rays: str = "per-point"
                ) -> FrameRays:
     """Cast the frame's valid depth pixels (NaN or 0 = no return: no ray) from the camera.
-    rays "per-voxel": one measured ray per distinct end voxel (raycast.carve_voxel_rays; the
-    same hit voxels as every ray, 0.4 % fewer free ones on D1, 5x faster); "per-point": every
-    pixel's ray (raycast.carve_rays)."""
+    rays "per-point": every pixel's ray (raycast.carve_rays); "per-voxel": one measured ray per
+    distinct end voxel (raycast.carve_voxel_rays; the same hit voxels as every ray, 0.4 % fewer
+    free ones on D1, 5x faster)."""
     points, valid = backproject_valid(observation.depth, observation.K,
                                       np.ascontiguousarray(observation.world_from_camera,
                                                            dtype=np.float64))

@@ -290,10 +290,14 @@ def carve_voxel_rays(origin_point, endpoints, grid_origin, res, shape):
     """carve_rays on the rays `voxel_rays` keeps (one per end voxel, like OctoMap's
     discretize=True but casting the measured ray, not one to the voxel's centre): the same hit
     voxels as every ray gives, and free voxels a subset of every ray's: on D1's first frame
-    (283k points, 21k rays kept) 307,873 of one ray per point's 309,096 (0.4 % missed, all
-    within a voxel or two of a seen surface, where a voxel's bundle of rays is widest). The
-    depth image must be at least as dense as the voxels where it matters: at 160x120 a box's
-    bottom voxels, seen through once it is gone, are crossed only by rays left out.
+    (283k points, 21k rays kept) 307,873 of one ray per point's 309,096 (0.4 % missed). The
+    missed voxels lie all along the rays, not only near surfaces: a bundle stays about a voxel
+    wide across the whole grid (the camera is a metre away), and 694 of the 1,223 are more
+    than 10 voxels from any hit voxel, 657 in columns where rays leave the grid past the
+    table's edge. Not the default: it measurably costs the agents successes
+    (docs/benchmarks.md). The depth image must be at least as dense as the voxels where it
+    matters: at 160x120 a box's bottom voxels, seen through once it is gone, are crossed only
+    by rays left out.
 
     origin_point: (3,) float64 sensor position; endpoints: (N, 3) float64 metres, grid frame.
     Returns (hit, carved): (nx, ny, nz) bool each, disjoint.
