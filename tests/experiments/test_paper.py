@@ -55,3 +55,17 @@ def test_the_command_rewrites_the_report_from_finished_episodes(tmp_path, capsys
     out = capsys.readouterr().out
     assert "H3 holds here in A" in out and "wrote" in out
     assert main(["paper", "--report-only", "--out", str(tmp_path), "--agents", "oracle"]) == 2
+
+
+def test_the_verdict_says_when_an_agent_is_significantly_worse():
+    from cluttersearch.experiments.paper import verdict
+
+    result = {"name": "H6", "scenes": ["D1", "D2"], "agent": "full", "agent_mean": 8.4,
+              "baseline_mean": 6.2, "agent_successes": (27, 30),
+              "baseline_successes": (29, 30), "paper_t": 2.6, "paper_p": 0.012,
+              "holds": False}
+    worse = verdict({**result, "t": -2.04, "p": 0.048})
+    assert "significantly more actions" in worse and "p = 0.048" in worse
+    assert "as many or more" in verdict({**result, "t": -1.0, "p": 0.32})
+    assert "not supported" in verdict({**result, "t": 1.0, "p": 0.32, "agent_mean": 5.0})
+    assert "holds here" in verdict({**result, "t": 3.0, "p": 0.004, "holds": True})

@@ -131,6 +131,9 @@ def verdict(result: dict[str, Any]) -> str:
     if result["t"] > 0:
         return (f"{result['name']} is not supported here in {where}: fewer actions but not "
                 f"significantly ({figures}).")
+    if result["p"] < SIGNIFICANCE:
+        return (f"{result['name']} does not hold here in {where}: {result['agent']} needs "
+                f"significantly more actions ({figures}).")
     return (f"{result['name']} does not hold here in {where}: {result['agent']} needs as many "
             f"or more actions ({figures}).")
 
