@@ -537,7 +537,8 @@ SENSED_PRISMS_HELP = ("plan grasps and push contacts on each object's sensed vox
 RAY_MODES = ("per-point", "per-voxel")  # mapping.belief.RAY_MODES, without importing numba
 RAYS_HELP = ("per-point (default): the belief casts every depth pixel's ray (exact); "
              "per-voxel: one measured ray per distinct end voxel (5x faster integration, "
-             "0.4 %% fewer free voxels; measured to cost successes, see docs/benchmarks.md)")
+             "0.4 %% fewer free voxels; fewer successes on the paper's scenes, not on random-v1: "
+             "docs/benchmarks.md)")
 
 
 def build_parser() -> argparse.ArgumentParser:

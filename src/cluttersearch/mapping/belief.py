@@ -2,12 +2,13 @@
 
 Each observation's valid depth pixels are cast as rays from the camera (SensorModel.rays: by
 default "per-point", every pixel's ray; "per-voxel" casts one measured ray per distinct end
-voxel, 21k rays instead of 283k on D1, the same hit voxels and 0.4 % fewer free ones, which
-measurably cost the agents successes: docs/benchmarks.md): voxels a ray passes are updated with
-log(miss / (1 - miss)), the voxel of its end point with log(hit / (1 - hit)), each voxel at
-most once per scan with occupied winning (as OctoMap's insertPointCloud does), and log-odds
-clamped to OctoMap's [0.1192, 0.971] probability bounds. A voxel never updated is unknown;
-occupied when its probability exceeds the occupancy threshold, free otherwise.
+voxel, 21k rays instead of 283k on D1, the same hit voxels and 0.4 % fewer free ones, and
+fewer successes on the paper's scenes though not on random scenes: docs/benchmarks.md):
+voxels a ray passes are updated with log(miss / (1 - miss)), the voxel of its end point with
+log(hit / (1 - hit)), each voxel at most once per scan with occupied winning (as OctoMap's
+insertPointCloud does), and log-odds clamped to OctoMap's [0.1192, 0.971] probability bounds.
+A voxel never updated is unknown; occupied when its probability exceeds the occupancy
+threshold, free otherwise.
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ class SensorModel:
     rays: str = "per-point"
     """"per-point" (the default): every valid pixel's ray (raycast.carve_rays); "per-voxel":
     one measured ray per distinct end voxel (raycast.carve_voxel_rays; 5x faster, 0.4 % fewer
-    free voxels, 16 fewer successes in 254 episodes of the paper's scenes)."""
+    free voxels; 410 against 435 successes in the paper's 480 episodes, 340 against 333 in
+    random-v1's 400 with the baseline and the full system)."""
 
     def __post_init__(self) -> None:
         if self.rays not in RAY_MODES:

@@ -294,10 +294,10 @@ def carve_voxel_rays(origin_point, endpoints, grid_origin, res, shape):
     missed voxels lie all along the rays, not only near surfaces: a bundle stays about a voxel
     wide across the whole grid (the camera is a metre away), and 694 of the 1,223 are more
     than 10 voxels from any hit voxel, 657 in columns where rays leave the grid past the
-    table's edge. Not the default: it measurably costs the agents successes
-    (docs/benchmarks.md). The depth image must be at least as dense as the voxels where it
-    matters: at 160x120 a box's bottom voxels, seen through once it is gone, are crossed only
-    by rays left out.
+    table's edge. Not the default: the agents succeeded less often with it on the paper's
+    scenes, though not on random ones (docs/benchmarks.md). The depth image must be at least
+    as dense as the voxels where it matters: at 160x120 a box's bottom voxels, seen through
+    once it is gone, are crossed only by rays left out.
 
     origin_point: (3,) float64 sensor position; endpoints: (N, 3) float64 metres, grid frame.
     Returns (hit, carved): (nx, ny, nz) bool each, disjoint.
