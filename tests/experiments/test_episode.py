@@ -124,6 +124,9 @@ def test_unstable_simulation_is_a_recorded_failure(scene_a, monkeypatch, tmp_pat
     record = run_sim_episode(scene_a, "baseline", seed=0, out_dir=tmp_path)
     assert not record["success"]
     assert record["failure"].startswith("simulation unstable: runaway velocity")
+    # the action that was being executed is named (it is not a finished step)
+    assert " during action 1 (" in record["failure"] and record["actions"] == 0
+    assert record["failure"].endswith(" arm)") and record["steps"] == []
     assert json.loads((tmp_path / "episode.json").read_text())["failure"] == record["failure"]
 
 

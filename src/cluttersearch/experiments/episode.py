@@ -69,6 +69,7 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
     started = time.perf_counter()
     observation = world.observe()
     last_decision = None
+    executing = None  # "action N (push object 3, left arm)" while the world executes it
     try:
         while True:
             if not referee.target_in_workspace():
@@ -87,13 +88,17 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                     record["failure"] += _hidden_view_note(world)
                 break
             action = decision.action
+            executing = (f"action {record['actions'] + 1} ({action.primitive} object "
+                         f"{action.object_label}, {action.arm} arm)")
             t = time.perf_counter()
             world.execute(action)
             record["actions"] += 1
             success = referee.target_lifted()
             recovery = None if success else action.recovery()
             if recovery is not None:  # a target Pick that did not lift it: let go, go home
+                executing = f"the recovery after action {record['actions']}"
                 world.execute(recovery)
+            executing = None
             execute_s = time.perf_counter() - t
             t = time.perf_counter()
             if not success:
@@ -120,7 +125,8 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                 break
             _write(path, record)
     except SimulationUnstable as exc:
-        record["failure"] = f"simulation unstable: {exc}"
+        record["failure"] = (f"simulation unstable: {exc}"
+                             + (f" during {executing}" if executing else ""))
     record["loop_wall_time_s"] = round(time.perf_counter() - started, 3)
     _write(path, record)
     record["_last_decision"] = last_decision
