@@ -108,7 +108,7 @@ def test_completion_episodes_are_rerun_for_other_weights_threshold_or_rays(tmp_p
                           completion_threshold=0.95, **quiet)
     assert len(ran) == 3 and ran[-1][0] == str(other)
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_model=str(other),
-                          completion_threshold=0.95, rays="per-point", **quiet)
+                          completion_threshold=0.95, rays="per-voxel", **quiet)
     assert len(ran) == 4  # the other ray mode: another belief, run again
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["completion_threshold"] == 0.95
