@@ -11,21 +11,19 @@ episodes both have, with Fisher's exact test (for ablations such as the two ray 
 from __future__ import annotations
 
 import argparse
-import json
 from collections import Counter, defaultdict
 from pathlib import Path
 
 from scipy.stats import fisher_exact
 
+from cluttersearch.experiments.compare import load_episodes
+
 
 def load(root: Path) -> dict[tuple[str, str, int], dict]:
     """(agent, scene, seed) -> finished record, from ROOT/AGENT/SCENE/seedN/episode.json."""
-    records = {}
-    for path in sorted(Path(root).glob("*/*/seed*/episode.json")):
-        record = json.loads(path.read_text())
-        if "wall_time_s" in record:
-            records[(record["agent"], record["scene"], int(record["seed"]))] = record
-    return records
+    return {(folder.name, scene, seed): record
+            for folder in sorted(Path(root).iterdir()) if folder.is_dir()
+            for (scene, seed), record in load_episodes(folder).items()}
 
 
 def reason(record: dict) -> str:

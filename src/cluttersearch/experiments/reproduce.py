@@ -128,14 +128,14 @@ def segmentation(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:
 
 
 def completion(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:
+    from ..agent import AgentConfig
     from ..completion import WEIGHTS_DIR
     from ..completion.data import save_dataset
     from ..completion.evaluate import evaluate_sets
     from ..completion.scenes import scene_dataset
-    from ..mapping.belief import SensorModel
     from ..world.scene import find_scene
 
-    rays = SensorModel().rays  # the agent's belief: the inputs depend on its free space
+    rays = AgentConfig().sensor.rays  # scene_dataset's belief: the inputs depend on its free space
     data_path = out / "data" / f"scenes-{rays}.npz"
 
     def make():
