@@ -40,7 +40,9 @@ from .memory import MemoryConfig, VolumetricMemory
 from .memory.volumetric import MemoryUpdate
 from .perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
 from .perception.target import ColorTargetDetector
+from .perception.target_shape import SphereCheck, TargetDetection, TargetShape, verify
 from .planning.planner import ActionPlanner, PlannerConfig, PlanResult
+from .planning.prism import Grasp, ball_grasps
 from .types import Action, Observation, Segmentation
 
 COMPLETERS = ("none", "network", "truth")
@@ -107,6 +109,14 @@ class AgentConfig:
     completion_threshold: float | None = None  # on the network output; None = infer.THRESHOLD
     memory: MemoryConfig = field(default_factory=MemoryConfig)  # agents with memory only
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    target_check: SphereCheck = field(default_factory=SphereCheck)
+    """How a target-coloured segment must fit the target's known shape to be the target
+    (perception.target_shape); used when the agent is told the shape."""
+    failed_pick_radius: float = 0.02
+    """Metres: a target Pick that did not lift the target rules out the same grasp direction
+    (within failed_pick_yaw) at a ball detected this close to it; once every direction there
+    has failed, that detection is not the target until it moves farther."""
+    failed_pick_yaw: float = 15.0  # degrees
 
     def __post_init__(self) -> None:
         if self.completion_model is None:
@@ -125,7 +135,11 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
     out = {"agent": spec.name, "uses_simulator_truth": spec.uses_simulator_truth,
            "segmenter": config.segmenter,
            "pick_place_non_targets": config.planner.pick_place_non_targets,
-           "sensed_prisms": config.planner.sensed_prisms, "rays": config.sensor.rays}
+           "sensed_prisms": config.planner.sensed_prisms, "rays": config.sensor.rays,
+           "push_directions": config.planner.push_directions,
+           "target_check": {**vars(config.target_check),
+                            "failed_pick_radius": config.failed_pick_radius,
+                            "failed_pick_yaw": config.failed_pick_yaw}}
     if spec.completion == "network":
         from .experiments.episode import file_sha256
 
@@ -149,6 +163,8 @@ class Perception:
     timing_s: dict[str, float]
     object_ids: dict[int, int]
     memory: MemoryUpdate | None
+    target: TargetDetection = field(default_factory=TargetDetection)
+    target_grasps: list[Grasp] | None = None
 
 
 @dataclass
@@ -165,6 +181,8 @@ class Decision:
     timing_s: dict[str, float]
     object_ids: dict[int, int] = field(default_factory=dict)
     memory: MemoryUpdate | None = None
+    target: TargetDetection = field(default_factory=TargetDetection)
+    """How the target was detected on this frame (its ball fit, the segments refused)."""
 
     @property
     def action_object_id(self) -> int:
@@ -178,8 +196,12 @@ class Agent:
     it assumes the action it returned last was executed (the episode loop does so); call
     `reset` before reusing it."""
 
-    def __init__(self, spec: AgentSpec, workspace, robot, config: AgentConfig | None = None):
+    def __init__(self, spec: AgentSpec, workspace, robot, config: AgentConfig | None = None,
+                 target_shape: TargetShape | None = None):
+        """target_shape: what the target is (from the scene); None: the colour test alone
+        decides, and the target's grasps are planned on the prism of its voxels."""
         self.spec = spec
+        self.target_shape = target_shape
         self.name = spec.name
         self.config = config or AgentConfig()
         self.workspace = workspace
@@ -208,6 +230,7 @@ class Agent:
                        if self.spec.memory else None)
         self._last: tuple[Action, int] | None = None  # the last action and its object id
         self._target_id = 0  # the object id last classified as the target
+        self._failed_picks: list[tuple[np.ndarray, float]] = []  # (ball centre (3,), yaw rad)
 
     def describe(self) -> dict:
         return describe(self.spec, self.config)
@@ -224,10 +247,12 @@ class Agent:
         """Perceive the frame, plan, and remember the chosen action as the one executed."""
         seen = self.perceive(observation)
         t = time.perf_counter()
-        plan = self.planner.plan(seen.belief, seen.shadows, observation, rng)
+        plan = self.planner.plan(seen.belief, seen.shadows, observation, rng, seen.target_grasps)
         seen.timing_s["plan"] = time.perf_counter() - t
+        if plan.action is not None and plan.action.is_target and seen.target.fit is not None:
+            plan.action.parameters["ball_centre"] = np.round(seen.target.fit.centre, 4).tolist()
         decision = Decision(plan.action, plan, seen.segmentation, seen.belief, seen.shadows,
-                            seen.timing_s, seen.object_ids, seen.memory)
+                            seen.timing_s, seen.object_ids, seen.memory, seen.target)
         self.will_execute(plan.action, seen.object_ids)
         return decision
 
@@ -244,8 +269,12 @@ class Agent:
         timing = {}
         t = time.perf_counter()
         segmentation = self.segmenter.segment(observation)
-        segmentation = self.config.detector.detect(observation.rgb, segmentation)
         timing["segment"] = time.perf_counter() - t
+        t = time.perf_counter()
+        self._note_failed_pick()
+        detection, target_grasps = self._detect_target(observation, segmentation)
+        segmentation = Segmentation(segmentation.labels, segmentation.source, detection.label)
+        timing["target"] = time.perf_counter() - t
 
         t = time.perf_counter()
         rays = cast_frame(self.grid, observation, self.config.sensor.rays)
@@ -275,8 +304,9 @@ class Agent:
             target_id = ids.get(segmentation.target_label, 0)
             if target_id:
                 self._target_id = target_id
-            if self.config.memory.remember_target:  # the target stays the target out of view
-                target_id = self._target_id
+            if self.config.memory.remember_target and target_id == 0:
+                target_id = self._target_id  # the variant that keeps the target out of view
+                target_grasps = None
             segmentation = Segmentation(lut[segmentation.labels], segmentation.source,
                                         ids.get(segmentation.target_label, 0))
             belief = self.memory.update(rays, lut[labels], target_id, segmentation.source, held)
@@ -303,7 +333,54 @@ class Agent:
         if self.spec.target_oracle:
             shadows = target_shadows(shadows, belief, observation)
         timing["shadows"] = time.perf_counter() - t
-        return Perception(segmentation, belief, shadows, timing, object_ids, memory_update)
+        return Perception(segmentation, belief, shadows, timing, object_ids, memory_update,
+                          detection, target_grasps)
+
+    def _note_failed_pick(self) -> None:
+        """A frame after a target Pick means the Pick did not lift the target (success ends
+        the episode): remember where it aimed and how."""
+        if self._last is None or not self._last[0].is_target:
+            return
+        params = self._last[0].parameters
+        centre = params.get("ball_centre")
+        if centre is None:  # planned on a prism: its grasp point stands for the centre
+            centre = params.get("grasp")
+        if centre is not None:
+            self._failed_picks.append((np.asarray(centre, np.float64),
+                                       float(np.deg2rad(params.get("grasp_yaw_deg", 0.0)))))
+
+    def _untried(self, grasps: list[Grasp], centre: np.ndarray) -> list[Grasp]:
+        """The grasps no failed target Pick near `centre` (3,) already tried."""
+        cfg = self.config
+        tried = [yaw for c, yaw in self._failed_picks
+                 if np.linalg.norm(c[:2] - centre[:2]) <= cfg.failed_pick_radius]
+        limit = np.deg2rad(cfg.failed_pick_yaw)
+
+        def far(yaw: float) -> bool:  # closing directions are the same modulo pi
+            return all(abs((yaw - t + np.pi / 2) % np.pi - np.pi / 2) > limit for t in tried)
+
+        return [g for g in grasps if far(g.yaw)]
+
+    def _detect_target(self, observation: Observation, segmentation: Segmentation
+                       ) -> tuple[TargetDetection, list[Grasp] | None]:
+        """The target in this frame (perception.target_shape.verify) and, for a ball, its
+        grasps not yet tried where a Pick failed; a detection whose every grasp failed
+        there is refused until it moves."""
+        cfg = self.config
+        refuse: dict[int, str] = {}
+        for _ in range(4):
+            detection = verify(observation, segmentation, self.target_shape, cfg.detector,
+                               cfg.target_check, refuse)
+            if not detection.label or detection.fit is None or self.target_shape is None:
+                return detection, None
+            fit = detection.fit
+            grasps = ball_grasps(fit.centre, self.target_shape.radius, self.planner.max_opening)
+            untried = self._untried(grasps, fit.centre)
+            if untried or not grasps:
+                return detection, untried or None
+            refuse[detection.label] = ("every grasp direction of a ball here was tried by a "
+                                       "Pick that did not lift the target")
+        return TargetDetection(0, None, refuse), None
 
 
 def target_shadows(shadows: Shadows, belief: Belief, observation: Observation) -> Shadows:
@@ -321,6 +398,8 @@ def target_shadows(shadows: Shadows, belief: Belief, observation: Observation) -
     return Shadows(shadows.voxels[keep], shadows.occluders[keep])
 
 
-def make_agent(name: str, workspace, robot, config: AgentConfig | None = None) -> Agent:
-    """The agent registered as `name` (AGENT_SPECS) for a workspace and a RobotModel."""
-    return Agent(check_agent_name(name), workspace, robot, config)
+def make_agent(name: str, workspace, robot, config: AgentConfig | None = None,
+               target_shape: TargetShape | None = None) -> Agent:
+    """The agent registered as `name` (AGENT_SPECS) for a workspace and a RobotModel;
+    target_shape: what the scene says the target is (None: the colour test alone)."""
+    return Agent(check_agent_name(name), workspace, robot, config, target_shape)

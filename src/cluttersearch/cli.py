@@ -340,16 +340,22 @@ def cmd_robot_reach(scene_ref: str | None, out: Path, json_path: Path | None, st
     return 0
 
 
-def cmd_scene_generate(count: int, density: str, seed: int, out: Path) -> int:
+def cmd_scene_generate(count: int, density: str, seed: int, out: Path, palette: str = "v2",
+                       distractors: int = 0) -> int:
     import time
 
     from .world.generate import GenerationFailed, generate_scene, write_scene
 
+    if count < 1 or distractors < 0 or seed < 0:
+        print(f"error: --count must be 1 or more, --distractors 0 or more, --seed 0 or more "
+              f"(got {count}, {distractors}, {seed})", file=sys.stderr)
+        return 2
     failed = 0
     for i in range(count):
         started = time.perf_counter()
         try:
-            generated = generate_scene(seed + i, density)
+            generated = generate_scene(seed + i, density, palette=palette,
+                                       distractors=distractors)
         except GenerationFailed as exc:
             print(f"error: {exc}", file=sys.stderr)
             failed += 1
@@ -534,6 +540,12 @@ def cmd_completion_ship(args) -> int:
 
 SENSED_PRISMS_HELP = ("plan grasps and push contacts on each object's sensed voxels only "
                       "(completed voxels still count as obstacles and known space)")
+BENCHMARK_NAMES = ("random-v1", "random-v1-quick", "random-v2", "random-v2-quick",
+                   "lookalike-v1")  # experiments.benchmark.BENCHMARKS (a test checks)
+DEFAULT_WORKERS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
+    os.cpu_count() or 1)
+WORKERS_HELP = (f"episodes run in parallel, each in its own process (default: this machine's "
+                f"{DEFAULT_WORKERS} cores)")
 RAY_MODES = ("per-point", "per-voxel")  # mapping.belief.RAY_MODES, without importing numba
 RAYS_HELP = ("per-point (default): the belief casts every depth pixel's ray (exact); "
              "per-voxel: one measured ray per distinct end voxel (5x faster integration, "
@@ -595,7 +607,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--completion-threshold", type=float, default=None,
                      help="on the network output for --agents completion (default 0.85: "
                      "occupied when more likely than not; higher completes less)")
-    exp.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
+    exp.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     exp.add_argument("--pick-place", action="store_true",
                      help="the variant that also moves clutter by pick-and-place")
     exp.add_argument("--sensed-prisms", action="store_true",
@@ -616,7 +628,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="default: baseline memory completion full oracle-shape "
                        "oracle-target")
     paper.add_argument("--scenes", nargs="+", default=None, help="default: the eight scenes")
-    paper.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
+    paper.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     paper.add_argument("--sensed-prisms", action="store_true",
                        help=SENSED_PRISMS_HELP)
     paper.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
@@ -629,11 +641,12 @@ def build_parser() -> argparse.ArgumentParser:
                            "its generated scenes; success and actions with 95 % intervals, "
                            "paired tests")
     bench.add_argument("--name", default="random-v1",
-                       help="random-v1 (100 sparse + 100 dense scenes) or random-v1-quick "
-                       "(5 + 5)")
+                       help="random-v2 (100 sparse + 100 dense scenes, clutter kept out of the "
+                       "target's colours), lookalike-v1 (50 + 50, two look-alikes each), "
+                       "random-v1 (the first version); *-quick: 5 + 5")
     bench.add_argument("--agents", nargs="+", default=["baseline", "memory", "completion",
                                                        "full"])
-    bench.add_argument("--workers", type=int, default=1)
+    bench.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     bench.add_argument("--backend", default="local", choices=("local", "ray"))
     bench.add_argument("--address", default=None, help="a running Ray cluster to join")
     bench.add_argument("--report-only", action="store_true",
@@ -645,7 +658,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "behind the published figures; write docs/results.md")
     rep.add_argument("--quick", action="store_true",
                      help="a small version of each part, in minutes (results in OUT/results.md)")
-    rep.add_argument("--workers", type=int, default=1)
+    rep.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     rep.add_argument("--out", type=Path, default=None,
                      help="default runs/reproduce (runs/reproduce-quick with --quick)")
     rep.add_argument("--results", type=Path, default=None,
@@ -671,6 +684,12 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--count", type=int, required=True)
     generate.add_argument("--density", choices=("sparse", "dense"), required=True)
     generate.add_argument("--seed", type=int, default=0, help="scene i uses seed SEED + i")
+    generate.add_argument("--palette", choices=("v1", "v2"), default="v2",
+                          help="v2 (default): clutter colours are kept out of the target's "
+                          "colour band; v1: as random-v1 drew them (some pass for the target)")
+    generate.add_argument("--distractors", type=int, default=0,
+                          help="add this many objects in the target's colour band on purpose "
+                          "(look-alikes, for a benchmark of robustness to them)")
     generate.add_argument("--out", type=Path, required=True, help="writes DENSITY-SEED.toml")
     render = scene_sub.add_parser("render", help="write the camera view and a top view")
     render.add_argument("path")
@@ -815,7 +834,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.scene_command == "check":
             return cmd_scene_check(args.paths)
         if args.scene_command == "generate":
-            return cmd_scene_generate(args.count, args.density, args.seed, args.out)
+            return cmd_scene_generate(args.count, args.density, args.seed, args.out,
+                                      args.palette, args.distractors)
         return cmd_scene_render(args.path, args.out, args.seed, args.renderer)
     return 2
 

@@ -131,7 +131,8 @@ class ClutterSearchEnv(gym.Env):
                               depth_noise=self.depth_noise)
         self.referee = SimReferee(self.world, LIFT_HEIGHT)
         self.robot = self.world.robot
-        self.agent = make_agent(self.agent_name, self.scene.workspace, self.robot, self.config)
+        self.agent = make_agent(self.agent_name, self.scene.workspace, self.robot, self.config,
+                                self.world.target_shape())
         self.actions = 0
         self.max_actions = self.scene.max_actions
         self._perceive(self.world.observe())
@@ -260,7 +261,7 @@ class CandidateActions(gym.Wrapper):
         env: ClutterSearchEnv = self.env.unwrapped
         seen, planner = env.seen, env.agent.planner
         scored = planner.scored_candidates(seen.belief, seen.shadows, env.observation,
-                                           env._agent_rng)
+                                           env._agent_rng, seen.target_grasps)
         target = seen.belief.target_label
         scored.sort(key=lambda s: (not (s.candidate.primitive == "pick"
                                         and s.candidate.label == target), -s.reward.total))

@@ -143,6 +143,12 @@ class StepRecord:
     recovered: bool = False
     """A target Pick that did not lift the target, after which the hand let go and went home
     (Action.recover)."""
+    target_pick: dict[str, Any] | None = None
+    """For a target Pick: its grasp, what it was planned on (a ball fit or the prism), whether
+    it was aimed at the true target (simulator truth, evaluation only) and whether it lifted."""
+    target_refused: dict[str, str] = field(default_factory=dict)
+    """Target-coloured segments (labels) of the frame that were not taken for the target, and
+    why (their geometry does not fit the target, or a Pick there already failed)."""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

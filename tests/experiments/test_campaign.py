@@ -81,7 +81,8 @@ def test_completion_episodes_are_rerun_for_other_weights_threshold_or_rays(tmp_p
 
     def fake_episode(job):  # records and stores an episode as run_episode does
         ran.append((job.config.completion_model, job.config.completion_threshold))
-        record = {**_record(job.agent, job.scene_name, job.seed, True, 2), "wall_time_s": 1.0,
+        record = {**job.expected,  # what the episode loop records; the keys under test below
+                  **_record(job.agent, job.scene_name, job.seed, True, 2), "wall_time_s": 1.0,
                   "segmenter": job.config.segmenter,
                   "completion_model": job.config.completion_model,
                   "completion_model_sha256": file_sha256(job.config.completion_model),
@@ -141,7 +142,7 @@ def test_a_campaign_killed_and_started_again_loses_and_duplicates_nothing(tmp_pa
 
     out = tmp_path / "out"
     args = [sys.executable, "-m", "cluttersearch.cli", "experiment", "--agents", "baseline",
-            "--scenes", "C1", "--seeds", "2", "--out", str(out)]
+            "--scenes", "C1", "--seeds", "2", "--workers", "1", "--out", str(out)]
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     first = out / "baseline" / "C1" / "seed0" / "episode.json"
     second = out / "baseline" / "C1" / "seed1" / "episode.json"

@@ -18,13 +18,13 @@ from cluttersearch.world.sim import SimReferee, SimWorld
 from tests.conftest import scene_dict
 
 
-def one_box_world():
+def one_box_world(physics: str = "sleep"):
     data = scene_dict(
         camera={"depth_noise": "none"},
         target={"shape": "box", "size": [0.06, 0.06, 0.12], "color": [200, 40, 40],
                 "position": [0.0, 0.05]})
     scene = parse_scene(data)
-    world = SimWorld(scene, np.random.default_rng(0))
+    world = SimWorld(scene, np.random.default_rng(0), physics=physics)
     obs = world.observe()
     grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
     belief = integrate(Belief(grid), obs, OracleSegmenter().segment(obs))
@@ -61,8 +61,10 @@ def first_feasible(make, planner, belief, occupied, obs, tries=40):
     pytest.fail("no feasible candidate")
 
 
-def test_push_moves_the_object_along_the_push():
-    scene, world, obs, belief, shadows, planner, label, prism = one_box_world()
+@pytest.mark.parametrize("physics", ["sleep", "awake"])
+def test_push_moves_the_object_along_the_push(physics):
+    """Also: with sleeping bodies, the hand wakes the box it pushes."""
+    scene, world, obs, belief, shadows, planner, label, prism = one_box_world(physics)
     start = world.object_states()[0].position.copy()
     occupied = (belief.labels > 0).astype(np.uint8)
     cand = first_feasible(lambda r: make_push(label, prism, r), planner, belief, occupied, obs)
@@ -122,3 +124,18 @@ def test_a_target_pick_recovers_by_letting_go_and_going_home():
     np.testing.assert_allclose(world.joint_positions()[action.arm], parked, atol=0.05)
     assert not SimReferee(world).target_lifted()  # let go: it fell back to the table
     assert world.held_labels() == set()
+
+
+def test_sleeping_physics_starts_from_the_same_settled_scene_and_rests_still():
+    import mujoco
+
+    _, sleeping, *_ = one_box_world("sleep")
+    _, awake, *_ = one_box_world("awake")
+    assert np.array_equal(sleeping.data.qpos, awake.data.qpos)  # the first settle is shared
+    assert sleeping.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    assert not awake.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    before = sleeping.object_states()[0].position.copy()
+    sleeping._settle(1.0)
+    assert np.linalg.norm(sleeping.object_states()[0].position - before) < 1e-4
+    with pytest.raises(ValueError, match="physics 'fast'"):
+        SimWorld(sleeping.scene, np.random.default_rng(0), physics="fast")

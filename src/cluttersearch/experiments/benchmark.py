@@ -12,8 +12,11 @@ OUT/benchmark.md and OUT/benchmark.json:
   the scenes both retrieved the target in, with its 95 % interval and the paired t-test's
   two-sided p, and the successes one had and the other did not, with McNemar's exact p.
 
-Benchmarks: `random-v1` (seeds 1000-1099 sparse, 2000-2099 dense) and `random-v1-quick`
-(its first 5 of each).
+Benchmarks: `random-v2` (seeds 1000-1099 sparse, 2000-2099 dense, clutter colours kept out of
+the target's colour band) and `random-v2-quick` (its first 5 of each); `lookalike-v1` (seeds
+3000-3049 sparse, 4000-4049 dense, each with two objects in the target's colour band on
+purpose: robustness to look-alikes); `random-v1` and `random-v1-quick`, the first version,
+whose generator drew some clutter in the target's colours (its files stay reproducible).
 """
 
 from __future__ import annotations
@@ -32,6 +35,8 @@ class BenchmarkSpec:
     sparse_seeds: tuple[int, ...]
     dense_seeds: tuple[int, ...]
     trial_seed: int = 0
+    palette: str = "v2"  # world.generate.PALETTES
+    distractors: int = 0  # look-alike objects per scene
 
     @property
     def scene_names(self) -> list[str]:
@@ -40,17 +45,24 @@ class BenchmarkSpec:
 
 
 BENCHMARKS = {
-    "random-v1": BenchmarkSpec("random-v1", tuple(range(1000, 1100)), tuple(range(2000, 2100))),
-    "random-v1-quick": BenchmarkSpec("random-v1-quick", tuple(range(1000, 1005)),
+    "random-v2": BenchmarkSpec("random-v2", tuple(range(1000, 1100)), tuple(range(2000, 2100))),
+    "random-v2-quick": BenchmarkSpec("random-v2-quick", tuple(range(1000, 1005)),
                                      tuple(range(2000, 2005))),
+    "lookalike-v1": BenchmarkSpec("lookalike-v1", tuple(range(3000, 3050)),
+                                  tuple(range(4000, 4050)), distractors=2),
+    "random-v1": BenchmarkSpec("random-v1", tuple(range(1000, 1100)), tuple(range(2000, 2100)),
+                               palette="v1"),
+    "random-v1-quick": BenchmarkSpec("random-v1-quick", tuple(range(1000, 1005)),
+                                     tuple(range(2000, 2005)), palette="v1"),
 }
 
 
-def _generate(job: tuple[int, str, str]) -> str:
+def _generate(job: tuple[int, str, str, str, int]) -> str:
     from ..world.generate import generate_scene, write_scene
 
-    seed, density, folder = job
-    return str(write_scene(generate_scene(seed, density), Path(folder)))
+    seed, density, folder, palette, distractors = job
+    return str(write_scene(generate_scene(seed, density, palette=palette,
+                                          distractors=distractors), Path(folder)))
 
 
 def prepare_scenes(spec: BenchmarkSpec, folder: Path, workers: int = 1, progress=print
@@ -60,9 +72,8 @@ def prepare_scenes(spec: BenchmarkSpec, folder: Path, workers: int = 1, progress
     wanted = [(s, "sparse") for s in spec.sparse_seeds] + [(s, "dense") for s in
                                                             spec.dense_seeds]
     paths = [folder / f"{density}-{seed:04d}.toml" for seed, density in wanted]
-    missing = [(seed, density, str(folder)) for (seed, density), path in zip(wanted, paths,
-                                                                              strict=True)
-               if not path.exists()]
+    missing = [(seed, density, str(folder), spec.palette, spec.distractors)
+               for (seed, density), path in zip(wanted, paths, strict=True) if not path.exists()]
     if missing:
         progress(f"generating {len(missing)} of {len(paths)} scenes into {folder}")
         if workers > 1:

@@ -37,9 +37,11 @@ class EpisodeJob:
     out_dir: Path
     config: Any  # agent.AgentConfig
     expected: dict[str, Any]  # agent.describe(...) of this job: what a reusable record holds
+    physics: str = "sleep"  # world.sim.PHYSICS
 
 
-ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point",
+ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "physics": "awake",
+                              "push_directions": "uniform",
                               "memory": {"remember_target": True, "release_seen": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
 record without one was made with this value (so that older campaigns stay reusable)."""
@@ -152,7 +154,8 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
     from .episode import public, run_sim_episode
 
     scene = load_scene(find_scene(job.scene))
-    return public(run_sim_episode(scene, job.agent, job.seed, job.out_dir, job.config))
+    return public(run_sim_episode(scene, job.agent, job.seed, job.out_dir, job.config,
+                                  physics=job.physics))
 
 
 def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
@@ -200,11 +203,12 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
               segmenter: str = "scenecut", completion_model: str | None = None,
               workers: int = 1, progress=print, completion_threshold: float | None = None,
               pick_place: bool = False, sensed_prisms: bool = False, backend: str = "local",
-              address: str | None = None, rays: str = "per-point") -> dict[str, Any]:
+              address: str | None = None, rays: str = "per-point",
+              physics: str = "sleep") -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
     pick_place: the variant that also moves clutter by pick-and-place. backend: "local" (a
     process pool of `workers`) or "ray" (every episode a Ray task; `address` joins a running
-    Ray cluster, else Ray starts here with `workers` CPUs)."""
+    Ray cluster, else Ray starts here with `workers` CPUs). physics: world.sim.PHYSICS."""
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r}: expected one of {BACKENDS}")
     from ..agent import AgentConfig, check_agent_name, describe
@@ -235,7 +239,8 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
             for seed in seeds:
                 path = episode_path(out_root, agent, scene_name, seed)
                 job = EpisodeJob(agent, scene_ref, scene_name, seed, path.parent, config,
-                                 {**expected[agent], "scene_sha256": scene_sha})
+                                 {**expected[agent], "scene_sha256": scene_sha,
+                                  "physics": physics}, physics)
                 done = _finished(path, job)
                 if done is not None:
                     records.append(done)

@@ -90,10 +90,14 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
             action = decision.action
             executing = (f"action {record['actions'] + 1} ({action.primitive} object "
                          f"{action.object_label}, {action.arm} arm)")
+            aimed = _aimed_at_target(action, referee)  # before the action moves anything
             t = time.perf_counter()
             world.execute(action)
             record["actions"] += 1
             success = referee.target_lifted()
+            pick = None
+            if action.is_target:  # what a reader needs to count target Picks
+                pick = _target_pick(action, decision, aimed, success)
             recovery = None if success else action.recovery()
             if recovery is not None:  # a target Pick that did not lift it: let go, go home
                 executing = f"the recovery after action {record['actions']}"
@@ -116,7 +120,8 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                 objects_seen=sorted({decision.object_ids.get(k, k)
                                      for k in decision.segmentation.segment_ids}),
                 memory=(None if decision.memory is None else
-                        {k: int(v) for k, v in vars(decision.memory).items()}))
+                        {k: int(v) for k, v in vars(decision.memory).items()}),
+                target_pick=pick, target_refused=_refused(decision))
             record["steps"].append(step.as_dict())
             if on_step is not None:
                 on_step(step)
@@ -132,6 +137,35 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
     record["_last_decision"] = last_decision
     record["_last_observation"] = observation
     return record
+
+
+def _aimed_at_target(action, referee: Referee) -> bool | None:
+    """For a target Pick, the simulator's truth (evaluation only): is the object nearest its
+    grasp the target? None for other actions or where the referee cannot tell."""
+    aimed_at = getattr(referee, "aimed_at_target", None)
+    grasp = action.parameters.get("grasp")
+    if not action.is_target or aimed_at is None or grasp is None:
+        return None
+    return bool(aimed_at(np.asarray(grasp, np.float64)))
+
+
+def _target_pick(action, decision: Decision, aimed: bool | None, lifted: bool
+                 ) -> dict[str, Any]:
+    """A target Pick's grasp, aim (`_aimed_at_target`, evaluation only) and outcome for the
+    record."""
+    params = action.parameters
+    fit = decision.target.fit
+    return {"grasp": params.get("grasp"), "grasp_width_m": params.get("grasp_width_m"),
+            "grasp_yaw_deg": params.get("grasp_yaw_deg"),
+            "planned_on": "ball fit" if fit is not None else "prism",
+            "fit": fit.as_dict() if fit is not None else None,
+            "aimed_at_target": aimed, "lifted": bool(lifted)}
+
+
+def _refused(decision: Decision) -> dict[str, str]:
+    """Target-coloured segments of the decision's frame that were not taken for the target,
+    and why (perception.target_shape)."""
+    return {str(k): why for k, why in (decision.target.refused or {}).items()}
 
 
 def _hidden_view_note(world: World) -> str:
@@ -152,21 +186,25 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
                     renderer: str = "auto", depth_noise: str | None = None,
                     on_step: Callable[[StepRecord], None] | None = None,
                     on_decision: Callable[[Decision, Any], None] | None = None,
-                    max_actions: int | None = None) -> dict[str, Any]:
+                    max_actions: int | None = None, physics: str = "sleep") -> dict[str, Any]:
     """Build the scene in simulation with its referee, run one episode, and return (and
     write, if out_dir) its record. max_actions: a lower move limit than the paper's
-    (scene.max_actions), for quick checks; the record says which limit held."""
+    (scene.max_actions), for quick checks; the record says which limit held. physics:
+    world.sim.PHYSICS ("sleep", the default, or the reference "awake")."""
     config = config or AgentConfig()
     world_rng, agent_rng = episode_rngs(seed)
     started = time.perf_counter()
     path = Path(out_dir) / "episode.json" if out_dir is not None else None
-    agent = make_agent(agent_name, scene.workspace, scene.robot.build(), config)
-    with SimWorld(scene, world_rng, renderer=renderer, depth_noise=depth_noise) as world:
+    with SimWorld(scene, world_rng, renderer=renderer, depth_noise=depth_noise,
+                  physics=physics) as world:
+        agent = make_agent(agent_name, scene.workspace, world.robot, config,
+                           world.target_shape())
         record: dict[str, Any] = {
             "scene": scene.name, "scene_file": str(scene.path) if scene.path else None,
             "scene_sha256": file_sha256(scene.path) if scene.path else None,
             **agent.describe(), "seed": seed, "robot": world.robot.name,
-            "renderer": world.renderer.name, "version": __version__, "steps": [],
+            "renderer": world.renderer.name, "physics": physics, "version": __version__,
+            "steps": [],
         }
         record = run_episode(world, agent, SimReferee(world, LIFT_HEIGHT), agent_rng,
                              scene.max_actions if max_actions is None else max_actions,

@@ -29,9 +29,11 @@ class MemoryConfig:
 
     positive: bool = True
     decay: DecayConfig = field(default_factory=DecayConfig)
-    remember_target: bool = True
-    """The object once classified as the target stays the target while it is out of view (its
-    remembered voxels can be picked at). Off: only the frame's classification counts."""
+    remember_target: bool = False
+    """On: the object once classified as the target stays the target while it is out of view
+    (its remembered voxels can be picked at). Off (the default since 0.2.0, as the authors):
+    only the current frame's detection is the target; memory never holds its identity (seen
+    on: a sugar box taken for the target in two frames was picked 28 times in a row)."""
     release_seen: bool = False
     """On: a remembered voxel of an object the frame shows stays occupied but leaves the
     object (label 0), so the object's shape is what the frame shows. Off (as measured): a

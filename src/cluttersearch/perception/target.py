@@ -43,6 +43,15 @@ class ColorTargetDetector:
         return ((hsv[..., 0] >= self.hue_range[0]) & (hsv[..., 0] <= self.hue_range[1])
                 & (hsv[..., 1] >= self.min_saturation) & (hsv[..., 2] >= self.min_value))
 
+    def near_band(self, rgb, margin_deg: float = 10.0) -> bool:
+        """True when a flat colour (3,) uint8 could pass for the target under the camera's
+        lighting: its hue within margin_deg of hue_range, with at least 3/4 of the minimum
+        saturation and value (a scene generator keeps clutter colours out of this band)."""
+        h, sat, val = rgb_to_hsv(np.asarray(rgb, np.uint8).reshape(1, 3))[0]
+        lo, hi = self.hue_range
+        return bool(lo - margin_deg <= h <= hi + margin_deg
+                    and sat >= 0.75 * self.min_saturation and val >= 0.75 * self.min_value)
+
     def detect(self, rgb: np.ndarray, segmentation: Segmentation) -> Segmentation:
         """The segmentation with target_label set (0 when no segment passes tau_target)."""
         mask = self.pixel_mask(rgb)

@@ -36,7 +36,7 @@ from ..robot.rrt import RRTConfig
 from ..types import Action, Observation, RewardTerms, TrajectorySegment
 from . import reward
 from .primitives import Candidate, make_pick, make_push, make_slide
-from .prism import Prism, object_prism, prism_grasps
+from .prism import TIP_TO_TCP, Grasp, Prism, object_prism, prism_grasps
 from .selection import ObjectSelector
 
 
@@ -52,10 +52,30 @@ class PlannerConfig:
     grasps_per_slide: int = 3
     motion: RRTConfig = field(default_factory=RRTConfig)  # approach paths (RRT-Connect)
     selection_rounds: int = 3  # when no candidate is feasible, resample without those objects
+    push_directions: str = "sideways"
+    """primitives.PUSH_DIRECTIONS: "sideways" to the viewing ray through the sampled shadow
+    point (the authors'), or "uniform" (before 0.2.0)."""
     sensed_prisms: bool = False
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
     completed object is the object."""
+
+
+FINGER_HALF_THICKNESS = 0.006  # metres: a finger's half size along the closing direction
+FINGER_SPHERE_RADIUS = 0.012  # metres: spheres covering a finger's cross-section
+FINGER_SPHERE_HEIGHTS = (0.008, 0.03, 0.052)  # metres above the fingertips
+
+
+def finger_spheres(grasp: Grasp, opening: float) -> np.ndarray:
+    """(6, 4) spheres (x, y, z, r metres, table frame) covering both open fingers of a
+    top-down grasp at `opening` metres, before they close."""
+    d = np.array([np.cos(grasp.yaw), np.sin(grasp.yaw)])
+    tip_z = grasp.position[2] - TIP_TO_TCP
+    out = []
+    for side in (-1.0, 1.0):
+        xy = grasp.position[:2] + side * d * (opening / 2 + FINGER_HALF_THICKNESS)
+        out += [[xy[0], xy[1], tip_z + h, FINGER_SPHERE_RADIUS] for h in FINGER_SPHERE_HEIGHTS]
+    return np.array(out, dtype=np.float64)
 
 
 TARGET_OUT_OF_REACH = ("the target is visible but out of the robot's reach (no grasp of it has an "
@@ -161,8 +181,35 @@ class ActionPlanner:
         return {k: object_prism(belief.grid.centers(self._prism_voxels(belief, v)),
                                 belief.grid.resolution) for k, v in belief.object_voxels.items()}
 
+    def target_picks(self, belief: Belief, prisms: dict[int, Prism], rng: np.random.Generator,
+                     target_grasps: list[Grasp] | None, notes: list[str] | None = None
+                     ) -> list[Candidate]:
+        """The target's Pick candidates: on `target_grasps` (the known shape fitted to the
+        detection) when given, else on the prism of its voxels; grasps whose open fingers
+        would hit the table or a neighbour's voxels are dropped (and noted)."""
+        target = belief.target_label
+        grasps = (prism_grasps(prisms[target], self.max_opening) if target_grasps is None
+                  else target_grasps)
+        from .primitives import grasp_opening
+
+        g = belief.grid
+        obstacles = self._obstacles_except(belief, target)
+        clear = []
+        for grasp in grasps:
+            fingers = finger_spheres(grasp, grasp_opening(grasp))
+            if np.any(fingers[:, 2] - fingers[:, 3] < 0.0) or np.any(
+                    spheres_hit_voxels(fingers, obstacles, g.origin, g.resolution)):
+                continue
+            clear.append(grasp)
+        if notes is not None and len(clear) < len(grasps):
+            notes.append(f"{len(grasps) - len(clear)} of the target's {len(grasps)} grasps "
+                         "dropped: the open fingers would hit a neighbour or the table")
+        return [make_pick(target, prisms[target], grasp, self.workspace, rng, True)
+                for grasp in clear]
+
     def scored_candidates(self, belief: Belief, shadows: Shadows, observation: Observation,
-                          rng: np.random.Generator) -> list[ScoredCandidate]:
+                          rng: np.random.Generator, target_grasps: list[Grasp] | None = None
+                          ) -> list[ScoredCandidate]:
         """One round of the planner's candidates (the target's picks when it is seen, then
         the sampled pushes and slides of objects the selector draws), each scored by its
         hand-path estimate, best first; none is checked for feasibility yet (see `exact`)."""
@@ -173,11 +220,10 @@ class ActionPlanner:
         prisms = self.prisms(belief)
         candidates = []
         if belief.target_label:
-            prism = prisms[belief.target_label]
-            candidates += [make_pick(belief.target_label, prism, g, self.workspace, rng, True)
-                           for g in prism_grasps(prism, self.max_opening)]
+            candidates += self.target_picks(belief, prisms, rng, target_grasps)
         selector = ObjectSelector(belief, shadows, cfg.tau_greedy, None, frozenset())
-        candidates += self._sample_candidates(selector, prisms, rng)
+        candidates += self._sample_candidates(selector, prisms, rng,
+                                              observation.camera_position[:2])
         scored = [ScoredCandidate(c, self._score(c, ctx, belief, None, None))
                   for c in candidates]
         return sorted(scored, key=lambda s: -s.reward.total)
@@ -201,7 +247,9 @@ class ActionPlanner:
                                   rng.spawn(1)[0])
 
     def plan(self, belief: Belief, shadows: Shadows, observation: Observation,
-             rng: np.random.Generator) -> PlanResult:
+             rng: np.random.Generator, target_grasps: list[Grasp] | None = None) -> PlanResult:
+        """The action for this belief (module docstring). target_grasps: the target's grasps
+        from its known shape (None: planned on the prism of its voxels)."""
         cfg = self.config
         current = observation.joint_positions
         motion_rng = rng.spawn(1)[0]  # approach paths; leaves rng's own stream as it is
@@ -214,8 +262,7 @@ class ActionPlanner:
         blockers = None
         target = belief.target_label
         if target:
-            picks = [make_pick(target, prisms[target], g, self.workspace, rng, True)
-                     for g in prism_grasps(prisms[target], self.max_opening)]
+            picks = self.target_picks(belief, prisms, rng, target_grasps, result.notes)
             whys = []
             for cand in picks:
                 action, why = self._try_exact(cand, ctx, belief, occupied_all, current, result,
@@ -235,7 +282,8 @@ class ActionPlanner:
             remaining = {k: w for k, w in (blockers or {}).items() if k not in excluded}
             selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
                                       frozenset(excluded))
-            candidates = self._sample_candidates(selector, prisms, rng)
+            candidates = self._sample_candidates(selector, prisms, rng,
+                                                 observation.camera_position[:2])
             if not candidates:
                 break
             result.scored += len(candidates)
@@ -258,7 +306,8 @@ class ActionPlanner:
                           result.scored, result.checked, result.notes)
 
     def _sample_candidates(self, selector: ObjectSelector, prisms: dict[int, Prism],
-                           rng: np.random.Generator) -> list[Candidate]:
+                           rng: np.random.Generator, camera_xy: np.ndarray | None = None
+                           ) -> list[Candidate]:
         """The authors' samples: push_samples pushes and slide_samples slides (each over the
         first grasps_per_slide grasps), plus pick_samples pick-and-place moves when the
         pick-and-place variant is on, each of an object drawn by the selector."""
@@ -274,7 +323,8 @@ class ActionPlanner:
                     break
                 prism = prisms[label]
                 if kind == "push":
-                    candidates.append(make_push(label, prism, rng))
+                    candidates.append(make_push(label, prism, rng, camera_xy,
+                                                selector.last_point, cfg.push_directions))
                     continue
                 grasps = prism_grasps(prism, self.max_opening)[: cfg.grasps_per_slide]
                 if not grasps:

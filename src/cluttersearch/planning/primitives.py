@@ -71,9 +71,26 @@ def _line(a: np.ndarray, b: np.ndarray, step: float) -> list[np.ndarray]:
     return [a + (b - a) * (k / n) for k in range(1, n + 1)]
 
 
-def make_push(label: int, prism: Prism, rng: np.random.Generator) -> Candidate:
-    """A push in a direction drawn uniformly, of PUSH_STEPS steps drawn uniformly."""
-    angle = float(rng.uniform(-np.pi, np.pi))
+PUSH_DIRECTIONS = ("sideways", "uniform")
+"""How a push's direction is drawn: "sideways" (the default, as the authors' code): across
+the camera's viewing ray through the sampled shadow point (or the object's centroid), to
+either side, so the object uncovers its shadow instead of being shoved into it; "uniform":
+any direction in the table plane (before 0.2.0)."""
+
+
+def make_push(label: int, prism: Prism, rng: np.random.Generator,
+              camera_xy: np.ndarray | None = None, shadow_point: np.ndarray | None = None,
+              directions: str = "sideways") -> Candidate:
+    """A push of PUSH_STEPS steps drawn uniformly, its direction drawn as `directions` says
+    (PUSH_DIRECTIONS; sideways needs camera_xy (2,) metres, table frame)."""
+    if directions == "sideways" and camera_xy is not None:
+        through = (np.asarray(shadow_point, np.float64)[:2] if shadow_point is not None
+                   else prism.centroid_xy)
+        ray = through - np.asarray(camera_xy, np.float64)
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        angle = float(np.arctan2(ray[1], ray[0]) + side * np.pi / 2)
+    else:
+        angle = float(rng.uniform(-np.pi, np.pi))
     steps = int(rng.integers(PUSH_STEPS[0], PUSH_STEPS[1] + 1))
     return push_candidate(label, prism, angle, steps)
 
@@ -119,8 +136,14 @@ def sample_table_goal(workspace, rng: np.random.Generator) -> np.ndarray:
     return np.array([x, y])
 
 
+def grasp_opening(grasp: Grasp) -> float:
+    """Metres between the fingers as they descend to a grasp: its width plus a margin each
+    side, at most the gripper's opening."""
+    return min(grasp.width + GRASP_MARGIN * 2, MAX_OPENING)
+
+
 def _grasp_phases(grasp: Grasp) -> tuple[list[Phase], float]:
-    opening = min(grasp.width + GRASP_MARGIN * 2, MAX_OPENING)
+    opening = grasp_opening(grasp)
     g = grasp.position
     above = g + [0, 0, APPROACH_HEIGHT]
     phases = [
@@ -173,7 +196,8 @@ def make_pick(label: int, prism: Prism, grasp: Grasp, workspace, rng: np.random.
     top = g + [0, 0, PICK_LIFT]
     phases.append(Phase([tool_pose_down(p, grasp.yaw) for p in _line(g, top, 0.03)], None,
                         "lift"))
-    params: dict[str, Any] = {"grasp": g.round(4).tolist(), "grasp_width_m": round(grasp.width, 4)}
+    params: dict[str, Any] = {"grasp": g.round(4).tolist(), "grasp_width_m": round(grasp.width, 4),
+                              "grasp_yaw_deg": round(float(np.rad2deg(grasp.yaw)), 1)}
     motion = np.eye(4)
     motion[2, 3] = PICK_LIFT
     if not is_target:

@@ -35,7 +35,12 @@ class ObjectSelector:
                    if k != self.belief.target_label and k not in self.excluded]
         keep = (centres_z >= MIN_SHADOW_Z) & np.isin(self.shadows.occluders, allowed)
         self._occluders = self.shadows.occluders[keep]
+        self._points = (self.belief.grid.centers(self.shadows.voxels[keep]) if np.any(keep)
+                        else np.zeros((0, 3)))
         self._objects = allowed
+        self.last_point: np.ndarray | None = None
+        """(3,) metres: the shadow voxel centre behind the last selection (None when it was
+        not drawn from the shadows)."""
 
     @property
     def has_shadow(self) -> bool:
@@ -43,12 +48,15 @@ class ObjectSelector:
 
     def select(self, rng: np.random.Generator) -> int | None:
         """A segment label to manipulate, or None when the belief holds no movable object."""
+        self.last_point = None
         if self.blockers and rng.random() < self.tau_greedy:
             labels = np.array(list(self.blockers))
             weights = np.array([self.blockers[k] for k in labels], dtype=np.float64)
             return int(rng.choice(labels, p=weights / weights.sum()))
         if len(self._occluders):
-            return int(self._occluders[rng.integers(len(self._occluders))])
+            k = int(rng.integers(len(self._occluders)))
+            self.last_point = self._points[k]
+            return int(self._occluders[k])
         if self._objects:  # nothing casts a shadow: any object
             return int(self._objects[rng.integers(len(self._objects))])
         return None

@@ -12,6 +12,12 @@ object is within reach of an arm (IK, hand pointing down, 10 cm above the table)
 dense scenes, at least half of the objects touch another within 3 mm. A draw that fails is
 replaced by the next attempt; the file says which seed and attempt made it. Everything is
 drawn from `numpy.random.default_rng([seed, attempt])`: the same seed gives the same file.
+
+Palettes: "v2" (the default) redraws any catalogue colour that could pass for the target's
+(`ColorTargetDetector.near_band`: its hue within 10 degrees of the detector's band), so that a
+generated scene keeps its promise of one target; "v1" keeps the colours as first drawn (the
+random-v1 benchmark's files, reproducible). `distractors` adds that many catalogue objects in
+the target's colour band on purpose (look-alikes), for a benchmark of robustness to them.
 """
 
 from __future__ import annotations
@@ -43,6 +49,32 @@ YCB_HEIGHTS = {"002_master_chef_can": 0.14, "003_cracker_box": 0.21, "004_sugar_
                "008_pudding_box": 0.035, "010_potted_meat_can": 0.08,
                "021_bleach_cleanser": 0.25, "036_wood_block": 0.20, "019_pitcher_base": 0.24}
 DENSITIES = ("sparse", "dense")
+PALETTES = ("v1", "v2")
+LOOKALIKE_HUE = (62.0, 90.0)  # degrees: distractor colours, inside the detector's band
+LOOKALIKE_SATURATION = (0.5, 0.85)
+LOOKALIKE_VALUE = (0.65, 0.9)
+
+
+def lookalike_colour(rng: np.random.Generator) -> list[int]:
+    """(3,) RGB 0-255 drawn inside the target detector's colour band."""
+    import colorsys
+
+    h = rng.uniform(*LOOKALIKE_HUE) / 360.0
+    rgb = colorsys.hsv_to_rgb(h, rng.uniform(*LOOKALIKE_SATURATION), rng.uniform(*LOOKALIKE_VALUE))
+    return [int(round(c * 255)) for c in rgb]
+
+
+def clutter_colour(rng: np.random.Generator, max_draws: int = 100) -> list[int]:
+    """(3,) RGB 0-255 drawn like the catalogue's colours, redrawn while it is near the
+    target detector's band."""
+    from ..perception.target import ColorTargetDetector
+
+    detector = ColorTargetDetector()
+    for _ in range(max_draws):
+        colour = [int(c) for c in rng.integers(30, 230, size=3)]
+        if not detector.near_band(colour):
+            return colour
+    return [60, 60, 200]  # not reached in practice: most draws are far from the band
 
 
 class GenerationFailed(RuntimeError):
@@ -61,12 +93,24 @@ class Generated:
     objects: int
 
 
-def _object(rng: np.random.Generator) -> tuple[dict[str, Any], float]:
+def _object(rng: np.random.Generator, palette: str = "v2") -> tuple[dict[str, Any], float]:
     if rng.random() < 0.6:
         model = str(rng.choice(sorted(YCB_MODELS)))
         radius, colour = YCB_MODELS[model]
         return {"mesh": f"ycb:{model}", "color": list(colour)}, radius
-    return _catalogue_object(rng)
+    spec, r = _catalogue_object(rng)
+    if palette == "v2":
+        from ..perception.target import ColorTargetDetector
+
+        if ColorTargetDetector().near_band(spec["color"]):
+            spec["color"] = clutter_colour(rng)
+    return spec, r
+
+
+def _lookalike(rng: np.random.Generator) -> tuple[dict[str, Any], float]:
+    spec, r = _catalogue_object(rng)
+    spec["color"] = lookalike_colour(rng)
+    return spec, r
 
 
 def _slack(spec: dict[str, Any]) -> float:
@@ -92,18 +136,23 @@ def _free(x: float, y: float, r: float, placed, min_gap: float) -> bool:
     return inside and all(np.hypot(x - px, y - py) - r - pr >= min_gap for px, py, pr in placed)
 
 
-def draw(rng: np.random.Generator, density: str, name: str, objects: int | None = None
-         ) -> dict[str, Any]:
+def draw(rng: np.random.Generator, density: str, name: str, objects: int | None = None,
+         palette: str = "v2", distractors: int = 0) -> dict[str, Any]:
     """One draw of a scene's TOML data (not yet checked). objects: how many to try to place
-    (default: drawn in OBJECTS); one that finds no free place is left out."""
+    (default: drawn in OBJECTS); one that finds no free place is left out. palette: PALETTES;
+    distractors: look-alike objects added to the drawn ones (module docstring)."""
     if density not in DENSITIES:
         raise ValueError(f"density {density!r}: expected one of {DENSITIES}")
+    if palette not in PALETTES:
+        raise ValueError(f"palette {palette!r}: expected one of {PALETTES}")
+    if distractors < 0:
+        raise ValueError(f"distractors {distractors}: expected 0 or more")
     dense = density == "dense"
     n = int(rng.integers(OBJECTS[0], OBJECTS[1] + 1)) if objects is None else int(objects)
     placed: list[tuple[float, float, float]] = []
     objects: list[dict[str, Any]] = []
-    for _ in range(n):
-        spec, r = _object(rng)
+    for k in range(n + distractors):
+        spec, r = _lookalike(rng) if k >= n else _object(rng, palette)
         for _ in range(200):
             if dense and placed:
                 k = int(rng.integers(len(placed)))
@@ -142,8 +191,9 @@ def draw(rng: np.random.Generator, density: str, name: str, objects: int | None 
             break
     if target is None:
         target = {**target_spec, "position": [round(float(REGION[0][0]), 3), 0.0]}
+    looks = f", {distractors} look-alike distractors" if distractors else ""
     return {"format": 1, "name": name,
-            "description": f"random {density} clutter, {len(objects)} objects",
+            "description": f"random {density} clutter, {len(objects)} objects{looks}",
             "target": target, "objects": objects}
 
 
@@ -190,16 +240,20 @@ def check_draw(scene: Scene, density: str) -> tuple[str | None, int]:
     return None, touching
 
 
-def generate_scene(seed: int, density: str, name: str | None = None) -> Generated:
+def generate_scene(seed: int, density: str, name: str | None = None, palette: str = "v2",
+                   distractors: int = 0) -> Generated:
     """The first draw of `seed` that passes every check (module docstring)."""
     name = name or f"{density}-{seed:04d}"
     reasons = []
     for attempt in range(MAX_ATTEMPTS):
-        data = draw(np.random.default_rng([seed, attempt]), density, name)
+        data = draw(np.random.default_rng([seed, attempt]), density, name, palette=palette,
+                    distractors=distractors)
         scene = parse_scene(data, f"<generated {name}>")
         why, touching = check_draw(scene, density)
         if why is None:
             data["description"] += f"; generated by seed {seed}, attempt {attempt}"
+            if palette != "v1":  # random-v1's files stay as they were
+                data["description"] += f", palette {palette}"
             return Generated(data, parse_scene(data, f"<generated {name}>"), attempt,
                              touching, len(scene.objects))
         reasons.append(why)

@@ -37,6 +37,13 @@ AFTER_ACTION_SETTLE_S = 1.5
 RUNAWAY_SPEED = 50.0  # m/s or rad/s in any joint: the simulation is unstable
 SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path
 MIN_SEGMENT_S = 0.02
+PHYSICS = ("sleep", "awake")
+"""How the simulation treats objects at rest once the scene has settled: "sleep" (default)
+lets MuJoCo put every body tree whose speed stays under `SLEEP_TOLERANCE` to sleep, skipping
+its dynamics and contacts until something awake touches it (mjENBL_SLEEP; about 5x faster
+execution, docs/benchmarks.md); "awake" simulates every body at every step (the physics before
+0.2.0, kept as the reference)."""
+SLEEP_TOLERANCE = 0.001  # m/s and rad/s, MuJoCo's default
 
 
 class SimulationUnstable(RuntimeError):
@@ -146,12 +153,17 @@ class SimWorld:
     """A scene in MuJoCo with the scene's robot; implements the World interface.
 
     rng drives the jitter (at construction) and the depth noise (every observation).
-    renderer: "auto" (OpenGL, else ray casting), "opengl" or "raycast".
+    renderer: "auto" (OpenGL, else ray casting), "opengl" or "raycast". physics: "sleep" or
+    "awake" (PHYSICS).
     """
 
     def __init__(self, scene: Scene, rng: np.random.Generator, renderer: str = "auto",
-                 depth_noise: str | None = None, timestep: float = 0.002):
+                 depth_noise: str | None = None, timestep: float = 0.002,
+                 physics: str = "sleep"):
+        if physics not in PHYSICS:
+            raise ValueError(f"physics {physics!r}: expected one of {PHYSICS}")
         self.scene = scene
+        self.physics = physics
         self.rng = rng
         self.robot: RobotModel = scene.robot.build()
         self.objects: list[PlacedObject] = place_objects(scene, rng)
@@ -199,6 +211,9 @@ class SimWorld:
             raise SceneError([f"{scene.path or scene.name}: the scene does not settle ({exc}); "
                               "objects probably overlap too deeply"]) from exc
         self._check_on_table()
+        if physics == "sleep":  # after the first settle, which is the same either way
+            self.model.opt.sleep_tolerance = SLEEP_TOLERANCE
+            self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
 
     # ----------------------------------------------------------------- state
     def joint_positions(self) -> dict[str, np.ndarray]:
@@ -380,6 +395,14 @@ class SimWorld:
         return hidden_share(self.model, self.data, self.world_from_camera, self.K,
                             (self.width, self.height), xy_range, samples)
 
+    def target_shape(self):
+        """perception.target_shape.TargetShape of the target as the scene file describes it
+        (what a real robot is told about its target, not where it is)."""
+        from ..perception.target_shape import TargetShape
+
+        target = next(o for o in self.objects if o.spec.is_target)
+        return TargetShape.from_vertices(target.shape.mesh.vertices)
+
     def target_state(self) -> ObjectState:
         return next(s for s in self.object_states() if s.is_target)
 
@@ -421,6 +444,22 @@ class SimReferee:
         target = self.world.target_state()
         return (target.bottom_z >= self.lift_height
                 and self.world.target_label in self.world.held_labels())
+
+    def aimed_at_target(self, point: np.ndarray) -> bool:
+        """Evaluation only: is the object whose footprint (the convex hull of its collision
+        shape seen from above) lies nearest `point` (3,) metres, world frame, the target?"""
+        from scipy.spatial import ConvexHull
+
+        best, best_d = None, np.inf
+        for obj, body, verts in zip(self.world.objects, self.world._body_ids,
+                                    self.world._collision_vertices, strict=True):
+            rot = self.world.data.xmat[body].reshape(3, 3)
+            xy = (verts @ rot.T + self.world.data.xpos[body])[:, :2]
+            hull = ConvexHull(xy)
+            d = max(0.0, float(np.max(hull.equations[:, :2] @ point[:2] + hull.equations[:, 2])))
+            if d < best_d:
+                best, best_d = obj, d
+        return best is not None and best.spec.is_target
 
     def target_in_workspace(self) -> bool:
         target = self.world.target_state()

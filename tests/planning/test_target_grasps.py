@@ -1,0 +1,81 @@
+"""The target's grasps come from its known shape; a failed target Pick is never repeated
+unchanged; pushes go sideways to the camera's viewing ray."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cluttersearch.planning.planner import finger_spheres
+from cluttersearch.planning.primitives import grasp_opening, make_push
+from cluttersearch.planning.prism import ball_grasps, object_prism
+
+
+def test_ball_grasps_close_across_the_equator_at_full_width():
+    centre = np.array([0.1, -0.2, 0.0475])
+    grasps = ball_grasps(centre, 0.0475, 0.14)
+    assert len(grasps) == 6
+    yaws = sorted(g.yaw for g in grasps)
+    assert yaws[0] == 0.0 and np.allclose(np.diff(yaws), np.pi / 6)
+    for g in grasps:
+        assert np.allclose(g.position[:2], centre[:2]) and g.width == pytest.approx(0.095)
+        assert grasp_opening(g) == pytest.approx(0.135)
+    assert ball_grasps(centre, 0.065, 0.14) == []  # wider than the gripper opens
+
+
+def test_finger_spheres_straddle_the_ball_outside_it():
+    centre = np.array([0.0, 0.0, 0.0475])
+    g = ball_grasps(centre, 0.0475, 0.14)[0]
+    spheres = finger_spheres(g, grasp_opening(g))
+    assert spheres.shape == (6, 4)
+    gap = np.linalg.norm(spheres[:, :2] - centre[:2], axis=1) - spheres[:, 3]
+    assert np.all(gap > 0.0475 - 0.012)  # the open fingers stay clear of the ball's equator
+    assert np.all(spheres[:, 2] - spheres[:, 3] > 0)  # and of the table
+
+
+def test_pushes_go_sideways_to_the_viewing_ray_through_the_shadow_point():
+    voxels = np.array([[x, y, z] for x in (0.0, 0.01) for y in (0.0, 0.01) for z in (0.05,)])
+    prism = object_prism(voxels, 0.01)
+    camera = np.array([1.0, 0.0])
+    shadow = np.array([-0.1, 0.05, 0.05])
+    ray = shadow[:2] - camera
+    ray /= np.linalg.norm(ray)
+    sides = set()
+    for seed in range(20):
+        cand = make_push(1, prism, np.random.default_rng(seed), camera, shadow)
+        angle = np.deg2rad(cand.parameters["direction_deg"])
+        d = np.array([np.cos(angle), np.sin(angle)])
+        assert abs(d @ ray) < 1e-9
+        sides.add(round(float(ray[0] * d[1] - ray[1] * d[0])))
+    assert sides == {-1, 1}  # both sides are drawn
+    uniform = [make_push(1, prism, np.random.default_rng(s), camera, shadow, "uniform")
+               for s in range(20)]
+    assert max(abs(np.cos(np.deg2rad(c.parameters["direction_deg"])) * ray[0]
+                   + np.sin(np.deg2rad(c.parameters["direction_deg"])) * ray[1])
+               for c in uniform) > 0.5
+
+
+def test_a_failed_target_pick_rules_out_its_grasp_and_then_the_detection():
+    from cluttersearch.agent import AgentConfig, make_agent
+    from cluttersearch.perception.target_shape import TargetShape
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.types import Action, RewardTerms
+    from cluttersearch.world.scene import Workspace
+
+    agent = make_agent("baseline", Workspace(), dual_iiwa7(), AgentConfig(),
+                       TargetShape((0.095,) * 3, 0.0475))
+    centre = np.array([0.0, 0.1, 0.0475])
+    grasps = ball_grasps(centre, 0.0475, 0.14)
+    def yaws(gs):
+        return [g.yaw for g in gs]
+
+    assert yaws(agent._untried(grasps, centre)) == yaws(grasps)
+    for k, g in enumerate(grasps):
+        action = Action("pick", 5, {"ball_centre": centre.tolist(),
+                                    "grasp_yaw_deg": float(np.rad2deg(g.yaw))},
+                        RewardTerms(0, 0, 0, 0, 0), is_target=True)
+        agent.will_execute(action, {5: 5})
+        agent._note_failed_pick()
+        left = agent._untried(grasps, centre + [0.005, 0, 0])
+        assert len(left) == len(grasps) - k - 1 and g.yaw not in yaws(left)
+    assert yaws(agent._untried(grasps, centre + [0.05, 0, 0])) == yaws(grasps)  # it moved
