@@ -46,6 +46,8 @@ from .planning.prism import Grasp, ball_grasps
 from .types import Action, Observation, Segmentation
 
 COMPLETERS = ("none", "network", "truth")
+DISTURBED_WIDEN = 0.05  # metres: how far around its sweep an action may have moved things,
+# when the target's size is not known (else the target's radius)
 
 
 @dataclass(frozen=True)
@@ -231,6 +233,7 @@ class Agent:
         self._last: tuple[Action, int] | None = None  # the last action and its object id
         self._target_id = 0  # the object id last classified as the target
         self._failed_picks: list[tuple[np.ndarray, float]] = []  # (ball centre (3,), yaw rad)
+        self._disturbed: np.ndarray | None = None  # (nx, ny) columns the last action swept
 
     def describe(self) -> dict:
         return describe(self.spec, self.config)
@@ -253,15 +256,25 @@ class Agent:
             plan.action.parameters["ball_centre"] = np.round(seen.target.fit.centre, 4).tolist()
         decision = Decision(plan.action, plan, seen.segmentation, seen.belief, seen.shadows,
                             seen.timing_s, seen.object_ids, seen.memory, seen.target)
-        self.will_execute(plan.action, seen.object_ids)
+        self.will_execute(plan.action, seen.object_ids, seen.belief)
         return decision
 
-    def will_execute(self, action: Action | None, object_ids: dict[int, int]) -> None:
+    def will_execute(self, action: Action | None, object_ids: dict[int, int],
+                     belief: Belief | None = None) -> None:
         """Tell the agent which action (planned on the last perceived frame, whose belief
         labels -> object ids are `object_ids`) runs before the next frame: memory and
-        identity follow its object. None: nothing moves."""
+        identity follow its object, and memory forgets the free space it disturbed (from
+        `belief`, the one it was planned on). None: nothing moves."""
         self._last = ((action, object_ids.get(action.object_label, 0))
                       if action is not None else None)
+        self._disturbed = None
+        if action is not None and belief is not None and self.memory is not None:
+            from .memory.disturbed import disturbed_columns
+
+            widen = (self.target_shape.radius if self.target_shape is not None
+                     and self.target_shape.radius else DISTURBED_WIDEN)
+            self._disturbed = disturbed_columns(
+                self.grid, action, belief.object_voxels.get(action.object_label), widen)
 
     def perceive(self, observation: Observation) -> Perception:
         """Everything before planning: segment, map, follow identity, remember, complete,
@@ -309,7 +322,8 @@ class Agent:
                 target_grasps = None
             segmentation = Segmentation(lut[segmentation.labels], segmentation.source,
                                         ids.get(segmentation.target_label, 0))
-            belief = self.memory.update(rays, lut[labels], target_id, segmentation.source, held)
+            belief = self.memory.update(rays, lut[labels], target_id, segmentation.source, held,
+                                        self._disturbed)
             completion_free = belief.free & rays.carved  # this frame's free space
             memory_update = self.memory.last
             object_ids = {k: k for k in belief.object_voxels}

@@ -202,7 +202,7 @@ class ClutterSearchEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         self.actions += 1
         reward, info = 0.0, {"executed": executable is not None, "why": why}
-        self.agent.will_execute(executable, self.seen.object_ids)
+        self.agent.will_execute(executable, self.seen.object_ids, self.seen.belief)
         if executable is not None:
             self.world.execute(executable)
             reward = float(executable.reward.total)

@@ -149,6 +149,10 @@ class StepRecord:
     target_refused: dict[str, str] = field(default_factory=dict)
     """Target-coloured segments (labels) of the frame that were not taken for the target, and
     why (their geometry does not fit the target, or a Pick there already failed)."""
+    mechanisms: dict[str, Any] | None = None
+    """Evaluation only, from the simulator's truth (experiments.mechanisms): the share of the
+    true target believed free, ghost voxels, shadow blamed on unseen objects, each reward
+    term's spread over the step's candidates. None on a real robot."""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

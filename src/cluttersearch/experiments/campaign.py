@@ -199,6 +199,21 @@ def markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _full_records(records: list[dict[str, Any]], agent: str) -> list[dict[str, Any]]:
+    """The agent's records with their steps (a crashed episode has none)."""
+    return [r for r in records if r.get("agent") == agent and "steps" in r]
+
+
+def mechanisms_markdown(mechanisms: dict[str, dict[str, Any]]) -> str:
+    """Target Picks per agent (simulator truth, evaluation only), as Markdown lines."""
+    lines = ["", "Target Picks (evaluation only, from the simulator's truth): lifted / all, "
+             "and those aimed at another object:", ""]
+    for agent, m in mechanisms.items():
+        lines.append(f"- {agent}: {m['target_picks_lifted']} / {m['target_picks']} lifted, "
+                     f"{m['target_picks_aimed_at_another_object']} aimed at another object")
+    return "\n".join(lines) + "\n"
+
+
 def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
               segmenter: str = "scenecut", completion_model: str | None = None,
               workers: int = 1, progress=print, completion_threshold: float | None = None,
@@ -298,10 +313,15 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
         progress(f"{len(unfinished)} episodes did not finish (a worker died); they are not "
                  "counted: run the same command again to finish them")
     summary = summarize(records)
+    from .mechanisms import summarize_mechanisms
+
+    mechanisms = {agent: summarize_mechanisms(_full_records(records, agent))
+                  for agent in dict.fromkeys(agents)}
     out_root.mkdir(parents=True, exist_ok=True)
     _write_atomic(out_root / "summary.json", json.dumps(
         {"segmenter": segmenter, "seeds": seeds, "completion_model": model,
          "completion_threshold": threshold, "pick_place_non_targets": pick_place,
-         "summary": summary}, indent=1))
-    _write_atomic(out_root / "summary.md", markdown(summary))
+         "physics": physics, "summary": summary,
+         "mechanisms (evaluation only, simulator truth)": mechanisms}, indent=1))
+    _write_atomic(out_root / "summary.md", markdown(summary) + mechanisms_markdown(mechanisms))
     return summary

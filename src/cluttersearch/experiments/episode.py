@@ -30,6 +30,7 @@ from ..agent import Agent, AgentConfig, Decision, make_agent
 from ..types import Referee, StepRecord, World
 from ..world.scene import Scene
 from ..world.sim import SimReferee, SimulationUnstable, SimWorld
+from .mechanisms import step_counters
 
 log = logging.getLogger(__name__)
 LIFT_HEIGHT = 0.10
@@ -80,6 +81,7 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                 break
             decision = agent.act(observation, rng)
             last_decision = decision
+            mechanisms = step_counters(decision, observation, agent.config.planner.weights)
             if on_decision is not None:
                 on_decision(decision, observation)
             if decision.action is None:
@@ -121,7 +123,7 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                                      for k in decision.segmentation.segment_ids}),
                 memory=(None if decision.memory is None else
                         {k: int(v) for k, v in vars(decision.memory).items()}),
-                target_pick=pick, target_refused=_refused(decision))
+                target_pick=pick, target_refused=_refused(decision), mechanisms=mechanisms)
             record["steps"].append(step.as_dict())
             if on_step is not None:
                 on_step(step)

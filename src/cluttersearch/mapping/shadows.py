@@ -2,8 +2,10 @@
 
 A shadow voxel is an unknown voxel above the table whose centre projects into the camera image;
 its occluder is the segment label of the first occupied voxel on the ray from the voxel's
-centre to the camera (0 when that voxel belongs to no segment, such as the table, or when the
-ray meets no occupied voxel).
+centre to the camera that the current frame confirms (as the authors: shadows are blamed on
+surfaces this frame shows, never on remembered voxels of objects it does not show; completed
+voxels of this frame's segments count), 0 when that voxel belongs to no segment, such as the
+table, or when the ray meets none.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def compute_shadows(belief: Belief, observation: Observation, table_z: float = 0
     height, width = observation.depth.shape
     visible = in_view(centres, observation.K, observation.world_from_camera, width, height)
     unknown, centres = unknown[visible], centres[visible]
-    occupied = belief.occupied.astype(np.uint8)
+    occupied = (belief.occupied & ~belief.remembered).astype(np.uint8)
     flat = first_occupied_toward(np.ascontiguousarray(centres), belief.camera_position,
                                  occupied, grid.origin, grid.resolution, grid.shape)
     labels_flat = belief.labels.ravel()

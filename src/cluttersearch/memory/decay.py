@@ -8,7 +8,8 @@ outside the image), target = 0.8 x the occupancy threshold, and a voxel is remov
 |V - target| < 0.2. From the clamped maximum 0.971 a hidden voxel is removed after 5 frames
 without confirmation (0.971, 0.857, 0.765, 0.692, 0.634, 0.587) and a voxel seen through after
 one. A removed voxel that the frame saw through becomes free (as seen); a hidden one becomes
-unknown. Free voxels never decay (negative memory).
+unknown. Free voxels the frame does not see decay the same way toward the threshold itself
+(`decay_free`, MemoryConfig.free_alpha_hidden), as the paper says of all unobserved space.
 """
 
 from __future__ import annotations
@@ -70,3 +71,21 @@ def decay_unconfirmed(belief: Belief, seen_through: np.ndarray, hidden: np.ndarr
         belief.labels.reshape(-1)[dropped] = 0
         removed.append(len(dropped))
     return removed[0], removed[1]
+
+
+def decay_free(belief: Belief, unseen_free: np.ndarray, alpha: float, band: float) -> int:
+    """Decay (in place) the free voxels in unseen_free ((nx, ny, nz) bool) toward the
+    occupancy threshold; those within `band` of it become unknown. Returns how many did."""
+    if not 0.0 < alpha < 1.0:
+        raise ValueError(f"memory free_alpha_hidden = {alpha}: must lie in (0, 1)")
+    threshold = belief.sensor.occupancy_threshold
+    index = np.flatnonzero(unseen_free)
+    lo = belief.log_odds.reshape(-1)
+    p = decay_step(1.0 / (1.0 + np.exp(-lo[index].astype(np.float64))), alpha, threshold)
+    gone = np.abs(p - threshold) < band
+    kept = index[~gone]
+    lo[kept] = np.log(p[~gone] / (1.0 - p[~gone])).astype(np.float32)
+    dropped = index[gone]
+    lo[dropped] = 0.0
+    belief.observed.reshape(-1)[dropped] = False
+    return int(len(dropped))

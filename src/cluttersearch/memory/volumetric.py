@@ -2,8 +2,9 @@
 
 Each frame, in order: positive memory moves the object the last action held (its voxels
 follow the hand, from forward kinematics); the frame is inserted with the sensor model into
-the same log-odds map (negative memory: space once seen free stays free while hidden, since
-free voxels never decay); every voxel that memory held occupied and the frame did not hit
+the same log-odds map (negative memory: space once seen free stays free while hidden, until the
+robot disturbs it or it decays: `MemoryConfig.forget_disturbed`, `free_alpha_hidden`); every
+voxel that memory held occupied and the frame did not hit
 decays (memory.decay); voxels the frame hit take the frame's object ids, the others keep the
 id they had (`MemoryConfig.release_seen` makes an object in view only what the view
 shows). Shape completion, run after this, may mark remembered free space occupied for that
@@ -18,7 +19,7 @@ import numpy as np
 
 from ..mapping.belief import Belief, FrameRays, SensorModel, apply_sensor, index_objects
 from ..mapping.grid import VoxelGrid
-from .decay import DecayConfig, decay_unconfirmed
+from .decay import DecayConfig, decay_free, decay_unconfirmed
 from .positive import move_object
 
 
@@ -29,6 +30,16 @@ class MemoryConfig:
 
     positive: bool = True
     decay: DecayConfig = field(default_factory=DecayConfig)
+    forget_disturbed: bool = True
+    """Remembered free space in the columns the last action disturbed (memory.disturbed:
+    its object's swept footprint and the hand's stroke, widened by the target's radius) that
+    the new frame does not see again becomes unknown: the robot may have moved what it could
+    not see into it. Off: seen-free space stays free while hidden (before 0.2.0)."""
+    free_alpha_hidden: float | None = 0.9
+    """Unobserved free space decays toward the occupancy threshold (paper section 4.3: all
+    unobserved space decays) at this rate per frame, V = alpha V + (1 - alpha) threshold,
+    and becomes unknown once within decay.removal_band of it (from the clamped 0.12, after
+    7 frames unseen at 0.9). None: free space never decays (before 0.2.0)."""
     remember_target: bool = False
     """On: the object once classified as the target stays the target while it is out of view
     (its remembered voxels can be picked at). Off (the default since 0.2.0, as the authors):
@@ -53,6 +64,7 @@ class MemoryUpdate:
     removed_seen_through: int = 0
     removed_hidden: int = 0
     remembered: int = 0
+    forgotten_free: int = 0  # remembered free voxels made unknown (disturbed, or decayed)
 
 
 class VolumetricMemory:
@@ -64,16 +76,27 @@ class VolumetricMemory:
         self.last = MemoryUpdate()
 
     def update(self, rays: FrameRays, labels: np.ndarray, target_label: int, source: str,
-               held: tuple[int, np.ndarray] | None = None) -> Belief:
+               held: tuple[int, np.ndarray] | None = None,
+               disturbed: np.ndarray | None = None) -> Belief:
         """Insert a frame. rays: the frame cast into the grid; labels: (nx, ny, nz) int32 the
         frame's object id per voxel its points fall in (0 none); held: (object id, (4, 4)
-        world_from_world) of the object the last action held, or None."""
+        world_from_world) of the object the last action held, or None; disturbed: (nx, ny)
+        bool, the columns the last action disturbed (memory.disturbed), or None."""
         b = self.belief
         update = MemoryUpdate()
         b.completed[:] = False
         if held is not None and self.config.positive:
             update.moved = move_object(b, held[0], held[1])
         before = b.sensed_occupied
+        unseen = ~(rays.hit | rays.carved)
+        if disturbed is not None and self.config.forget_disturbed:
+            forget = b.free & disturbed[:, :, None] & unseen
+            b.observed[forget] = False
+            b.log_odds[forget] = 0.0
+            update.forgotten_free = int(forget.sum())
+        if self.config.free_alpha_hidden is not None:
+            update.forgotten_free += decay_free(b, b.free & unseen, self.config.free_alpha_hidden,
+                                                self.config.decay.removal_band)
         apply_sensor(b, rays)
         unconfirmed = before & ~rays.hit
         seen_through = unconfirmed & rays.carved

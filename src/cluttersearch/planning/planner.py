@@ -269,13 +269,13 @@ class ActionPlanner:
                                               motion_rng)
                 if action is not None:
                     return PlanResult(action, "target visible: pick", result.scored,
-                                      result.checked, result.notes)
+                                      result.checked, result.notes, result.candidates)
                 whys.append(why)
             blockers = self._blockers(belief, prisms[target], picks)
             if whys and not blockers and all(_out_of_reach(why) for why in whys):
                 # nothing is in the way: moving other objects cannot make it reachable
                 return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
-                                  result.notes)
+                                  result.notes, result.candidates)
             result.notes.append(f"target visible but not graspable; blockers {blockers}")
         excluded: set[int] = set()
         for round_index in range(cfg.selection_rounds):
@@ -295,7 +295,8 @@ class ActionPlanner:
                 reason = "best feasible candidate"
                 if excluded:
                     reason += f" (objects {sorted(excluded)} had none)"
-                return PlanResult(action, reason, result.scored, result.checked, result.notes)
+                return PlanResult(action, reason, result.scored, result.checked, result.notes,
+                                  result.candidates)
             tried = sorted({c.label for c in candidates})
             result.notes.append(f"no feasible action on objects {tried}; sampling others")
             excluded.update(tried)
@@ -303,7 +304,7 @@ class ActionPlanner:
             return PlanResult(None, "no movable object to act on")
         return PlanResult(None, f"no feasible action among {result.scored} candidates "
                           f"({result.checked} checked) on objects {sorted(excluded)}",
-                          result.scored, result.checked, result.notes)
+                          result.scored, result.checked, result.notes, result.candidates)
 
     def _sample_candidates(self, selector: ObjectSelector, prisms: dict[int, Prism],
                            rng: np.random.Generator, camera_xy: np.ndarray | None = None
@@ -414,14 +415,29 @@ class ActionPlanner:
 
     def _score(self, cand: Candidate, ctx, belief: Belief, arm: ArmPlanner | None,
                joint_phases) -> RewardTerms:
-        obstacles = self._obstacles_except(belief, cand.label)
+        """The candidate's reward. The collision term counts the waypoints at which the hand
+        (as the authors: the gripper only; the arm's clearance is feasibility's job) overlaps
+        voxels of this frame's other objects (remembered voxels left out: memory feeds the
+        shadows, not the objects acted on); with joint_phases, the hand at the arm's IK
+        solution."""
+        obstacles = self._collision_obstacles(belief, cand.label)
         if joint_phases is None:
             sets = [self.hand_spheres(p) for phase in cand.phases for p in phase.poses]
         else:
-            sets = [arm.spheres.at(q) for phase in joint_phases for q in phase]
+            sets = [arm.spheres.at(q)[arm.spheres.is_hand] for phase in joint_phases
+                    for q in phase]
         collisions = reward.count_colliding(sets, obstacles, belief)
         return reward.combine(reward.information(ctx, cand), reward.dispersion(ctx, cand),
                               reward.direction(ctx, cand), collisions, self.config.weights)
+
+    def _collision_obstacles(self, belief: Belief, label: int) -> np.ndarray:
+        """The collision term's obstacles: other objects' voxels this frame confirms."""
+        key = -1 - label  # cached beside _obstacles_except's entries
+        self._obstacles_except(belief, label)  # resets the cache for a new belief
+        if key not in self._obstacles:
+            self._obstacles[key] = (self._obstacles_except(belief, label)
+                                    & ~belief.remembered).astype(np.uint8)
+        return self._obstacles[key]
 
     def _obstacles_except(self, belief: Belief, label: int) -> np.ndarray:
         """reward.obstacles_except, computed once per label and belief."""

@@ -10,8 +10,9 @@
   after the motion.
 - direction: the object's displacement (metres) along the unit vector from the scene centroid
   to the push start (Push) or to the object's centroid (Slide, Pick).
-- collision: Cartesian waypoints at which the hand, or once IK is known the arm or hand,
-  overlaps voxels of objects other than the manipulated one.
+- collision: Cartesian waypoints at which the hand (the gripper only, as the authors; the
+  arm's clearance is a feasibility check) overlaps voxels of objects other than the
+  manipulated one that the current frame confirms (remembered voxels are left out).
 """
 
 from __future__ import annotations

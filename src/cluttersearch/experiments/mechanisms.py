@@ -1,0 +1,95 @@
+"""Mechanism counters: numbers that say how the belief fed a decision (evaluation only).
+
+Each counter of `step_counters` reads the simulator's truth (the Observation's ground-truth
+fields), so it exists only in simulation and never reaches the agent; episode.json labels
+them `mechanisms` (docs/episode-format.md):
+- `target_free_share`: the share of the true target's voxels the belief holds free (memory
+  that wrongly remembers the ball's place as empty drives this up);
+- `ghost_voxels`: voxels labelled with an object that lie more than one voxel from every
+  object's true shape (remembered voxels of objects that moved);
+- `shadow_unseen_share`: the share of the selectable shadow (above MIN_SHADOW_Z) blamed on
+  objects this frame's segmentation does not show;
+- `reward_spread`: for each weighted reward term, max - min over the step's scored
+  candidates (which term decides the ranking).
+`summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
+another object (the truth, at the time of the Pick), and the counters' means.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from ..planning.selection import MIN_SHADOW_Z
+
+TERMS = ("information", "dispersion", "direction", "collision")
+
+
+def _truth_mask(grid, points_by_label) -> np.ndarray:
+    """(nx, ny, nz) bool: voxels holding a point of any object's true shape."""
+    mask = np.zeros(grid.shape, bool)
+    for label in points_by_label:
+        index = grid.index_of(points_by_label[label])
+        index = index[grid.inside(index)]
+        mask[tuple(index.T)] = True
+    return mask
+
+
+def step_counters(decision, observation, weights) -> dict[str, Any] | None:
+    """The counters of one decision (module docstring); None without the simulator's truth."""
+    truth_target = observation.ground_truth_target_points
+    truth_objects = observation.ground_truth_object_points
+    if truth_target is None or truth_objects is None:
+        return None
+    belief, shadows = decision.belief, decision.shadows
+    grid = belief.grid
+    index = grid.index_of(truth_target)
+    index = np.unique(index[grid.inside(index)], axis=0)
+    free = belief.free
+    target_free = float(np.mean(free[tuple(index.T)])) if len(index) else 0.0
+    near = ndimage.binary_dilation(_truth_mask(grid, truth_objects), iterations=1)
+    ghosts = int(np.count_nonzero((belief.labels > 0) & ~near))
+    unseen = 0.0
+    if len(shadows.voxels):
+        z = grid.centers(shadows.voxels)[:, 2]
+        selectable = (z >= MIN_SHADOW_Z) & (shadows.occluders > 0)
+        if np.any(selectable):
+            shown = set(decision.segmentation.segment_ids)
+            blamed = shadows.occluders[selectable]
+            unseen = float(np.mean(~np.isin(blamed, list(shown))))
+    spread = {}
+    scored = decision.plan.candidates
+    if scored:
+        for term, w in zip(TERMS, weights, strict=True):
+            values = [w * getattr(s.reward, term) for s in scored]
+            spread[term] = round(float(max(values) - min(values)), 4)
+    return {"target_free_share": round(target_free, 4), "ghost_voxels": ghosts,
+            "shadow_unseen_share": round(unseen, 4), "reward_spread": spread}
+
+
+def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Totals over a campaign's records (module docstring)."""
+    picks = lifted = at_other = 0
+    sums: dict[str, list[float]] = {"target_free_share": [], "ghost_voxels": [],
+                                    "shadow_unseen_share": []}
+    spreads: dict[str, list[float]] = {t: [] for t in TERMS}
+    for record in records:
+        for step in record.get("steps", []) or []:
+            pick = step.get("target_pick")
+            if pick:
+                picks += 1
+                lifted += bool(pick.get("lifted"))
+                at_other += pick.get("aimed_at_target") is False
+            m = step.get("mechanisms")
+            if m:
+                for key in sums:
+                    sums[key].append(float(m[key]))
+                for term, value in (m.get("reward_spread") or {}).items():
+                    spreads[term].append(float(value))
+    mean = {k: (round(float(np.mean(v)), 4) if v else None) for k, v in sums.items()}
+    return {"target_picks": picks, "target_picks_lifted": lifted,
+            "target_picks_aimed_at_another_object": at_other, "mean_per_step": mean,
+            "median_reward_spread": {t: (round(float(np.median(v)), 4) if v else None)
+                                     for t, v in spreads.items()}}
