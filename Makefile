@@ -19,10 +19,11 @@ demo: install
 
 test: install-test
 	$(BIN)/ruff check src tests benchmarks examples tools
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
 bench: $(BIN)/activate
 	$(BIN)/pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/bench_step.py
+	$(BIN)/python benchmarks/bench_execution.py
 	$(BIN)/python benchmarks/bench_integration.py
 	$(BIN)/python benchmarks/bench_motion.py

@@ -19,9 +19,9 @@ from cluttersearch.agent import AGENTS
 from cluttersearch.experiments.episode import run_sim_episode
 from cluttersearch.world.scene import find_scene, load_scene
 
-STAGES = ["observe", "segment", "map", "track", "memory", "complete", "shadows", "plan",
+STAGES = ["observe", "segment", "target", "map", "track", "memory", "complete", "shadows", "plan",
           "execute"]
-DECISION = ["segment", "map", "track", "memory", "complete", "shadows", "plan"]
+DECISION = ["segment", "target", "map", "track", "memory", "complete", "shadows", "plan"]
 
 
 def main() -> None:

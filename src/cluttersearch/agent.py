@@ -118,7 +118,7 @@ class AgentConfig:
     """Metres: a target Pick that did not lift the target rules out the same grasp direction
     (within failed_pick_yaw) at a ball detected this close to it; once every direction there
     has failed, that detection is not the target until it moves farther."""
-    failed_pick_yaw: float = 15.0  # degrees
+    failed_pick_yaw: float = 35.0  # degrees, a closing line and its opposite being one
 
     def __post_init__(self) -> None:
         if self.completion_model is None:

@@ -36,7 +36,7 @@ def test_the_same_seed_writes_the_same_file(dense, tmp_path):
 def test_a_draw_that_fails_a_check_is_replaced_and_the_file_says_so(monkeypatch, tmp_path):
     calls = []
 
-    def first_fails(scene, density):
+    def first_fails(scene, density, palette="v2"):
         calls.append(scene.name)
         return ("does not settle: stand-in" if len(calls) == 1 else None), 0
 
@@ -49,7 +49,7 @@ def test_a_draw_that_fails_a_check_is_replaced_and_the_file_says_so(monkeypatch,
 
 
 def test_the_command_writes_one_file_per_scene(monkeypatch, tmp_path, capsys):
-    monkeypatch.setattr(generate, "check_draw", lambda scene, density: (None, 0))
+    monkeypatch.setattr(generate, "check_draw", lambda scene, density, palette="v2": (None, 0))
     assert main(["scene", "generate", "--count", "2", "--density", "sparse", "--seed", "5",
                  "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sparse-0005.toml", "sparse-0006.toml"]

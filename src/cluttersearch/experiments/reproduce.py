@@ -60,7 +60,7 @@ PAPER_TIMING = {"preprocessing": 4.34, "segmentation": 7.30, "shape completion":
                 "memory": 0.0, "action selection": 7.32, "execution": 34.98}
 STAGES = {  # paper stage -> the episode record's timing_s keys
     "preprocessing": ("observe", "map", "track"),
-    "segmentation": ("segment",),
+    "segmentation": ("segment", "target"),
     "shape completion": ("complete",),
     "memory": ("memory",),
     "action selection": ("shadows", "plan"),

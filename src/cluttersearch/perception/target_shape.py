@@ -56,7 +56,7 @@ class SphereCheck:
 
     min_points: int = 40
     max_rms: float = 0.004  # metres, residual of the fixed-radius fit
-    radius_tolerance: float = 0.25  # share of the radius, for the free fit
+    radius_tolerance: float = 0.10  # share of the radius, for the free fit
     min_span_for_radius: float = 1.2  # the free fit counts when the points span this x radius
     spread_margin: float = 0.15  # share: the points' spread may exceed the diameter by this
 

@@ -28,7 +28,9 @@ SLIDE_STEP = 0.015
 SLIDE_LIFT = 0.01
 SLIDE_BORDER = 0.20
 SLIDE_MAX_YAW = np.pi / 2
-PICK_LIFT = 0.20
+PICK_LIFT = 0.20  # metres, a pick-and-place of clutter
+TARGET_PICK_LIFT = 0.15  # metres: the retrieval needs the target 10 cm clear; lower lifts
+# reach farther (at the table's corners a 20 cm lift left IK, on development scenes)
 
 
 @dataclass
@@ -193,13 +195,13 @@ def make_pick(label: int, prism: Prism, grasp: Grasp, workspace, rng: np.random.
               is_target: bool) -> Candidate:
     phases, opening = _grasp_phases(grasp)
     g = grasp.position
-    top = g + [0, 0, PICK_LIFT]
+    top = g + [0, 0, TARGET_PICK_LIFT if is_target else PICK_LIFT]
     phases.append(Phase([tool_pose_down(p, grasp.yaw) for p in _line(g, top, 0.03)], None,
                         "lift"))
     params: dict[str, Any] = {"grasp": g.round(4).tolist(), "grasp_width_m": round(grasp.width, 4),
                               "grasp_yaw_deg": round(float(np.rad2deg(grasp.yaw)), 1)}
     motion = np.eye(4)
-    motion[2, 3] = PICK_LIFT
+    motion[2, 3] = top[2] - g[2]
     if not is_target:
         goal_xy = sample_table_goal(workspace, rng)
         dyaw = float(rng.uniform(-SLIDE_MAX_YAW, SLIDE_MAX_YAW))

@@ -87,18 +87,20 @@ def prism_grasps(prism: Prism, max_opening: float) -> list[Grasp]:
     return grasps
 
 
-BALL_GRASP_YAWS = 6  # closing directions tried on a ball, evenly over 180 degrees
+BALL_GRASP_YAWS = 12  # hand yaws tried on a ball, evenly over 360 degrees (a yaw and its
+# opposite close along the same line but turn the wrist differently, so IK may reach only one)
 BALL_TIP_BELOW_CENTRE = 0.005  # metres: fingertips just below the ball's equator
 
 
 def ball_grasps(centre: np.ndarray, radius: float, max_opening: float,
                 yaws: int = BALL_GRASP_YAWS) -> list[Grasp]:
     """Top-down grasps of a ball of `radius` metres at `centre` (3,) metres, table frame:
-    across its equator at its full width, one per closing direction (yaws evenly over
-    [0, pi)), none when the ball is wider than the gripper opens."""
+    across its equator at its full width, one per hand yaw (evenly over [0, 2 pi)), none
+    when the ball is wider than the gripper opens."""
     width = 2.0 * radius
     if width + GRASP_MARGIN > max_opening:
         return []
     tip_z = max(float(centre[2]) - BALL_TIP_BELOW_CENTRE, 0.012)
     position = np.array([centre[0], centre[1], tip_z + TIP_TO_TCP], dtype=np.float64)
-    return [Grasp(position.copy(), float(np.pi * k / yaws), width, width) for k in range(yaws)]
+    return [Grasp(position.copy(), float(2 * np.pi * k / yaws), width, width)
+            for k in range(yaws)]

@@ -1,0 +1,65 @@
+"""Simulated execution of an action: MuJoCo's sleeping bodies against the awake reference.
+
+    python benchmarks/bench_execution.py [--scene D1] [--seeds 0 1 2] [--agent baseline]
+
+Each seed's episode runs twice in this process, with `physics="sleep"` (the default) and
+`physics="awake"` (every body simulated at every step, the physics before 0.2.0); the report
+gives the median wall seconds of one action's execution (`timing_s.execute`: the hand's
+segments, the recovery after a failed target Pick, and the settle) for each, their ratio, and
+MuJoCo's cost per step in the settled scene. The two physics give different (equally valid)
+trajectories, so the episodes differ after the first contact; whether successes and actions
+differ is measured on a development campaign (docs/benchmarks.md), not here.
+Absolute times are this machine's; the ratio is the figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+
+from cluttersearch.experiments.episode import run_sim_episode
+from cluttersearch.world.scene import find_scene, load_scene
+from cluttersearch.world.sim import SimWorld
+
+
+def step_cost(scene, physics: str, steps: int = 2000) -> float:
+    """Seconds per mj_step in the settled scene, arm parked."""
+    with SimWorld(scene, np.random.default_rng(0), physics=physics) as world:
+        for _ in range(200):  # let resting bodies fall asleep
+            mujoco.mj_step(world.model, world.data)
+        t = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(world.model, world.data)
+        return (time.perf_counter() - t) / steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", default="D1")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--agent", default="baseline")
+    args = parser.parse_args()
+    scene = load_scene(find_scene(args.scene))
+    run_sim_episode(scene, args.agent, seed=99, max_actions=1)  # warm-up: numba, caches
+    execute: dict[str, list[float]] = {"awake": [], "sleep": []}
+    for seed in args.seeds:
+        for physics in execute:
+            record = run_sim_episode(scene, args.agent, seed=seed, physics=physics)
+            execute[physics] += [s["timing_s"]["execute"] for s in record["steps"]]
+            print(f"{physics:5s} seed {seed}: success={record['success']} "
+                  f"actions={record['actions']} sim {record['sim_time_s']:.1f} s")
+    med = {k: float(np.median(v)) for k, v in execute.items()}
+    cost = {k: step_cost(scene, k) for k in execute}
+    print(f"\nscene {scene.name}, agent {args.agent}, seeds {args.seeds} "
+          f"(actions: awake {len(execute['awake'])}, sleep {len(execute['sleep'])})")
+    print(f"  execute per action, median: awake {med['awake']:.3f} s, sleep {med['sleep']:.3f}"
+          f" s; awake / sleep = {med['awake'] / med['sleep']:.1f}x")
+    print(f"  mj_step, settled scene: awake {cost['awake'] * 1e3:.3f} ms, sleep "
+          f"{cost['sleep'] * 1e3:.3f} ms; {cost['awake'] / cost['sleep']:.1f}x")
+
+
+if __name__ == "__main__":
+    main()

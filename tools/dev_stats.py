@@ -1,0 +1,89 @@
+"""Per-agent figures of a campaign folder: successes, mean actions, target Picks (lifted, aimed
+at another object, planned on a ball fit), failure reasons, and the mechanism counters.
+
+    python tools/dev_stats.py runs/dev/v2 [--against runs/dev/ref]
+
+With --against, the agents both folders hold are paired episode by episode (same scene and
+seed): successes each way (McNemar's exact p) and the mean difference in actions over the
+episodes both succeeded in (paired t-test).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+
+def load(root: Path) -> dict[str, dict[tuple[str, int], dict]]:
+    out: dict[str, dict[tuple[str, int], dict]] = {}
+    for path in sorted(Path(root).glob("*/*/seed*/episode.json")):
+        record = json.loads(path.read_text())
+        if "wall_time_s" not in record:
+            continue
+        out.setdefault(record["agent"], {})[(record["scene"], record["seed"])] = record
+    return out
+
+
+def describe(agent: str, records: dict) -> None:
+    rs = list(records.values())
+    ok = [r for r in rs if r["success"]]
+    picks = [s for r in rs for s in r["steps"] if s["primitive"] == "pick"
+             and s.get("object_is_target")]
+    lifted = sum(1 for r in rs if r["success"])  # a success ends on a lifting target Pick
+    tp = [s.get("target_pick") for s in picks if s.get("target_pick")]
+    other = sum(p.get("aimed_at_target") is False for p in tp)
+    reasons = Counter(r["failure"].split(" (")[0].split(":")[0] for r in rs if not r["success"])
+    mech = [s["mechanisms"] for r in rs for s in r["steps"] if s.get("mechanisms")]
+    print(f"{agent:14s} {len(ok)}/{len(rs)} successes, mean actions "
+          f"{np.mean([r['actions'] for r in ok]):.2f}; target Picks {len(picks)}, "
+          f"lifted {lifted} ({lifted / max(1, len(picks)):.0%}), aimed at another object "
+          f"{other} of {len(tp)} recorded")
+    if reasons:
+        print(f"{'':14s} failures: {dict(reasons)}")
+    if mech:
+        print(f"{'':14s} per step: target believed free {np.mean([m['target_free_share'] for m in mech]):.3f}, "
+              f"ghost voxels {np.mean([m['ghost_voxels'] for m in mech]):.1f}, shadow blamed "
+              f"on unseen objects {np.mean([m['shadow_unseen_share'] for m in mech]):.3f}")
+
+
+def paired(a: dict, b: dict, label: str) -> None:
+    keys = sorted(set(a) & set(b))
+    only_a = sum(a[k]["success"] and not b[k]["success"] for k in keys)
+    only_b = sum(b[k]["success"] and not a[k]["success"] for k in keys)
+    both = [k for k in keys if a[k]["success"] and b[k]["success"]]
+    diff = np.array([a[k]["actions"] - b[k]["actions"] for k in both], float)
+    mc = stats.binomtest(min(only_a, only_b), only_a + only_b).pvalue if only_a + only_b else 1.0
+    t = stats.ttest_rel([a[k]["actions"] for k in both], [b[k]["actions"] for k in both]
+                        ).pvalue if len(both) > 1 and np.any(diff) else 1.0
+    print(f"{label}: {len(keys)} paired; successes only here {only_a}, only there {only_b} "
+          f"(McNemar p = {mc:.2f}); actions here - there over {len(both)} both solved: "
+          f"{diff.mean():+.2f} (paired t p = {t:.2f})")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("root", type=Path)
+    parser.add_argument("--against", type=Path, default=None)
+    parser.add_argument("--pair", nargs=2, action="append", default=[], metavar=("A", "B"),
+                        help="also pair agent A against agent B within ROOT")
+    args = parser.parse_args()
+    runs = load(args.root)
+    for agent, records in runs.items():
+        describe(agent, records)
+    for a, b in args.pair:
+        if a in runs and b in runs:
+            paired(runs[a], runs[b], f"{a} vs {b}")
+    if args.against:
+        ref = load(args.against)
+        for agent in runs:
+            if agent in ref:
+                paired(runs[agent], ref[agent], f"{agent} vs {args.against}")
+
+
+if __name__ == "__main__":
+    main()
