@@ -46,9 +46,11 @@ def describe(agent: str, records: dict) -> None:
     if reasons:
         print(f"{'':14s} failures: {dict(reasons)}")
     if mech:
-        print(f"{'':14s} per step: target believed free {np.mean([m['target_free_share'] for m in mech]):.3f}, "
-              f"ghost voxels {np.mean([m['ghost_voxels'] for m in mech]):.1f}, shadow blamed "
-              f"on unseen objects {np.mean([m['shadow_unseen_share'] for m in mech]):.3f}")
+        free = np.mean([m["target_free_share"] for m in mech])
+        ghosts = np.mean([m["ghost_voxels"] for m in mech])
+        unseen = np.mean([m["shadow_unseen_share"] for m in mech])
+        print(f"{'':14s} per step: target believed free {free:.3f}, ghost voxels "
+              f"{ghosts:.1f}, shadow blamed on unseen objects {unseen:.3f}")
 
 
 def paired(a: dict, b: dict, label: str) -> None:
