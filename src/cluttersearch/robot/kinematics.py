@@ -1,7 +1,9 @@
 """Forward and inverse kinematics on the robot's own MuJoCo model (no scene objects).
 
-Inverse kinematics is damped least squares on MuJoCo's site Jacobian of the tool centre point,
-projected onto the joint limits. Poses are 4x4 world_from_tool matrices (metres); the tool
+Inverse kinematics is damped least squares on the site Jacobian of the tool centre point,
+projected onto the joint limits: `solve` runs it compiled on the arm's chain (robot/chain.py),
+`solve_reference` the same iteration on MuJoCo's mj_kinematics and mj_jacSite (the tests hold
+them to each other). Poses are 4x4 world_from_tool matrices (metres); the tool
 frame has z along the fingers and y along the closing direction.
 """
 
@@ -12,12 +14,14 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from .chain import Chain, ik_solve
 from .model import ArmSpec
 
 IK_POSITION_TOLERANCE = 0.003  # metres
 IK_ROTATION_TOLERANCE = 0.03  # radians
 IK_MAX_ITERATIONS = 120
 IK_DAMPING = 0.03
+IK_MAX_STEP = 0.4  # radians, the longest joint step of one iteration
 MAX_WAYPOINT_JUMP = 0.6  # radians in any joint between consecutive Cartesian waypoints
 
 
@@ -76,6 +80,8 @@ class RobotKinematics:
             f"{arm.prefix}finger_{side}").id] for side in ("left", "right")])
         self._jacp = np.zeros((3, self.model.nv))
         self._jacr = np.zeros((3, self.model.nv))
+        self.chain = Chain.from_model(self.model, self._tcp,
+                                      [self.model.joint(n).id for n in arm.joint_names])
 
     def set(self, q: np.ndarray, finger_opening: float = 0.0) -> None:
         """Put the model at configuration q (7,) radians with the fingers `finger_opening`
@@ -96,7 +102,21 @@ class RobotKinematics:
 
     def solve(self, target: np.ndarray, seed: np.ndarray) -> IKResult:
         """IK for a (4, 4) world_from_tool target from seed (7,); None with a reason if the pose
-        cannot be reached within the joint limits."""
+        cannot be reached within the joint limits (compiled; see solve_reference)."""
+        c = self.chain
+        q, ok, pos_err, rot_err = ik_solve(
+            np.ascontiguousarray(target, np.float64), np.asarray(seed, np.float64),
+            self.lower, self.upper, c.base_pos, c.base_rot, c.link_pos, c.link_rot, c.axis,
+            c.anchor, c.tip_pos, c.tip_rot, IK_MAX_ITERATIONS, IK_POSITION_TOLERANCE,
+            IK_ROTATION_TOLERANCE, IK_DAMPING, IK_MAX_STEP)
+        if ok:
+            return IKResult(q, float(pos_err), float(rot_err))
+        return IKResult(None, float(pos_err), float(rot_err),
+                        f"IK did not converge (position error {pos_err * 100:.1f} cm, rotation "
+                        f"error {np.rad2deg(rot_err):.0f} deg): pose unreachable")
+
+    def solve_reference(self, target: np.ndarray, seed: np.ndarray) -> IKResult:
+        """`solve` on MuJoCo's kinematics and Jacobian, iterated in Python (the reference)."""
         q = np.clip(np.asarray(seed, dtype=np.float64), self.lower, self.upper)
         pos_err = rot_err = np.inf
         for _ in range(IK_MAX_ITERATIONS):
@@ -114,8 +134,8 @@ class RobotKinematics:
             JJt = J @ J.T + (IK_DAMPING**2) * np.eye(6)
             dq = J.T @ np.linalg.solve(JJt, e)
             norm = np.linalg.norm(dq)
-            if norm > 0.4:
-                dq *= 0.4 / norm
+            if norm > IK_MAX_STEP:
+                dq *= IK_MAX_STEP / norm
             q = np.clip(q + dq, self.lower, self.upper)
         return IKResult(None, pos_err, rot_err,
                         f"IK did not converge (position error {pos_err * 100:.1f} cm, rotation "

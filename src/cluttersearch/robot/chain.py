@@ -1,0 +1,255 @@
+"""A serial arm as plain arrays, and numba kernels for its forward kinematics and IK.
+
+`Chain.from_model` reads, once, the fixed transforms and hinge axes between an arm's base and
+its tool centre point from the arm's MuJoCo model (`RobotKinematics`'s); `ik_solve` is the
+same damped-least-squares iteration as `RobotKinematics.solve_reference` (MuJoCo's
+mj_kinematics and mj_jacSite each iteration), compiled: the planner solves IK along every
+candidate's path, and with MuJoCo called from Python each of the ~65 iterations of a solve
+cost about 0.1 ms of interpreter overhead (benchmarks/profile_episode.py: IK was 56 % of
+planning). Written here, not taken from a library, because the iteration must match the
+MuJoCo reference kept in the tests (tests/robot/test_chain.py), which it does to rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numba
+import numpy as np
+
+
+def _quat_to_mat(quat: np.ndarray) -> np.ndarray:
+    out = np.zeros(9)
+    mujoco.mju_quat2Mat(out, np.asarray(quat, np.float64))
+    return out.reshape(3, 3)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """base_pos (3,), base_rot (3, 3): world_from_first-joint-body before its joint;
+    link_pos (n, 3), link_rot (n, 3, 3): the fixed transform from joint i-1's body (after its
+    rotation) to joint i's body (link 0: identity); axis, anchor (n, 3): each hinge's axis and
+    position in its body's frame; tip_pos (3,), tip_rot (3, 3): body of the last joint ->
+    tool centre point. Metres, radians."""
+
+    base_pos: np.ndarray
+    base_rot: np.ndarray
+    link_pos: np.ndarray
+    link_rot: np.ndarray
+    axis: np.ndarray
+    anchor: np.ndarray
+    tip_pos: np.ndarray
+    tip_rot: np.ndarray
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel, site: int, joints: list[int]) -> Chain:
+        """From a MuJoCo model: the chain from the world to `site` through the hinge `joints`
+        (ids, base to tip), every other body on the way fixed."""
+        bodies = []
+        b = int(model.site_bodyid[site])
+        while b != 0:
+            bodies.append(b)
+            b = int(model.body_parentid[b])
+        bodies.reverse()
+        joint_body = {int(model.jnt_bodyid[j]): j for j in joints}
+        if len(joint_body) != len(joints) or any(model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE
+                                                 for j in joints):
+            raise ValueError("a Chain needs one hinge joint per moving body")
+        pos, rot = np.zeros(3), np.eye(3)
+        base = None
+        links_p, links_r, axes, anchors = [], [], [], []
+        for body in bodies:
+            p, r = model.body_pos[body], _quat_to_mat(model.body_quat[body])
+            pos, rot = pos + rot @ p, rot @ r
+            if body in joint_body:
+                j = joint_body[body]
+                if base is None:
+                    base = (pos.copy(), rot.copy())
+                    links_p.append(np.zeros(3))
+                    links_r.append(np.eye(3))
+                else:
+                    links_p.append(pos.copy())
+                    links_r.append(rot.copy())
+                axes.append(np.array(model.jnt_axis[j], np.float64))
+                anchors.append(np.array(model.jnt_pos[j], np.float64))
+                pos, rot = np.zeros(3), np.eye(3)
+        if base is None:
+            raise ValueError("the site's chain holds none of the joints")
+        tip_p = pos + rot @ model.site_pos[site]
+        tip_r = rot @ _quat_to_mat(model.site_quat[site])
+        return cls(base[0], base[1], np.array(links_p), np.array(links_r), np.array(axes),
+                   np.array(anchors), tip_p, tip_r)
+
+
+@numba.njit(cache=True, inline="always")
+def _mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(3, 3) @ (3,), unrolled (numba's @ calls BLAS, slow for 3 x 3)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = m[i, 0] * v[0] + m[i, 1] * v[1] + m[i, 2] * v[2]
+    return out
+
+
+@numba.njit(cache=True, inline="always")
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3, 3) @ (3, 3), unrolled."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+    return out
+
+
+@numba.njit(cache=True)
+def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """(3, 3) rotation by angle about the unit axis (3,)."""
+    x, y, z = axis[0], axis[1], axis[2]
+    c, s = np.cos(angle), np.sin(angle)
+    t = 1.0 - c
+    out = np.empty((3, 3))
+    out[0, 0] = t * x * x + c
+    out[0, 1] = t * x * y - s * z
+    out[0, 2] = t * x * z + s * y
+    out[1, 0] = t * x * y + s * z
+    out[1, 1] = t * y * y + c
+    out[1, 2] = t * y * z - s * x
+    out[2, 0] = t * x * z - s * y
+    out[2, 1] = t * y * z + s * x
+    out[2, 2] = t * z * z + c
+    return out
+
+
+@numba.njit(cache=True)
+def chain_fk(q, base_pos, base_rot, link_pos, link_rot, axis, anchor, tip_pos, tip_rot):
+    """Tool pose and the hinges in the world at q (n,): (tool position (3,), tool rotation
+    (3, 3), hinge anchors (n, 3), hinge axes (n, 3)), metres."""
+    n = q.shape[0]
+    pos = base_pos.copy()
+    rot = base_rot.copy()
+    anchors = np.empty((n, 3))
+    axes = np.empty((n, 3))
+    for i in range(n):
+        if i > 0:
+            pos = pos + _mv(rot, link_pos[i])
+            rot = _mm(rot, link_rot[i])
+        anchors[i] = pos + _mv(rot, anchor[i])
+        axes[i] = _mv(rot, axis[i])
+        turn = _axis_rotation(axis[i], q[i])
+        pos = pos + _mv(rot, anchor[i] - _mv(turn, anchor[i]))
+        rot = _mm(rot, turn)
+    return pos + _mv(rot, tip_pos), _mm(rot, tip_rot), anchors, axes
+
+
+@numba.njit(cache=True)
+def rotation_error(current: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """(3,) axis-angle error, world frame, rotating current onto target (both (3, 3)), as
+    kinematics._rotation_error (quaternion of target current^T, shortest way round)."""
+    d = _mm(target, current.T.copy())
+    tr = d[0, 0] + d[1, 1] + d[2, 2]
+    if tr > 0.0:  # Shepperd's method, as mju_mat2Quat
+        s = np.sqrt(tr + 1.0) * 2.0
+        w, x = 0.25 * s, (d[2, 1] - d[1, 2]) / s
+        y, z = (d[0, 2] - d[2, 0]) / s, (d[1, 0] - d[0, 1]) / s
+    elif d[0, 0] > d[1, 1] and d[0, 0] > d[2, 2]:
+        s = np.sqrt(1.0 + d[0, 0] - d[1, 1] - d[2, 2]) * 2.0
+        w, x = (d[2, 1] - d[1, 2]) / s, 0.25 * s
+        y, z = (d[0, 1] + d[1, 0]) / s, (d[0, 2] + d[2, 0]) / s
+    elif d[1, 1] > d[2, 2]:
+        s = np.sqrt(1.0 + d[1, 1] - d[0, 0] - d[2, 2]) * 2.0
+        w, x = (d[0, 2] - d[2, 0]) / s, (d[0, 1] + d[1, 0]) / s
+        y, z = 0.25 * s, (d[1, 2] + d[2, 1]) / s
+    else:
+        s = np.sqrt(1.0 + d[2, 2] - d[0, 0] - d[1, 1]) * 2.0
+        w, x = (d[1, 0] - d[0, 1]) / s, (d[0, 2] + d[2, 0]) / s
+        y, z = (d[1, 2] + d[2, 1]) / s, 0.25 * s
+    norm = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    out = np.zeros(3)
+    angle = 2.0 * np.arccos(min(max(w, -1.0), 1.0))
+    sin_half = np.sqrt(max(1.0 - w * w, 0.0))
+    if sin_half < 1e-9:
+        return out
+    out[0], out[1], out[2] = x / sin_half * angle, y / sin_half * angle, z / sin_half * angle
+    return out
+
+
+@numba.njit(cache=True)
+def _dls_step(J: np.ndarray, e: np.ndarray, lam2: float) -> np.ndarray:
+    """J^T (J J^T + lam2 I)^-1 e for J (6, n), by a Cholesky factorisation of the 6 x 6."""
+    m, n = J.shape
+    A = np.empty((m, m))
+    for i in range(m):
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(n):
+                acc += J[i, k] * J[j, k]
+            A[i, j] = acc
+    for i in range(m):
+        A[i, i] += lam2
+    L = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i + 1):
+            acc = A[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = np.sqrt(acc) if i == j else acc / L[j, j]
+    y = np.empty(m)
+    for i in range(m):
+        acc = e[i]
+        for k in range(i):
+            acc -= L[i, k] * y[k]
+        y[i] = acc / L[i, i]
+    x = np.empty(m)
+    for i in range(m - 1, -1, -1):
+        acc = y[i]
+        for k in range(i + 1, m):
+            acc -= L[k, i] * x[k]
+        x[i] = acc / L[i, i]
+    dq = np.zeros(n)
+    for k in range(n):
+        for i in range(m):
+            dq[k] += J[i, k] * x[i]
+    return dq
+
+
+@numba.njit(cache=True)
+def ik_solve(target, seed, lower, upper, base_pos, base_rot, link_pos, link_rot, axis, anchor,
+             tip_pos, tip_rot, max_iterations, position_tolerance, rotation_tolerance,
+             damping, max_step):
+    """Damped least squares toward a (4, 4) world_from_tool target from seed (n,), clipped to
+    [lower, upper] each step: (q (n,), converged, position error m, rotation error rad)."""
+    n = seed.shape[0]
+    q = np.minimum(np.maximum(seed.astype(np.float64), lower), upper)
+    pos_err = np.inf
+    rot_err = np.inf
+    J = np.empty((6, n))
+    e = np.empty(6)
+    target_rot = np.ascontiguousarray(target[:3, :3])
+    target_pos = target[:3, 3].copy()
+    for _ in range(max_iterations):
+        p, r, anchors, axes = chain_fk(q, base_pos, base_rot, link_pos, link_rot, axis, anchor,
+                                       tip_pos, tip_rot)
+        e_p = target_pos - p
+        e_r = rotation_error(r, target_rot)
+        pos_err = np.sqrt(np.sum(e_p * e_p))
+        rot_err = np.sqrt(np.sum(e_r * e_r))
+        if pos_err < position_tolerance and rot_err < rotation_tolerance:
+            return q, True, pos_err, rot_err
+        for i in range(n):
+            a = axes[i]
+            v = p - anchors[i]
+            J[0, i] = a[1] * v[2] - a[2] * v[1]
+            J[1, i] = a[2] * v[0] - a[0] * v[2]
+            J[2, i] = a[0] * v[1] - a[1] * v[0]
+            J[3, i], J[4, i], J[5, i] = a[0], a[1], a[2]
+        e[:3] = e_p
+        e[3:] = 0.5 * e_r
+        dq = _dls_step(J, e, damping * damping)
+        norm = np.sqrt(np.sum(dq * dq))
+        if norm > max_step:
+            dq *= max_step / norm
+        q = np.minimum(np.maximum(q + dq, lower), upper)
+    return q, False, pos_err, rot_err

@@ -1,0 +1,58 @@
+"""The compiled chain kinematics and IK against MuJoCo's (the reference)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cluttersearch.robot.chain import chain_fk, rotation_error
+from cluttersearch.robot.kinematics import RobotKinematics, _rotation_error, tool_pose_down
+from cluttersearch.robot.model import dual_iiwa7, single_iiwa7
+
+
+@pytest.fixture(scope="module", params=["left", "right", "single"])
+def kin(request):
+    arm = (single_iiwa7((0.6, 0.0, 0.7)).arms[0] if request.param == "single"
+           else dual_iiwa7().arm(request.param))
+    return RobotKinematics(arm)
+
+
+def test_forward_kinematics_matches_mujoco(kin):
+    rng = np.random.default_rng(0)
+    c = kin.chain
+    for _ in range(50):
+        q = rng.uniform(kin.lower, kin.upper)
+        pos, rot, _, _ = chain_fk(q, c.base_pos, c.base_rot, c.link_pos, c.link_rot, c.axis,
+                                  c.anchor, c.tip_pos, c.tip_rot)
+        ref = kin.tool_pose(q)
+        assert np.allclose(pos, ref[:3, 3], atol=1e-12)
+        assert np.allclose(rot, ref[:3, :3], atol=1e-12)
+
+
+def test_rotation_error_matches_the_reference():
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        a, b = (np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(2))
+        a *= np.sign(np.linalg.det(a))
+        b *= np.sign(np.linalg.det(b))
+        assert np.allclose(rotation_error(a, b), _rotation_error(a, b), atol=1e-9)
+    assert np.allclose(rotation_error(np.eye(3), np.eye(3)), 0.0)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_ik_matches_the_mujoco_reference(side):
+    kin = RobotKinematics(dual_iiwa7().arm(side))
+    rng = np.random.default_rng(2)
+    seed = kin.arm.parked_q
+    agree = 0
+    for _ in range(40):
+        target = tool_pose_down((rng.uniform(-0.3, 0.3), rng.uniform(-0.35, 0.35),
+                                 rng.uniform(0.03, 0.3)), rng.uniform(-np.pi, np.pi))
+        fast, ref = kin.solve(target, seed), kin.solve_reference(target, seed)
+        assert fast.ok == ref.ok
+        if fast.ok:
+            assert np.allclose(fast.q, ref.q, atol=1e-8)
+            agree += 1
+        else:  # both fail; 120 iterations apart from rounding, the final errors may differ
+            assert fast.position_error > 0.003 or fast.rotation_error > 0.03
+    assert agree >= 10  # most of the table is reachable
