@@ -87,7 +87,7 @@ def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkey
     planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
     rounds = []
 
-    def one_object_per_round(selector, prisms, rng):
+    def one_object_per_round(selector, prisms, rng, camera_xy=None):
         label = selector.select(rng)
         return [] if label is None else [Candidate("push", label, np.eye(4), [], {},
                                                    np.eye(4), False, np.zeros(2))]

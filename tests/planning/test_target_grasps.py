@@ -14,7 +14,7 @@ from cluttersearch.planning.prism import ball_grasps, object_prism
 def test_ball_grasps_close_across_the_equator_at_full_width():
     centre = np.array([0.1, -0.2, 0.0475])
     grasps = ball_grasps(centre, 0.0475, 0.14)
-    assert len(grasps) == 6
+    assert len(grasps) == 12  # every 30 degrees: a closing line and its opposite wrist turn
     yaws = sorted(g.yaw for g in grasps)
     assert yaws[0] == 0.0 and np.allclose(np.diff(yaws), np.pi / 6)
     for g in grasps:
@@ -70,12 +70,15 @@ def test_a_failed_target_pick_rules_out_its_grasp_and_then_the_detection():
         return [g.yaw for g in gs]
 
     assert yaws(agent._untried(grasps, centre)) == yaws(grasps)
-    for k, g in enumerate(grasps):
+    for k, failed_yaw in enumerate((0.0, 90.0)):  # two failed Picks, 90 degrees apart
         action = Action("pick", 5, {"ball_centre": centre.tolist(),
-                                    "grasp_yaw_deg": float(np.rad2deg(g.yaw))},
+                                    "grasp_yaw_deg": failed_yaw},
                         RewardTerms(0, 0, 0, 0, 0), is_target=True)
         agent.will_execute(action, {5: 5})
         agent._note_failed_pick()
-        left = agent._untried(grasps, centre + [0.005, 0, 0])
-        assert len(left) == len(grasps) - k - 1 and g.yaw not in yaws(left)
+        left = yaws(agent._untried(grasps, centre + [0.005, 0, 0]))
+        # each rules out its closing line within 35 degrees, both wrist turns: 6 of 12
+        assert len(left) == 12 - 6 * (k + 1)
+        assert all(abs((y - np.deg2rad(failed_yaw) + np.pi / 2) % np.pi - np.pi / 2)
+                   > np.deg2rad(35) for y in left)
     assert yaws(agent._untried(grasps, centre + [0.05, 0, 0])) == yaws(grasps)  # it moved

@@ -79,3 +79,32 @@ def test_an_object_off_the_table_is_a_scene_error(rng):
     mujoco.mj_forward(world.model, world.data)
     with pytest.raises(SceneError, match="'target' settled off the table"):
         world._check_on_table()
+
+
+@pytest.mark.parametrize("name", ["C1", "C2", "C3"])
+def test_the_c_scenes_are_arbitrary_sparse_clutter(name):
+    """8-10 objects with space between them, at least three that could hide the ball, the
+    target behind one that does not cast the largest shadow, for every jitter seed 0-9
+    (world/criteria.py; the scenes were drawn by tools/make_c_scenes.py)."""
+    from cluttersearch.world.criteria import meets_sparse_clutter
+
+    scene = load_scene(SCENES / f"{name}.toml")
+    for seed in JITTER_SEEDS:
+        assert meets_sparse_clutter(scene, seed) == [], (name, seed)
+
+
+def test_the_old_c1_fails_the_criteria_it_was_rebuilt_for(tmp_path):
+    """The criteria can fail: C1 as it was before 0.2.0 (six objects, the target behind the
+    largest shadow) does not meet them."""
+    from cluttersearch.world.criteria import sparse_clutter_report
+    from cluttersearch.world.scene import parse_scene
+    from tests.conftest import scene_dict
+
+    data = scene_dict(
+        target={"mesh": "ycb:054_softball", "color": [200, 225, 76], "position": [-0.09, 0.06]},
+        objects=[{"mesh": "ycb:003_cracker_box", "color": [196, 40, 32], "position": [0.02, 0.05]},
+                 {"mesh": "ycb:002_master_chef_can", "color": [40, 80, 160],
+                  "position": [0.18, -0.22]}])
+    report = sparse_clutter_report(parse_scene(data), 0)
+    problems = report.problems()
+    assert report.target_behind_largest and any("objects (wanted" in p for p in problems)

@@ -177,9 +177,17 @@ class ActionPlanner:
 
     # ----------------------------------------------------------- planning
     def prisms(self, belief: Belief) -> dict[int, Prism]:
-        """Segment label -> the convex prism the primitives are built on."""
-        return {k: object_prism(belief.grid.centers(self._prism_voxels(belief, v)),
-                                belief.grid.resolution) for k, v in belief.object_voxels.items()}
+        """Segment label -> the convex prism the primitives are built on, for the objects
+        this frame shows: an object is what the current frame confirms of it, plus its
+        completion (remembered voxels are space, not part of the object acted on, as the
+        authors'); an object memory alone holds is not acted on."""
+        out = {}
+        for k, v in belief.object_voxels.items():
+            current = v[~belief.remembered[tuple(v.T)]]
+            if len(current):
+                out[k] = object_prism(belief.grid.centers(self._prism_voxels(belief, current)),
+                                      belief.grid.resolution)
+        return out
 
     def target_picks(self, belief: Belief, prisms: dict[int, Prism], rng: np.random.Generator,
                      target_grasps: list[Grasp] | None, notes: list[str] | None = None
@@ -219,9 +227,10 @@ class ActionPlanner:
         ctx = reward.build_context(belief, shadows, observation)
         prisms = self.prisms(belief)
         candidates = []
-        if belief.target_label:
+        if belief.target_label in prisms:
             candidates += self.target_picks(belief, prisms, rng, target_grasps)
-        selector = ObjectSelector(belief, shadows, cfg.tau_greedy, None, frozenset())
+        selector = ObjectSelector(belief, shadows, cfg.tau_greedy, None,
+                                  frozenset(set(belief.object_voxels) - set(prisms)))
         candidates += self._sample_candidates(selector, prisms, rng,
                                               observation.camera_position[:2])
         scored = [ScoredCandidate(c, self._score(c, ctx, belief, None, None))
@@ -260,7 +269,7 @@ class ActionPlanner:
         occupied_all = (belief.labels > 0).astype(np.uint8)
         result = PlanResult(None, "")
         blockers = None
-        target = belief.target_label
+        target = belief.target_label if belief.target_label in prisms else 0
         if target:
             picks = self.target_picks(belief, prisms, rng, target_grasps, result.notes)
             whys = []
@@ -277,7 +286,8 @@ class ActionPlanner:
                 return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
                                   result.notes, result.candidates)
             result.notes.append(f"target visible but not graspable; blockers {blockers}")
-        excluded: set[int] = set()
+        unseen = set(belief.object_voxels) - set(prisms)  # objects memory alone holds
+        excluded: set[int] = set(unseen)
         for round_index in range(cfg.selection_rounds):
             remaining = {k: w for k, w in (blockers or {}).items() if k not in excluded}
             selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
@@ -293,17 +303,17 @@ class ActionPlanner:
                                          budget, motion_rng)
             if action is not None:
                 reason = "best feasible candidate"
-                if excluded:
-                    reason += f" (objects {sorted(excluded)} had none)"
+                if excluded - unseen:
+                    reason += f" (objects {sorted(excluded - unseen)} had none)"
                 return PlanResult(action, reason, result.scored, result.checked, result.notes,
                                   result.candidates)
             tried = sorted({c.label for c in candidates})
             result.notes.append(f"no feasible action on objects {tried}; sampling others")
             excluded.update(tried)
-        if not excluded:
+        if not excluded - unseen:
             return PlanResult(None, "no movable object to act on")
         return PlanResult(None, f"no feasible action among {result.scored} candidates "
-                          f"({result.checked} checked) on objects {sorted(excluded)}",
+                          f"({result.checked} checked) on objects {sorted(excluded - unseen)}",
                           result.scored, result.checked, result.notes, result.candidates)
 
     def _sample_candidates(self, selector: ObjectSelector, prisms: dict[int, Prism],

@@ -1,0 +1,139 @@
+"""What makes a scene "arbitrary sparse clutter" (the C scenes), measured in its first frame.
+
+`sparse_clutter_report` builds the scene in simulation, takes the first frame with the
+simulator's own segmentation (so the measure does not depend on a segmenter) and reports:
+- `objects`: how many objects besides the target, and `min_gap`: the smallest distance
+  between two objects' footprints (the convex hulls of their collision shapes seen from
+  above), metres;
+- `shadows`: each object's shadow in voxels (unknown voxels above MIN_SHADOW_Z that it
+  occludes, mapping.shadows), and `can_hide`: the objects whose shadow holds a ball of the
+  target's size (the shadow mask eroded by a sphere of HIDE_RADIUS is not empty);
+- `target_behind`: the object that hides the target (the occluder of most of the target's
+  voxels, ray-cast toward the camera) and whether it casts the largest shadow.
+`meets_sparse_clutter` checks the C scenes' promise: OBJECTS objects with at least MIN_GAP
+between footprints, at least MIN_HIDERS of them able to hide the ball, and the target behind
+one that does not cast the largest shadow.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import ConvexHull
+
+OBJECTS = (8, 10)
+MIN_GAP = 0.02  # metres between footprints: space between the objects
+MIN_HIDERS = 3
+HIDE_RADIUS = 0.04  # metres: a ball this size fits in the shadow (the target's is 0.0475)
+MIN_SHADOW_Z = 0.05  # metres, as planning.selection
+
+
+@dataclass
+class SparseClutterReport:
+    objects: int
+    min_gap: float
+    shadows: dict[str, int]
+    can_hide: list[str]
+    target_behind: str | None
+    target_behind_largest: bool
+
+    def problems(self) -> list[str]:
+        """What the scene misses of the C scenes' promise (empty: it keeps it)."""
+        out = []
+        if not OBJECTS[0] <= self.objects <= OBJECTS[1]:
+            out.append(f"{self.objects} objects (wanted {OBJECTS[0]}-{OBJECTS[1]})")
+        if self.min_gap < MIN_GAP:
+            out.append(f"two footprints {self.min_gap * 100:.1f} cm apart (wanted at least "
+                       f"{MIN_GAP * 100:.0f} cm)")
+        if len(self.can_hide) < MIN_HIDERS:
+            out.append(f"{len(self.can_hide)} objects could hide the ball ({self.can_hide}; "
+                       f"wanted {MIN_HIDERS})")
+        if self.target_behind is None:
+            out.append("no object hides the target")
+        elif self.target_behind_largest:
+            out.append(f"the target hides behind {self.target_behind}, the largest shadow")
+        return out
+
+
+def _footprints(world) -> list[np.ndarray]:
+    out = []
+    for body, verts in zip(world._body_ids, world._collision_vertices, strict=True):
+        rot = world.data.xmat[body].reshape(3, 3)
+        xy = (verts @ rot.T + world.data.xpos[body])[:, :2]
+        out.append(xy[ConvexHull(xy).vertices])
+    return out
+
+
+def _hull_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Distance between two convex polygons (K, 2), 0 when they overlap (vertex-to-edge)."""
+    def point_edge(p, poly):
+        best = np.inf
+        for i in range(len(poly)):
+            u, v = poly[i], poly[(i + 1) % len(poly)]
+            t = np.clip((p - u) @ (v - u) / max((v - u) @ (v - u), 1e-12), 0.0, 1.0)
+            best = min(best, float(np.linalg.norm(p - (u + t * (v - u)))))
+        return best
+
+    from matplotlib.path import Path as PolyPath
+
+    if PolyPath(a).contains_points(b).any() or PolyPath(b).contains_points(a).any():
+        return 0.0
+    return min(min(point_edge(p, b) for p in a), min(point_edge(p, a) for p in b))
+
+
+def sparse_clutter_report(scene, seed: int = 0) -> SparseClutterReport:
+    """The first-frame measures of `scene` under jitter seed `seed` (module docstring)."""
+    from ..mapping.belief import Belief, integrate
+    from ..mapping.grid import VoxelGrid
+    from ..mapping.raycast import first_occupied_toward
+    from ..mapping.shadows import compute_shadows
+    from ..perception.segmenters import OracleSegmenter
+    from .sim import SimWorld
+
+    with SimWorld(scene, np.random.default_rng(seed), depth_noise="none") as world:
+        obs = world.observe()
+        grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
+        belief = integrate(Belief(grid), obs, OracleSegmenter().segment(obs))
+        shadows = compute_shadows(belief, obs)
+        names = {o.label: o.spec.name or f"object {o.label}" for o in world.objects}
+        target = world.target_label
+        z = grid.centers(shadows.voxels)[:, 2] if len(shadows.voxels) else np.zeros(0)
+        keep = z >= MIN_SHADOW_Z
+        counts: dict[str, int] = {}
+        can_hide = []
+        radius = int(round(HIDE_RADIUS / grid.resolution))
+        r = np.arange(-radius, radius + 1)
+        ball = (r[:, None, None] ** 2 + r[None, :, None] ** 2 + r[None, None, :] ** 2
+                <= radius ** 2)
+        for label, name in names.items():
+            if label == target:
+                continue
+            mine = shadows.voxels[keep & (shadows.occluders == label)]
+            counts[name] = int(len(mine))
+            if len(mine) == 0:
+                continue
+            mask = np.zeros(grid.shape, bool)
+            mask[tuple(mine.T)] = True
+            if ndimage.binary_erosion(mask, structure=ball).any():
+                can_hide.append(name)
+        points = world.target_points()
+        occupied = ((belief.labels > 0) & (belief.labels != target)).astype(np.uint8)
+        flat = first_occupied_toward(np.ascontiguousarray(points), obs.camera_position,
+                                     occupied, grid.origin, grid.resolution, grid.shape)
+        hiders = belief.labels.ravel()[flat[flat >= 0]]
+        hiders = hiders[hiders > 0]
+        behind = names[int(np.bincount(hiders).argmax())] if len(hiders) else None
+        largest = max(counts, key=counts.get) if counts else None
+        prints = _footprints(world)
+        others = [k for k, o in enumerate(world.objects) if not o.spec.is_target]
+        gaps = [_hull_gap(prints[i], prints[j]) for a, i in enumerate(others)
+                for j in others[a + 1:]]
+    return SparseClutterReport(len(others), float(min(gaps)) if gaps else np.inf, counts,
+                               can_hide, behind, behind is not None and behind == largest)
+
+
+def meets_sparse_clutter(scene, seed: int = 0) -> list[str]:
+    """The problems of `sparse_clutter_report(scene, seed)` (empty: the scene qualifies)."""
+    return sparse_clutter_report(scene, seed).problems()
