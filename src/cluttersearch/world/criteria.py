@@ -10,9 +10,9 @@ simulator's own segmentation (so the measure does not depend on a segmenter) and
   target's size (the shadow mask eroded by a sphere of HIDE_RADIUS is not empty);
 - `target_behind`: the object that hides the target (the occluder of most of the target's
   voxels, ray-cast toward the camera) and whether it casts the largest shadow.
-`meets_sparse_clutter` checks the C scenes' promise: OBJECTS objects with at least MIN_GAP
-between footprints, at least MIN_HIDERS of them able to hide the ball, and the target behind
-one that does not cast the largest shadow.
+`meets_sparse_clutter` checks the C scenes' promise: the target out of view, OBJECTS objects
+with at least MIN_GAP between footprints, at least MIN_HIDERS of them able to hide the ball,
+and the target behind one that does not cast the largest shadow.
 """
 
 from __future__ import annotations
@@ -38,10 +38,13 @@ class SparseClutterReport:
     can_hide: list[str]
     target_behind: str | None
     target_behind_largest: bool
+    target_pixels: int = 0  # pixels of the target in the first frame (a C scene shows none)
 
     def problems(self) -> list[str]:
         """What the scene misses of the C scenes' promise (empty: it keeps it)."""
         out = []
+        if self.target_pixels:
+            out.append(f"{self.target_pixels} pixels of the target are in view")
         if not OBJECTS[0] <= self.objects <= OBJECTS[1]:
             out.append(f"{self.objects} objects (wanted {OBJECTS[0]}-{OBJECTS[1]})")
         if self.min_gap < MIN_GAP:
@@ -99,6 +102,7 @@ def sparse_clutter_report(scene, seed: int = 0) -> SparseClutterReport:
         shadows = compute_shadows(belief, obs)
         names = {o.label: o.spec.name or f"object {o.label}" for o in world.objects}
         target = world.target_label
+        target_pixels = int(np.count_nonzero(obs.ground_truth_labels == target))
         z = grid.centers(shadows.voxels)[:, 2] if len(shadows.voxels) else np.zeros(0)
         keep = z >= MIN_SHADOW_Z
         counts: dict[str, int] = {}
@@ -131,7 +135,8 @@ def sparse_clutter_report(scene, seed: int = 0) -> SparseClutterReport:
         gaps = [_hull_gap(prints[i], prints[j]) for a, i in enumerate(others)
                 for j in others[a + 1:]]
     return SparseClutterReport(len(others), float(min(gaps)) if gaps else np.inf, counts,
-                               can_hide, behind, behind is not None and behind == largest)
+                               can_hide, behind, behind is not None and behind == largest,
+                               target_pixels)
 
 
 def meets_sparse_clutter(scene, seed: int = 0) -> list[str]:
