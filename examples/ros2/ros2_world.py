@@ -21,6 +21,7 @@ recorded messages (tests/experiments/test_ros2_boundary.py). Run an episode with
     import rclpy
     from cluttersearch.agent import make_agent
     from cluttersearch.experiments.episode import episode_rngs, run_episode
+    from cluttersearch.perception.target_shape import TargetShape
     from cluttersearch.robot.model import robot_model
     from cluttersearch.world.scene import Workspace
 
@@ -29,7 +30,8 @@ recorded messages (tests/experiments/test_ros2_boundary.py). Run an episode with
     robot = robot_model("dual-iiwa7")          # or your own RobotModel: see docs/real-robot.md
     config = Ros2Config()                      # your topic, action and joint names
     world = Ros2World(RclpyTransport(node, config), config, robot)
-    agent = make_agent("baseline", Workspace(), robot)
+    shape = TargetShape((0.095, 0.095, 0.095), radius=0.0475)  # what you retrieve: a 9.5 cm ball
+    agent = make_agent("baseline", Workspace(), robot, None, shape)
     with world:
         record = run_episode(world, agent, OperatorReferee(), episode_rngs(0)[1],
                              max_actions=30, record={"scene": "lab"})

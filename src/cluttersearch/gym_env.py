@@ -168,15 +168,17 @@ class ClutterSearchEnv(gym.Env):
         if primitive == "push":
             return push_candidate(label, prism, angle,
                                   PUSH_STEPS[0] + int(action["push_steps"])), ""
+        if primitive == "pick" and label != belief.target_label:
+            return None, f"Pick is for the target; object {label} is not it"
         grasps = prism_grasps(prism, planner.max_opening)
+        if primitive == "pick" and self.seen.target_grasps:  # the target's known shape
+            grasps = self.seen.target_grasps
         if not grasps:
             return None, f"object {label} has no grasp the gripper can open around"
         grasp = min(grasps, key=lambda g: abs(np.angle(np.exp(2j * (g.yaw - angle)))))
         if primitive == "slide":
             turn = float(np.asarray(action["turn"]).reshape(-1)[0])
             return slide_candidate(label, prism, grasp, np.asarray(action["goal"]), turn), ""
-        if label != belief.target_label:
-            return None, f"Pick is for the target; object {label} is not it"
         return make_pick(label, prism, grasp, self.scene.workspace, self._agent_rng, True), ""
 
     def step(self, action: dict[str, Any]):

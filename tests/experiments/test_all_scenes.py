@@ -16,7 +16,7 @@ from tests.conftest import SCENES
 
 STEP_KEYS = {"index", "primitive", "object", "object_is_target", "arm", "reward", "parameters",
              "timing_s", "candidates_scored", "candidates_checked", "object_id", "objects_seen",
-             "memory", "recovered"}
+             "memory", "recovered", "target_pick", "target_refused", "mechanisms"}
 QUICK_LIMIT = 2  # actions: enough to check every stage; whole episodes are measured elsewhere
 
 
@@ -44,5 +44,10 @@ def test_episode_conforms(name, agent):
         assert all(math.isfinite(v) for v in step["reward"].values())
         assert step["object_id"] in step["objects_seen"] or AGENT_SPECS[agent].memory
         assert (step["memory"] is not None) is AGENT_SPECS[agent].memory
+        assert (step["target_pick"] is not None) is (step["primitive"] == "pick"
+                                                     and step["object_is_target"])
+        m = step["mechanisms"]  # the simulator's truth is there, so the counters are
+        assert 0.0 <= m["target_free_share"] <= 1.0 and m["ghost_voxels"] >= 0
+        assert 0.0 <= m["shadow_unseen_share"] <= 1.0
     for obs in seen:
         assert (obs.depth >= 0).all() and obs.rgb.shape == (*obs.depth.shape, 3)

@@ -23,7 +23,7 @@ def test_the_environment_passes_gymnasiums_checker():
 def test_the_discrete_wrapper_passes_the_checker_and_retrieves_the_target():
     from gymnasium.utils.env_checker import check_env
 
-    env = CandidateActions(ClutterSearchEnv("C1"), slots=4)
+    env = CandidateActions(ClutterSearchEnv("A"), slots=4)
     check_env(env, skip_render_check=True)
     obs, info = env.reset(seed=0)
     assert obs["action_mask"].sum() > 0 and obs["candidates"].shape == (4, 10)
@@ -33,7 +33,7 @@ def test_the_discrete_wrapper_passes_the_checker_and_retrieves_the_target():
         total += reward
         steps += 1
     assert info["success"], info
-    assert steps == info["actions"] <= 3 and total > 0  # the planner needs 2 on C1 seed 0
+    assert steps == info["actions"] <= 4 and total > 0  # the wrapper needs 3 on A seed 0
     env.close()
 
 

@@ -115,7 +115,9 @@ def test_the_loop_replays_a_simulated_episode_through_the_ros2_boundary(simulate
     names = robot_joint_names(robot)
     config = ros2.Ros2Config(joint_names=names, settle_s=0.0)
     transport = RecordedTransport([frame_from(o, names) for o in observations])
-    agent = make_agent("baseline", scene.workspace, robot)
+    from cluttersearch.world.sim import scene_target_shape
+
+    agent = make_agent("baseline", scene.workspace, robot, None, scene_target_shape(scene))
     with ros2.Ros2World(transport, config, robot) as world:
         record = run_episode(world, agent, ReplayReferee(transport, sim_record["actions"]),
                              episode_rngs(0)[1], scene.max_actions, {"scene": "replay"})

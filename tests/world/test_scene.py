@@ -75,6 +75,6 @@ def test_builtin_scenes_are_valid():
         assert scene.target.mesh == "ycb:054_softball"
         n = len(scene.objects)
         if scene.name.startswith("C"):
-            assert 5 <= n <= 7
+            assert 8 <= n <= 10  # arbitrary sparse clutter (world/criteria.py)
         if scene.name.startswith("D"):
             assert 7 <= n <= 10

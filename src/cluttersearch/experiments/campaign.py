@@ -219,11 +219,14 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
               workers: int = 1, progress=print, completion_threshold: float | None = None,
               pick_place: bool = False, sensed_prisms: bool = False, backend: str = "local",
               address: str | None = None, rays: str = "per-point",
-              physics: str = "sleep") -> dict[str, Any]:
+              physics: str = "sleep", agent_config=None) -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
     pick_place: the variant that also moves clutter by pick-and-place. backend: "local" (a
     process pool of `workers`) or "ray" (every episode a Ray task; `address` joins a running
-    Ray cluster, else Ray starts here with `workers` CPUs). physics: world.sim.PHYSICS."""
+    Ray cluster, else Ray starts here with `workers` CPUs). physics: world.sim.PHYSICS.
+    agent_config: an `agent.AgentConfig` to run instead of the one the other arguments make
+    (segmenter, completion model and threshold, pick_place, sensed_prisms, rays are then
+    its own); the records' descriptions and the reuse check follow it."""
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r}: expected one of {BACKENDS}")
     from ..agent import AgentConfig, check_agent_name, describe
@@ -233,11 +236,10 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     from .episode import file_sha256
 
     out_root = Path(out_root)
-    config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
-                         completion_threshold=completion_threshold,
-                         sensor=SensorModel(rays=rays),
-                         planner=PlannerConfig(pick_place_non_targets=pick_place,
-                                               sensed_prisms=sensed_prisms))
+    config = agent_config or AgentConfig(
+        segmenter=segmenter, completion_model=completion_model,
+        completion_threshold=completion_threshold, sensor=SensorModel(rays=rays),
+        planner=PlannerConfig(pick_place_non_targets=pick_place, sensed_prisms=sensed_prisms))
     model, threshold = config.completion_model, config.completion_threshold
     specs = [check_agent_name(agent) for agent in agents]
     if any(spec.completion == "network" for spec in specs):  # a bad weights file fails here

@@ -81,7 +81,7 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                 break
             decision = agent.act(observation, rng)
             last_decision = decision
-            mechanisms = step_counters(decision, observation, agent.config.planner.weights)
+            mechanisms = step_counters(decision, observation, _weights(agent))
             if on_decision is not None:
                 on_decision(decision, observation)
             if decision.action is None:
@@ -139,6 +139,14 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
     record["_last_decision"] = last_decision
     record["_last_observation"] = observation
     return record
+
+
+def _weights(agent) -> tuple[float, ...]:
+    """The agent's reward weights (any object with `act` may stand in for an Agent)."""
+    from ..planning.reward import WEIGHTS
+
+    config = getattr(agent, "config", None)
+    return getattr(getattr(config, "planner", None), "weights", WEIGHTS)
 
 
 def _aimed_at_target(action, referee: Referee) -> bool | None:

@@ -133,6 +133,15 @@ def hidden_share(model: mujoco.MjModel, data: mujoco.MjData, world_from_camera: 
     return float(np.count_nonzero(blocked & in_view)) / float(n)
 
 
+def scene_target_shape(scene: Scene):
+    """perception.target_shape.TargetShape of a scene's target, from its shape alone (no
+    simulation): what a real robot is told about the object it retrieves."""
+    from ..perception.target_shape import TargetShape
+    from .builder import object_geometry
+
+    return TargetShape.from_vertices(object_geometry(scene.target).mesh.vertices)
+
+
 def scene_robot_hidden_share(scene: Scene) -> float:
     """The share of the table x, y in [-0.4, 0.4] that the scene's parked robot hides from
     its camera, from a model of the table and robot alone (no objects, no settling)."""
