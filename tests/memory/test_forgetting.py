@@ -1,0 +1,90 @@
+"""Free space that can be wrong: what an action disturbed is forgotten, unobserved free space
+decays, and the counters that measure it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cluttersearch.mapping.belief import Belief, SensorModel, logit
+from cluttersearch.mapping.grid import VoxelGrid
+from cluttersearch.memory.decay import decay_free
+from cluttersearch.memory.disturbed import disturbed_columns
+from cluttersearch.types import Action, RewardTerms
+
+GRID = VoxelGrid.over_box((-0.3, -0.3, 0.0), (0.3, 0.3, 0.2), 0.01)
+
+
+def _action(primitive, parameters, motion=None):
+    return Action(primitive, 1, parameters, RewardTerms(0, 0, 0, 0, 0),
+                  predicted_motion=motion)
+
+
+def test_a_push_disturbs_its_stroke_and_the_object_s_sweep_widened():
+    voxels = np.array([[30, 30, 2], [31, 30, 2], [30, 31, 2]])  # near (0.005, 0.005)
+    motion = np.eye(4)
+    motion[0, 3] = 0.10  # 10 cm along +x
+    action = _action("push", {"start": [-0.2, 0.0, 0.05], "direction_deg": 0.0, "steps": 10,
+                              "step_m": 0.015}, motion)
+    cols = disturbed_columns(GRID, action, voxels, widen=0.03)
+    ij = lambda x, y: (int((x + 0.3) / 0.01), int((y + 0.3) / 0.01))  # noqa: E731
+    assert cols[ij(-0.2, 0.0)] and cols[ij(-0.06, 0.0)]  # the stroke
+    assert cols[ij(0.055, 0.005)] and cols[ij(0.105, 0.005)]  # the object on its way
+    assert cols[ij(0.05, 0.03)] and not cols[ij(0.05, 0.06)]  # widened by 3 cm, no more
+    assert not cols[ij(0.25, 0.25)]
+    nothing = disturbed_columns(GRID, _action("pick", {}), None, widen=0.0)
+    assert not nothing.any()
+
+
+def test_unobserved_free_space_decays_to_unknown_after_seven_frames_at_0_9():
+    belief = Belief(GRID, SensorModel())
+    belief.observed[:] = True
+    belief.log_odds[:] = logit(SensorModel().clamp_min)
+    hidden = np.zeros(GRID.shape, bool)
+    hidden[:5] = True
+    frames = 0
+    while belief.free[0, 0, 0]:
+        decay_free(belief, belief.free & hidden, 0.9, 0.2)
+        frames += 1
+    assert frames == 7
+    assert not belief.observed[0, 0, 0] and belief.free[10, 0, 0]  # the rest stays free
+    assert belief.free.sum() == np.prod(GRID.shape) - hidden.sum()
+
+
+def test_campaign_mechanisms_count_target_picks_and_average_the_counters():
+    from cluttersearch.experiments.mechanisms import summarize_mechanisms
+
+    step = {"target_pick": {"lifted": False, "aimed_at_target": False},
+            "mechanisms": {"target_free_share": 0.5, "ghost_voxels": 10,
+                           "shadow_unseen_share": 0.0, "reward_spread": {"information": 2.0}}}
+    lifted = {"target_pick": {"lifted": True, "aimed_at_target": True}, "mechanisms": None}
+    out = summarize_mechanisms([{"steps": [step, lifted]}, {"steps": []}])
+    assert out["target_picks"] == 2 and out["target_picks_lifted"] == 1
+    assert out["target_picks_aimed_at_another_object"] == 1
+    assert out["mean_per_step"]["ghost_voxels"] == 10.0
+    assert out["median_reward_spread"]["information"] == 2.0
+
+
+def test_memory_forgets_disturbed_free_space_the_frame_does_not_see_again():
+    from cluttersearch.mapping.belief import FrameRays
+    from cluttersearch.memory import MemoryConfig, VolumetricMemory
+
+    none = np.zeros(GRID.shape, bool)
+    carved = none.copy()
+    carved[:, :, :5] = True  # the first frame sees the lowest 5 cm free everywhere
+    labels = np.zeros(GRID.shape, np.int32)
+    first = FrameRays(np.zeros((0, 3)), np.zeros((1, 1), bool), none, carved, np.zeros(3))
+    for forget in (True, False):
+        memory = VolumetricMemory(GRID, SensorModel(),
+                                  MemoryConfig(forget_disturbed=forget, free_alpha_hidden=None))
+        memory.update(first, labels, 0, "test")
+        seen_again = none.copy()
+        seen_again[:, :30, :5] = True  # the next frame sees half the table again
+        columns = np.zeros(GRID.shape[:2], bool)
+        columns[20:40, 20:40] = True  # what the action disturbed
+        second = FrameRays(np.zeros((0, 3)), np.zeros((1, 1), bool), none, seen_again,
+                           np.zeros(3))
+        belief = memory.update(second, labels, 0, "test", disturbed=columns)
+        assert belief.free[25, 25, 2]  # disturbed but seen again: free
+        assert belief.free[10, 50, 2]  # not disturbed, unseen: remembered free
+        assert bool(belief.free[30, 35, 2]) is (not forget)  # disturbed and unseen: forgotten
+        assert (memory.last.forgotten_free == 10 * 20 * 5) is forget
