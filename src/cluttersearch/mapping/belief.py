@@ -30,7 +30,7 @@ def logit(p: float) -> float:
 
 @dataclass(frozen=True)
 class SensorModel:
-    """OctoMap-style sensor model; the issue's values (hit 0.95, miss 0.05, threshold 0.5)."""
+    """OctoMap-style sensor model; OctoMap's values (hit 0.95, miss 0.05, threshold 0.5)."""
 
     hit: float = 0.95
     miss: float = 0.05
