@@ -11,22 +11,19 @@ episodes both succeeded in (paired t-test).
 from __future__ import annotations
 
 import argparse
-import json
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
+from cluttersearch.experiments.compare import load_episodes
+
 
 def load(root: Path) -> dict[str, dict[tuple[str, int], dict]]:
-    out: dict[str, dict[tuple[str, int], dict]] = {}
-    for path in sorted(Path(root).glob("*/*/seed*/episode.json")):
-        record = json.loads(path.read_text())
-        if "wall_time_s" not in record:
-            continue
-        out.setdefault(record["agent"], {})[(record["scene"], record["seed"])] = record
-    return out
+    """agent -> (scene, seed) -> finished record, from ROOT/AGENT/SCENE/seedN/episode.json."""
+    return {folder.name: load_episodes(folder) for folder in sorted(Path(root).iterdir())
+            if folder.is_dir() and any(folder.glob("*/seed*/episode.json"))}
 
 
 def describe(agent: str, records: dict) -> None:

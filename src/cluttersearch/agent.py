@@ -381,20 +381,23 @@ class Agent:
         grasps not yet tried where a Pick failed; a detection whose every grasp failed
         there is refused until it moves."""
         cfg = self.config
-        refuse: dict[int, str] = {}
-        for _ in range(4):
-            detection = verify(observation, segmentation, self.target_shape, cfg.detector,
-                               cfg.target_check, refuse)
-            if not detection.label or detection.fit is None or self.target_shape is None:
-                return detection, None
-            fit = detection.fit
+        untried: list[Grasp] | None = None
+
+        def reject(label: int, fit) -> str:
+            nonlocal untried
+            untried = None
+            if fit is None or self.target_shape is None:
+                return ""
             grasps = ball_grasps(fit.centre, self.target_shape.radius, self.planner.max_opening)
-            untried = self._untried(grasps, fit.centre)
-            if untried or not grasps:
-                return detection, untried or None
-            refuse[detection.label] = ("every grasp direction of a ball here was tried by a "
-                                       "Pick that did not lift the target")
-        return TargetDetection(0, None, refuse), None
+            untried = self._untried(grasps, fit.centre) or None
+            if grasps and untried is None:
+                return ("every grasp direction of a ball here was tried by a Pick that did "
+                        "not lift the target")
+            return ""
+
+        detection = verify(observation, segmentation, self.target_shape, cfg.detector,
+                           cfg.target_check, reject=reject)
+        return detection, (untried if detection.label else None)
 
 
 def target_shadows(shadows: Shadows, belief: Belief, observation: Observation) -> Shadows:

@@ -52,17 +52,18 @@ class ColorTargetDetector:
         return bool(lo - margin_deg <= h <= hi + margin_deg
                     and sat >= 0.75 * self.min_saturation and val >= 0.75 * self.min_value)
 
+    def ranked(self, mask: np.ndarray, labels: np.ndarray) -> list[int]:
+        """Labels ((H, W) int32) whose share of target-coloured pixels (mask (H, W) bool)
+        exceeds tau_target, highest share first (ties: the lower label)."""
+        counts = np.bincount(labels.ravel())
+        hits = np.bincount(labels.ravel(), weights=mask.ravel(), minlength=len(counts))
+        share = np.divide(hits, counts, out=np.zeros(len(counts)), where=counts > 0)
+        share[0] = 0.0
+        order = np.argsort(-share, kind="stable")
+        return [int(k) for k in order if share[k] > self.tau_target]
+
     def detect(self, rgb: np.ndarray, segmentation: Segmentation) -> Segmentation:
         """The segmentation with target_label set (0 when no segment passes tau_target)."""
-        mask = self.pixel_mask(rgb)
-        labels = segmentation.labels
-        counts = np.bincount(labels.ravel(), minlength=1)
-        hits = np.bincount(labels.ravel(), weights=mask.ravel(), minlength=len(counts))
-        best, best_fraction = 0, self.tau_target
-        for label in range(1, len(counts)):
-            if counts[label] == 0:
-                continue
-            fraction = hits[label] / counts[label]
-            if fraction > best_fraction:
-                best, best_fraction = label, fraction
-        return Segmentation(labels=labels, source=segmentation.source, target_label=best)
+        ranked = self.ranked(self.pixel_mask(rgb), segmentation.labels)
+        return Segmentation(labels=segmentation.labels, source=segmentation.source,
+                            target_label=ranked[0] if ranked else 0)

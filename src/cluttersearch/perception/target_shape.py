@@ -19,6 +19,7 @@ equator at full width, not on the prism of its visible part.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -154,53 +155,41 @@ class TargetDetection:
     refused: dict[int, str] | None = None
 
 
-def coloured_segments(detector: ColorTargetDetector, mask: np.ndarray, labels: np.ndarray
-                      ) -> list[int]:
-    """Labels whose share of target-coloured pixels exceeds tau_target, highest first."""
-    counts = np.bincount(labels.ravel())
-    hits = np.bincount(labels.ravel(), weights=mask.ravel(), minlength=len(counts))
-    share = np.divide(hits, counts, out=np.zeros(len(counts)), where=counts > 0)
-    share[0] = 0.0
-    order = np.argsort(-share, kind="stable")
-    return [int(k) for k in order if share[k] > detector.tau_target]
-
-
 def verify(observation: Observation, segmentation: Segmentation, shape: TargetShape | None,
            detector: ColorTargetDetector, check: SphereCheck = SphereCheck(),
-           refuse: dict[int, str] | None = None) -> TargetDetection:
+           refuse: dict[int, str] | None = None,
+           reject: Callable[[int, SphereFit | None], str] | None = None) -> TargetDetection:
     """The target among the target-coloured segments (module docstring). shape None: colour
     alone (the paper's classifier). refuse: label -> reason, segments known not to be the
-    target (a Pick on them did not lift it) unless their geometry changed."""
+    target; reject(label, fit): why a segment that passes the geometry test is still not the
+    target ("" if it is), such as a place where every Pick already failed."""
     mask = detector.pixel_mask(observation.rgb)
     labels = segmentation.labels
-    candidates = coloured_segments(detector, mask, labels)
     refused: dict[int, str] = {}
-    if shape is None:
-        for k in candidates:
-            if refuse and k in refuse:
-                refused[k] = refuse[k]
-                continue
-            return TargetDetection(k, None, refused)
-        return TargetDetection(0, None, refused)
-    points = organized_points(observation)
-    camera = observation.camera_position
-    for k in candidates:
-        if refuse and k in refuse:
-            refused[k] = refuse[k]
-            continue
-        pts = points[(labels == k) & mask]
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
-        if shape.radius is not None:
-            fit, why = check_ball(pts, shape.radius, camera, check)
-            if not why:
-                return TargetDetection(k, fit, refused)
-        else:
-            span = _span(pts) if len(pts) >= check.min_points else 0.0
-            diagonal = float(np.linalg.norm(shape.extents))
-            why = (f"{len(pts)} points" if len(pts) < check.min_points else
-                   f"spread {span:.3f} m (the target's diagonal is {diagonal:.3f} m)"
-                   if span > diagonal * (1 + check.spread_margin) else "")
-            if not why:
-                return TargetDetection(k, None, refused)
+    points = organized_points(observation) if shape is not None else None
+    for k in detector.ranked(mask, labels):
+        fit, why = None, (refuse or {}).get(k, "")
+        if not why and shape is not None:
+            pts = points[(labels == k) & mask]
+            fit, why = _check_shape(pts[np.all(np.isfinite(pts), axis=1)], shape,
+                                    observation.camera_position, check)
+        if not why and reject is not None:
+            why = reject(k, fit)
+        if not why:
+            return TargetDetection(k, fit, refused)
         refused[k] = why
     return TargetDetection(0, None, refused)
+
+
+def _check_shape(pts: np.ndarray, shape: TargetShape, camera: np.ndarray, check: SphereCheck
+                 ) -> tuple[SphereFit | None, str]:
+    """(the ball fit or None, why the (N, 3) points do not fit `shape`, or "")."""
+    if shape.radius is not None:
+        fit, why = check_ball(pts, shape.radius, camera, check)
+        return (fit if not why else None), why
+    if len(pts) < check.min_points:
+        return None, f"{len(pts)} points"
+    span, diagonal = _span(pts), float(np.linalg.norm(shape.extents))
+    if span > diagonal * (1 + check.spread_margin):
+        return None, f"spread {span:.3f} m (the target's diagonal is {diagonal:.3f} m)"
+    return None, ""

@@ -154,6 +154,7 @@ class ActionPlanner:
         self.max_opening = min(a.max_opening for a in robot.arms)
         self._obstacles_for: Belief | None = None  # the belief _obstacles was built from
         self._obstacles: dict[int, np.ndarray] = {}
+        self._collision: dict[int, np.ndarray] = {}  # _collision_obstacles, same belief
         first = self.arms[0]
         q = first.arm.parked_q
         tool_from_world = np.linalg.inv(first.kin.tool_pose(q))
@@ -442,21 +443,24 @@ class ActionPlanner:
 
     def _collision_obstacles(self, belief: Belief, label: int) -> np.ndarray:
         """The collision term's obstacles: other objects' voxels this frame confirms."""
-        key = -1 - label  # cached beside _obstacles_except's entries
-        self._obstacles_except(belief, label)  # resets the cache for a new belief
-        if key not in self._obstacles:
-            self._obstacles[key] = (self._obstacles_except(belief, label)
-                                    & ~belief.remembered).astype(np.uint8)
-        return self._obstacles[key]
+        self._reset_cache(belief)
+        if label not in self._collision:
+            self._collision[label] = (self._obstacles_except(belief, label)
+                                      & ~belief.remembered).astype(np.uint8)
+        return self._collision[label]
 
     def _obstacles_except(self, belief: Belief, label: int) -> np.ndarray:
         """reward.obstacles_except, computed once per label and belief."""
-        if self._obstacles_for is not belief:
-            self._obstacles_for = belief
-            self._obstacles = {}
+        self._reset_cache(belief)
         if label not in self._obstacles:
             self._obstacles[label] = reward.obstacles_except(belief, label)
         return self._obstacles[label]
+
+    def _reset_cache(self, belief: Belief) -> None:
+        """Forget the obstacle grids of another belief."""
+        if self._obstacles_for is not belief:
+            self._obstacles_for = belief
+            self._obstacles, self._collision = {}, {}
 
     def _blockers(self, belief: Belief, prism: Prism, picks: list[Candidate]) -> dict[int, float]:
         """label -> (gripper poses it blocks + target voxels it hides)."""

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.spatial import ConvexHull
 
 OBJECTS = (8, 10)
 MIN_GAP = 0.02  # metres between footprints: space between the objects
@@ -58,15 +57,6 @@ class SparseClutterReport:
         elif self.target_behind_largest:
             out.append(f"the target hides behind {self.target_behind}, the largest shadow")
         return out
-
-
-def _footprints(world) -> list[np.ndarray]:
-    out = []
-    for body, verts in zip(world._body_ids, world._collision_vertices, strict=True):
-        rot = world.data.xmat[body].reshape(3, 3)
-        xy = (verts @ rot.T + world.data.xpos[body])[:, :2]
-        out.append(xy[ConvexHull(xy).vertices])
-    return out
 
 
 def _hull_gap(a: np.ndarray, b: np.ndarray) -> float:
@@ -130,11 +120,9 @@ def sparse_clutter_report(scene, seed: int = 0) -> SparseClutterReport:
         hiders = hiders[hiders > 0]
         behind = names[int(np.bincount(hiders).argmax())] if len(hiders) else None
         largest = max(counts, key=counts.get) if counts else None
-        prints = _footprints(world)
-        others = [k for k, o in enumerate(world.objects) if not o.spec.is_target]
-        gaps = [_hull_gap(prints[i], prints[j]) for a, i in enumerate(others)
-                for j in others[a + 1:]]
-    return SparseClutterReport(len(others), float(min(gaps)) if gaps else np.inf, counts,
+        prints = [hull for obj, hull in world.footprints() if not obj.spec.is_target]
+        gaps = [_hull_gap(a, b) for i, a in enumerate(prints) for b in prints[i + 1:]]
+    return SparseClutterReport(len(prints), float(min(gaps)) if gaps else np.inf, counts,
                                can_hide, behind, behind is not None and behind == largest,
                                target_pixels)
 

@@ -404,6 +404,19 @@ class SimWorld:
         return hidden_share(self.model, self.data, self.world_from_camera, self.K,
                             (self.width, self.height), xy_range, samples)
 
+    def footprints(self) -> list[tuple[PlacedObject, np.ndarray]]:
+        """Each object with its footprint now: the (K, 2) counter-clockwise convex hull of its
+        collision shape seen from above, metres, world frame (evaluation and scene checks)."""
+        from scipy.spatial import ConvexHull
+
+        out = []
+        for obj, body, verts in zip(self.objects, self._body_ids, self._collision_vertices,
+                                    strict=True):
+            rot = self.data.xmat[body].reshape(3, 3)
+            xy = (verts @ rot.T + self.data.xpos[body])[:, :2]
+            out.append((obj, xy[ConvexHull(xy).vertices]))
+        return out
+
     def target_shape(self):
         """perception.target_shape.TargetShape of the target as the scene file describes it
         (what a real robot is told about its target, not where it is)."""
@@ -455,17 +468,14 @@ class SimReferee:
                 and self.world.target_label in self.world.held_labels())
 
     def aimed_at_target(self, point: np.ndarray) -> bool:
-        """Evaluation only: is the object whose footprint (the convex hull of its collision
-        shape seen from above) lies nearest `point` (3,) metres, world frame, the target?"""
-        from scipy.spatial import ConvexHull
-
+        """Evaluation only: is the object whose footprint (SimWorld.footprints) lies nearest
+        `point` (3,) metres, world frame, the target?"""
         best, best_d = None, np.inf
-        for obj, body, verts in zip(self.world.objects, self.world._body_ids,
-                                    self.world._collision_vertices, strict=True):
-            rot = self.world.data.xmat[body].reshape(3, 3)
-            xy = (verts @ rot.T + self.world.data.xpos[body])[:, :2]
-            hull = ConvexHull(xy)
-            d = max(0.0, float(np.max(hull.equations[:, :2] @ point[:2] + hull.equations[:, 2])))
+        for obj, hull in self.world.footprints():
+            edges = hull - np.roll(hull, -1, axis=0)  # counter-clockwise: outward normals
+            normals = np.column_stack([-edges[:, 1], edges[:, 0]])
+            normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+            d = max(0.0, float(np.max(np.sum((point[:2] - hull) * normals, axis=1))))
             if d < best_d:
                 best, best_d = obj, d
         return best is not None and best.spec.is_target
