@@ -638,7 +638,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="OUT/AGENT/SCENE/seedN/episode.json; OUT/table1.md, "
                        "OUT/hypotheses.md, OUT/figure7.png")
     bench = sub.add_parser("benchmark", help="a named random-scene benchmark: every agent on "
-                           "its generated scenes; success and actions with 95 % intervals, "
+                           "its generated scenes; success and actions with 95 %% intervals, "
                            "paired tests")
     bench.add_argument("--name", default="random-v1",
                        help="random-v2 (100 sparse + 100 dense scenes, clutter kept out of the "
