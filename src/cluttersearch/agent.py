@@ -139,6 +139,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "pick_place_non_targets": config.planner.pick_place_non_targets,
            "sensed_prisms": config.planner.sensed_prisms, "rays": config.sensor.rays,
            "push_directions": config.planner.push_directions,
+           "sweep_weight": config.planner.sweep_weight,
            "target_check": {**vars(config.target_check),
                             "failed_pick_radius": config.failed_pick_radius,
                             "failed_pick_yaw": config.failed_pick_yaw}}

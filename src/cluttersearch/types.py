@@ -66,13 +66,16 @@ class Segmentation:
 
 @dataclass(frozen=True)
 class RewardTerms:
-    """The four heuristic values of paper eq. 2 and their weighted sum nu."""
+    """The four heuristic values of paper eq. 2, this project's sweep term (hidden voxels the
+    candidate drags its object or the hand through; planning.reward.sweep) and their weighted
+    sum nu."""
 
     information: float
     dispersion: float
     direction: float
     collision: float
     total: float
+    sweep: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)

@@ -41,7 +41,7 @@ class EpisodeJob:
 
 
 ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "physics": "awake",
-                              "push_directions": "uniform",
+                              "push_directions": "uniform", "sweep_weight": 0.0,
                               "memory": {"remember_target": True, "release_seen": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
 record without one was made with this value (so that older campaigns stay reusable)."""

@@ -142,11 +142,12 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
 
 
 def _weights(agent) -> tuple[float, ...]:
-    """The agent's reward weights (any object with `act` may stand in for an Agent)."""
+    """The agent's reward weights, the paper's four and the sweep term's (any object with
+    `act` may stand in for an Agent)."""
     from ..planning.reward import WEIGHTS
 
-    config = getattr(agent, "config", None)
-    return getattr(getattr(config, "planner", None), "weights", WEIGHTS)
+    planner = getattr(getattr(agent, "config", None), "planner", None)
+    return (*getattr(planner, "weights", WEIGHTS), getattr(planner, "sweep_weight", 0.0))
 
 
 def _aimed_at_target(action, referee: Referee) -> bool | None:

@@ -24,7 +24,7 @@ from scipy import ndimage
 
 from ..planning.selection import MIN_SHADOW_Z
 
-TERMS = ("information", "dispersion", "direction", "collision")
+TERMS = ("information", "dispersion", "direction", "collision", "sweep")
 
 
 def _truth_mask(grid, points_by_label) -> np.ndarray:
@@ -62,7 +62,7 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
     spread = {}
     scored = decision.plan.candidates
     if scored:
-        for term, w in zip(TERMS, weights, strict=True):
+        for term, w in zip(TERMS, weights, strict=False):  # older weights: no sweep
             values = [w * getattr(s.reward, term) for s in scored]
             spread[term] = round(float(max(values) - min(values)), 4)
     return {"target_free_share": round(target_free, 4), "ghost_voxels": ghosts,

@@ -55,6 +55,10 @@ class PlannerConfig:
     push_directions: str = "sideways"
     """primitives.PUSH_DIRECTIONS: "sideways" to the viewing ray through the sampled shadow
     point (the authors'), or "uniform" (before 0.2.0)."""
+    sweep_weight: float = -1.0 / 2000.0
+    """Weight of the reward's sweep term (planning.reward.sweep: hidden voxels a candidate
+    drags its object or the hand through), per voxel; 0 leaves it out (before 0.3.0). The
+    default costs a hidden voxel swept what a revealed one gains (information's weight)."""
     sensed_prisms: bool = False
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
@@ -438,8 +442,11 @@ class ActionPlanner:
             sets = [arm.spheres.at(q)[arm.spheres.is_hand] for phase in joint_phases
                     for q in phase]
         collisions = reward.count_colliding(sets, obstacles, belief)
+        cfg = self.config
+        swept = reward.sweep(ctx, cand) if cfg.sweep_weight else 0
         return reward.combine(reward.information(ctx, cand), reward.dispersion(ctx, cand),
-                              reward.direction(ctx, cand), collisions, self.config.weights)
+                              reward.direction(ctx, cand), collisions, cfg.weights, swept,
+                              cfg.sweep_weight)
 
     def _collision_obstacles(self, belief: Belief, label: int) -> np.ndarray:
         """The collision term's obstacles: other objects' voxels this frame confirms."""

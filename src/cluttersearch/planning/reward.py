@@ -13,16 +13,23 @@
 - collision: Cartesian waypoints at which the hand (the gripper only, as the authors; the
   arm's clearance is a feasibility check) overlaps voxels of objects other than the
   manipulated one that the current frame confirms (remembered voxels are left out).
+- sweep (this project's, not the paper's; weighted by PlannerConfig.sweep_weight): hidden
+  voxels lower than SWEEP_HEIGHT in the table columns the candidate drags its object through
+  or strokes the hand along (`mapping.sweep`), where a hidden target would be knocked
+  (before 0.3.0 nothing kept a Slide from dragging through the shadow that hid the ball).
+  The moved object's own shadow within OWN_DEPTH of where it stands is left out: that is
+  mostly the object's own unseen back, which any motion of it sweeps.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..mapping.belief import Belief
 from ..mapping.raycast import splat_zbuffer
+from ..mapping.sweep import dilate, footprint, swept_columns
 from ..mapping.shadows import Shadows
 from ..robot.collision import spheres_hit_voxels
 from ..types import Observation, RewardTerms
@@ -30,6 +37,9 @@ from .primitives import Candidate
 
 WEIGHTS = (1.0 / 2000.0, 1.0, 3.0, -5.0)  # the paper's w
 ZBUFFER_SCALE = 0.25
+SWEEP_HEIGHT = 0.10  # metres above the table: a hidden ball (9.5 cm) lies below this
+SWEEP_HAND_WIDTH = 0.02  # metres each side of the swept footprint and the hand's stroke
+OWN_DEPTH = 0.05  # metres: the moved object's own shadow this close to it is its back
 
 
 @dataclass
@@ -47,6 +57,8 @@ class SceneContext:
     shadow_centres: np.ndarray  # (S, 3)
     visible_now: np.ndarray  # (S,) bool
     centroids: dict[int, np.ndarray]
+    hidden_low: np.ndarray | None = None  # (nx, ny) int64 shadow voxels below SWEEP_HEIGHT
+    own_near: dict[int, np.ndarray] = field(default_factory=dict)  # label -> (nx, ny) int64
 
 
 def build_context(belief: Belief, shadows: Shadows, observation: Observation) -> SceneContext:
@@ -147,9 +159,41 @@ def count_colliding(sphere_sets: list[np.ndarray], obstacles: np.ndarray, belief
                for s in sphere_sets)
 
 
+def _low_shadow(ctx: SceneContext) -> np.ndarray:
+    """(S,) bool: the shadow voxels whose centre lies below SWEEP_HEIGHT."""
+    return ctx.shadow_centres[:, 2] < SWEEP_HEIGHT
+
+
+def _column_counts(shape: tuple[int, ...], voxels: np.ndarray) -> np.ndarray:
+    """(nx, ny) int64: how many of the (N, 3) voxels lie in each column."""
+    return np.bincount(voxels[:, 0] * shape[1] + voxels[:, 1],
+                       minlength=shape[0] * shape[1]).reshape(shape[:2])
+
+
+def sweep(ctx: SceneContext, candidate: Candidate) -> int:
+    """Hidden voxels the candidate drags its object or the hand through (module docstring)."""
+    grid = ctx.belief.grid
+    if ctx.hidden_low is None:
+        ctx.hidden_low = _column_counts(grid.shape, ctx.shadows.voxels[_low_shadow(ctx)])
+    if not ctx.hidden_low.any():
+        return 0
+    belief = ctx.belief
+    voxels = belief.object_voxels.get(candidate.label, np.zeros((0, 3), np.int64))
+    voxels = voxels[~belief.remembered[tuple(voxels.T)]] if len(voxels) else voxels
+    swept = swept_columns(grid, candidate.primitive, candidate.parameters, candidate.motion,
+                          voxels, SWEEP_HAND_WIDTH, from_step=1, lifted_clear=True)
+    if candidate.label not in ctx.own_near:
+        own = ctx.shadows.voxels[_low_shadow(ctx) & (ctx.shadows.occluders == candidate.label)]
+        near = dilate(footprint(grid, voxels), grid, OWN_DEPTH)
+        ctx.own_near[candidate.label] = _column_counts(grid.shape, own) * near
+    return int(ctx.hidden_low[swept].sum() - ctx.own_near[candidate.label][swept].sum())
+
+
 def combine(information_value: float, dispersion_value: float, direction_value: float,
-            collision_value: float, weights=WEIGHTS) -> RewardTerms:
+            collision_value: float, weights=WEIGHTS, sweep_value: float = 0.0,
+            sweep_weight: float = 0.0) -> RewardTerms:
     terms = np.array([information_value, dispersion_value, direction_value, collision_value])
+    total = float(terms @ np.asarray(weights)) + sweep_weight * float(sweep_value)
     return RewardTerms(float(information_value), float(dispersion_value),
-                       float(direction_value), float(collision_value),
-                       float(terms @ np.asarray(weights)))
+                       float(direction_value), float(collision_value), total,
+                       float(sweep_value))
