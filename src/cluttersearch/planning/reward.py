@@ -29,8 +29,8 @@ import numpy as np
 
 from ..mapping.belief import Belief
 from ..mapping.raycast import splat_zbuffer
-from ..mapping.sweep import dilate, footprint, swept_columns
 from ..mapping.shadows import Shadows
+from ..mapping.sweep import dilate, footprint, swept_columns
 from ..robot.collision import spheres_hit_voxels
 from ..types import Observation, RewardTerms
 from .primitives import Candidate
