@@ -10,6 +10,8 @@ import os
 import sys
 from pathlib import Path
 
+from .arguments import at_least, count, nonnegative, open_unit, out_dir, out_file, positive
+
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 
 
@@ -563,7 +565,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="scene file or built-in scene name (A, B, C1-C3, D1-D3)")
         p.add_argument("--agent", default="baseline",
                        help="baseline, completion, or the reference oracle-target")
-        p.add_argument("--seed", type=int, default=0, help="trial seed (jitter, noise, planner)")
+        p.add_argument("--seed", type=nonnegative, default=0,
+                       help="trial seed (jitter, noise, planner)")
         p.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"),
                        help="scenecut (class-agnostic, default) or oracle (ground truth)")
         p.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
@@ -571,7 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override the scene's depth noise model")
         p.add_argument("--completion-model", default=None,
                        help="ONNX weights for --agent completion (default: the shipped c)")
-        p.add_argument("--completion-threshold", type=float, default=None,
+        p.add_argument("--completion-threshold", type=open_unit, default=None,
                        help="on the network output for --agent completion (default 0.85)")
         p.add_argument("--pick-place", action="store_true",
                        help="the variant that also moves clutter by pick-and-place (off: "
@@ -582,13 +585,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
     episode_args(demo, "D1")
-    demo.add_argument("--out", type=Path, default=Path("runs/demo"))
+    demo.add_argument("--out", type=out_dir, default=Path("runs/demo"))
     run = sub.add_parser("run", help="run one episode and write DIR/episode.json")
     episode_args(run)
-    run.add_argument("--out", type=Path, required=True)
+    run.add_argument("--out", type=out_dir, required=True, metavar="DIR",
+                     help="writes DIR/episode.json")
     run.add_argument("--overview", action="store_true",
                      help="also write DIR/overview.png and DIR/strip.png (a top view per step)")
-    run.add_argument("--record", type=Path, default=None, metavar="FILE.rrd",
+    run.add_argument("--record", type=out_file, default=None, metavar="FILE.rrd",
                      help="write a 3D recording of every step for the rerun viewer (needs "
                      "[viz])")
     view = sub.add_parser("view", help="open a recording (run --record) in the rerun viewer")
@@ -600,14 +604,14 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--agents", nargs="+", default=["baseline"])
     exp.add_argument("--scenes", nargs="+", default=["A", "B", "D1", "D2", "D3"],
                      help="scene files or built-in names")
-    exp.add_argument("--seeds", type=int, default=5, help="trial seeds 0..N-1")
+    exp.add_argument("--seeds", type=count, default=5, help="trial seeds 0..N-1")
     exp.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     exp.add_argument("--completion-model", default=None,
                      help="ONNX weights for --agents completion (default: the shipped model)")
-    exp.add_argument("--completion-threshold", type=float, default=None,
+    exp.add_argument("--completion-threshold", type=open_unit, default=None,
                      help="on the network output for --agents completion (default 0.85: "
                      "occupied when more likely than not; higher completes less)")
-    exp.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help=WORKERS_HELP)
+    exp.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     exp.add_argument("--pick-place", action="store_true",
                      help="the variant that also moves clutter by pick-and-place")
     exp.add_argument("--sensed-prisms", action="store_true",
@@ -619,22 +623,22 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--address", default=None,
                      help="with --backend ray: join this Ray cluster (default: start Ray here "
                      "with --workers CPUs)")
-    exp.add_argument("--out", type=Path, required=True,
+    exp.add_argument("--out", type=out_dir, required=True,
                      help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")
     paper = sub.add_parser("paper", help="the paper's experiment: every agent (references "
                            "included) on the eight scenes; table 1, figure 7, H3-H6")
-    paper.add_argument("--seeds", type=int, default=10, help="trial seeds 0..N-1 (paper: 10)")
+    paper.add_argument("--seeds", type=count, default=10, help="trial seeds 0..N-1 (paper: 10)")
     paper.add_argument("--agents", nargs="+", default=None,
                        help="default: baseline memory completion full oracle-shape "
                        "oracle-target")
     paper.add_argument("--scenes", nargs="+", default=None, help="default: the eight scenes")
-    paper.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help=WORKERS_HELP)
+    paper.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     paper.add_argument("--sensed-prisms", action="store_true",
                        help=SENSED_PRISMS_HELP)
     paper.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
     paper.add_argument("--report-only", action="store_true",
                        help="run nothing: write the report from the episodes already there")
-    paper.add_argument("--out", type=Path, default=Path("runs/paper"),
+    paper.add_argument("--out", type=out_dir, default=Path("runs/paper"),
                        help="OUT/AGENT/SCENE/seedN/episode.json; OUT/table1.md, "
                        "OUT/hypotheses.md, OUT/figure7.png")
     bench = sub.add_parser("benchmark", help="a named random-scene benchmark: every agent on "
@@ -646,22 +650,22 @@ def build_parser() -> argparse.ArgumentParser:
                        "random-v1 (the first version); *-quick: 5 + 5")
     bench.add_argument("--agents", nargs="+", default=["baseline", "memory", "completion",
                                                        "full"])
-    bench.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help=WORKERS_HELP)
+    bench.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     bench.add_argument("--backend", default="local", choices=("local", "ray"))
     bench.add_argument("--address", default=None, help="a running Ray cluster to join")
     bench.add_argument("--report-only", action="store_true",
                        help="run nothing: write the report from the episodes already there")
-    bench.add_argument("--out", type=Path, required=True,
+    bench.add_argument("--out", type=out_dir, required=True,
                        help="OUT/scenes/*.toml, OUT/episodes/AGENT/SCENE/seed0, "
                        "OUT/benchmark.md, OUT/benchmark.json")
     rep = sub.add_parser("reproduce", help="run (or read back) every campaign and evaluation "
                          "behind the published figures; write docs/results.md")
     rep.add_argument("--quick", action="store_true",
                      help="a small version of each part, in minutes (results in OUT/results.md)")
-    rep.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help=WORKERS_HELP)
-    rep.add_argument("--out", type=Path, default=None,
+    rep.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
+    rep.add_argument("--out", type=out_dir, default=None,
                      help="default runs/reproduce (runs/reproduce-quick with --quick)")
-    rep.add_argument("--results", type=Path, default=None,
+    rep.add_argument("--results", type=out_file, default=None,
                      help="the results page (default docs/results.md; OUT/results.md with "
                      "--quick)")
     rep.add_argument("--benchmark-agents", nargs="+", default=None, metavar="AGENT",
@@ -673,7 +677,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="DIR holds SCENE/seedN/episode.json, e.g. runs/exp/baseline")
     cmp_.add_argument("--reference", default=None, help="label to test against (default: "
                       "the first)")
-    cmp_.add_argument("--json", type=Path, default=None, help="also write every figure here")
+    cmp_.add_argument("--json", type=out_file, default=None, help="also write every figure here")
     scene = sub.add_parser("scene", help="scene files: check, render")
     scene_sub = scene.add_subparsers(dest="scene_command", required=True)
     check = scene_sub.add_parser("check", help="validate scene files")
@@ -681,67 +685,68 @@ def build_parser() -> argparse.ArgumentParser:
     generate = scene_sub.add_parser("generate", help="random scene files over the reachable "
                                     "table, each checked in simulation (target hidden, settles,"
                                     " reachable; dense: most objects touch)")
-    generate.add_argument("--count", type=int, required=True)
+    generate.add_argument("--count", type=count, required=True)
     generate.add_argument("--density", choices=("sparse", "dense"), required=True)
-    generate.add_argument("--seed", type=int, default=0, help="scene i uses seed SEED + i")
+    generate.add_argument("--seed", type=nonnegative, default=0, help="scene i uses seed SEED + i")
     generate.add_argument("--palette", choices=("v1", "v2"), default="v2",
                           help="v2 (default): clutter colours are kept out of the target's "
                           "colour band; v1: as random-v1 drew them (some pass for the target)")
-    generate.add_argument("--distractors", type=int, default=0,
+    generate.add_argument("--distractors", type=nonnegative, default=0,
                           help="add this many objects in the target's colour band on purpose "
                           "(look-alikes, for a benchmark of robustness to them)")
-    generate.add_argument("--out", type=Path, required=True, help="writes DENSITY-SEED.toml")
+    generate.add_argument("--out", type=out_dir, required=True, help="writes DENSITY-SEED.toml")
     render = scene_sub.add_parser("render", help="write the camera view and a top view")
     render.add_argument("path")
-    render.add_argument("--out", type=Path, required=True)
-    render.add_argument("--seed", type=int, default=0)
+    render.add_argument("--out", type=out_dir, required=True)
+    render.add_argument("--seed", type=nonnegative, default=0)
     render.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
     robot = sub.add_parser("robot", help="the robot model: reach")
     robot_sub = robot.add_subparsers(dest="robot_command", required=True)
     reach = robot_sub.add_parser("reach", help="where the robot's hands reach, pointing down")
     reach.add_argument("--scene", default=None, help="scene whose robot to map (default: the "
                        "default robot)")
-    reach.add_argument("--out", type=Path, default=Path("runs/reach.png"), help="PNG map")
-    reach.add_argument("--json", type=Path, default=None, help="also write the fractions")
-    reach.add_argument("--step", type=float, default=0.05, help="grid spacing, metres")
+    reach.add_argument("--out", type=out_file, default=Path("runs/reach.png"), help="PNG map")
+    reach.add_argument("--json", type=out_file, default=None, help="also write the fractions")
+    reach.add_argument("--step", type=positive, default=0.05, help="grid spacing, metres")
     segment = sub.add_parser("segment", help="segmentation tools: eval")
     segment_sub = segment.add_subparsers(dest="segment_command", required=True)
     ev = segment_sub.add_parser("eval", help="compare a segmenter with the ground truth")
     ev.add_argument("--scenes", nargs="*", default=None,
                     help="scene files (default: the built-in scenes)")
-    ev.add_argument("--seeds", type=int, default=3, help="jitter seeds per scene")
-    ev.add_argument("--random", type=int, default=0, help="random clutter scenes to add")
-    ev.add_argument("--json", type=Path, default=None, help="write per-frame and overall figures")
+    ev.add_argument("--seeds", type=count, default=3, help="jitter seeds per scene")
+    ev.add_argument("--random", type=nonnegative, default=0, help="random clutter scenes to add")
+    ev.add_argument("--json", type=out_file, default=None,
+                    help="write per-frame and overall figures")
     ev.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     completion = sub.add_parser("completion",
                                 help="shape completion: make-data, train, eval, ship")
     completion_sub = completion.add_subparsers(dest="completion_command", required=True)
     make = completion_sub.add_parser("make-data", help="synthesize a completion dataset")
-    make.add_argument("--out", type=Path, required=True, help="output .npz file")
+    make.add_argument("--out", type=out_file, required=True, help="output .npz file")
     make.add_argument("--objects", default="train", choices=("train", "test", "none"),
                       help="YCB set: the 12 training objects, the 8 unseen test objects, none")
     make.add_argument("--meshes", nargs="*", default=[], help="extra mesh files or YCB names")
-    make.add_argument("--examples", type=int, default=20, help="examples per mesh")
-    make.add_argument("--catalogue", type=int, default=0,
+    make.add_argument("--examples", type=count, default=20, help="examples per mesh")
+    make.add_argument("--catalogue", type=nonnegative, default=0,
                       help="examples of random catalogue shapes (superquadrics and others)")
     make.add_argument("--occlusion", default="random",
                       choices=("random", "quadrant", "none", "clutter"),
                       help="random masks (training), one quadrant (benchmark), none "
                            "(unoccluded baseline), clutter (random neighbouring objects on a "
                            "table, as the agent sees them)")
-    make.add_argument("--resolution", type=int, default=32)
-    make.add_argument("--seed", type=int, default=0)
+    make.add_argument("--resolution", type=at_least(8, 256), default=32)
+    make.add_argument("--seed", type=nonnegative, default=0)
     tr = completion_sub.add_parser("train", help="train a completion network (needs [train])")
     tr.add_argument("--data", type=Path, nargs="+", required=True,
                     help="datasets from make-data (several are trained on together)")
-    tr.add_argument("--out", type=Path, required=True, help="run folder (checkpoint, export)")
+    tr.add_argument("--out", type=out_dir, required=True, help="run folder (checkpoint, export)")
     tr.add_argument("--variant", default="free", choices=("recgan", "free"))
-    tr.add_argument("--steps", type=int, default=2000)
-    tr.add_argument("--batch", type=int, default=8)
-    tr.add_argument("--checkpoint-every", type=int, default=200)
+    tr.add_argument("--steps", type=count, default=2000)
+    tr.add_argument("--batch", type=count, default=8)
+    tr.add_argument("--checkpoint-every", type=count, default=200)
     tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--threads", type=int, default=2, help="PyTorch CPU threads")
+    tr.add_argument("--seed", type=nonnegative, default=0)
+    tr.add_argument("--threads", type=count, default=2, help="PyTorch CPU threads")
     ce = completion_sub.add_parser("eval", help="Chamfer/IoU of models and baselines")
     ce.add_argument("--model", nargs=2, action="append", metavar=("NAME", "ONNX"), default=[],
                     help="a method to evaluate, e.g. --model c runs/c/model.onnx")
@@ -750,11 +755,11 @@ def build_parser() -> argparse.ArgumentParser:
     ce.add_argument("--objects", nargs="*", default=[],
                     help="mesh files or YCB names: a quadrant-occluded set is synthesized from "
                          "them (--examples each, --seed) and evaluated as set 'objects'")
-    ce.add_argument("--examples", type=int, default=10)
-    ce.add_argument("--seed", type=int, default=3)
-    ce.add_argument("--json", type=Path, default=None)
-    ce.add_argument("--plot", type=Path, default=None, help="box plot PNG (log scale)")
-    ce.add_argument("--threshold", type=float, default=None,
+    ce.add_argument("--examples", type=count, default=10)
+    ce.add_argument("--seed", type=nonnegative, default=3)
+    ce.add_argument("--json", type=out_file, default=None)
+    ce.add_argument("--plot", type=out_file, default=None, help="box plot PNG (log scale)")
+    ce.add_argument("--threshold", type=open_unit, default=None,
                     help="on the network output (default 0.85, calibrated to the loss's 0.85 "
                     "weight: occupied when more likely than not; 0.5 is 3D-RecGAN's)")
     ce.add_argument("--constraints", action="store_true",
@@ -763,16 +768,16 @@ def build_parser() -> argparse.ArgumentParser:
     sd = completion_sub.add_parser(
         "scene-data", help="a benchmark of the agent's own network inputs: the first frame of "
         "simulated scenes, with the simulator's ground truth")
-    sd.add_argument("--out", type=Path, required=True, help="output .npz file")
+    sd.add_argument("--out", type=out_file, required=True, help="output .npz file")
     sd.add_argument("--scenes", nargs="+", default=None,
                     help="scene files or built-in names (default: A B D1 D2 D3, or none with "
                     "--random)")
-    sd.add_argument("--seeds", type=int, default=5, help="jitter seeds 0..N-1 per scene")
-    sd.add_argument("--random", type=int, default=0, metavar="N",
+    sd.add_argument("--seeds", type=count, default=5, help="jitter seeds 0..N-1 per scene")
+    sd.add_argument("--random", type=nonnegative, default=0, metavar="N",
                     help="also N random clutter scenes (alternately dense and sparse; no unseen "
                     "test object), for training data")
-    sd.add_argument("--random-seed", type=int, default=0, help="seed of the random scenes")
-    sd.add_argument("--resolution", type=int, default=32)
+    sd.add_argument("--random-seed", type=nonnegative, default=0, help="seed of the random scenes")
+    sd.add_argument("--resolution", type=at_least(8, 256), default=32)
     sd.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     sh = completion_sub.add_parser(
         "ship", help="copy trained runs into the package's weights, with model card and "
