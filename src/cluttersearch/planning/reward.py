@@ -30,7 +30,7 @@ import numpy as np
 from ..mapping.belief import Belief
 from ..mapping.raycast import splat_zbuffer
 from ..mapping.shadows import Shadows
-from ..mapping.sweep import dilate, footprint, swept_columns
+from ..mapping.sweep import Footprint, dilate, footprint, swept_columns
 from ..robot.collision import spheres_hit_voxels
 from ..types import Observation, RewardTerms
 from .primitives import Candidate
@@ -59,6 +59,7 @@ class SceneContext:
     centroids: dict[int, np.ndarray]
     hidden_low: np.ndarray | None = None  # (nx, ny) int64 shadow voxels below SWEEP_HEIGHT
     own_near: dict[int, np.ndarray] = field(default_factory=dict)  # label -> (nx, ny) int64
+    footprints: dict[int, Footprint | None] = field(default_factory=dict)  # label -> columns
 
 
 def build_context(belief: Belief, shadows: Shadows, observation: Observation) -> SceneContext:
@@ -177,16 +178,19 @@ def sweep(ctx: SceneContext, candidate: Candidate) -> int:
         ctx.hidden_low = _column_counts(grid.shape, ctx.shadows.voxels[_low_shadow(ctx)])
     if not ctx.hidden_low.any():
         return 0
-    belief = ctx.belief
-    voxels = belief.object_voxels.get(candidate.label, np.zeros((0, 3), np.int64))
-    voxels = voxels[~belief.remembered[tuple(voxels.T)]] if len(voxels) else voxels
-    swept = swept_columns(grid, candidate.primitive, candidate.parameters, candidate.motion,
-                          voxels, SWEEP_HAND_WIDTH, from_step=1, lifted_clear=True)
-    if candidate.label not in ctx.own_near:
-        own = ctx.shadows.voxels[_low_shadow(ctx) & (ctx.shadows.occluders == candidate.label)]
+    label = candidate.label
+    if label not in ctx.own_near:  # per object, once a step: where it stands, its own shadow
+        belief = ctx.belief
+        voxels = belief.object_voxels.get(label, np.zeros((0, 3), np.int64))
+        voxels = voxels[~belief.remembered[tuple(voxels.T)]] if len(voxels) else voxels
+        own = ctx.shadows.voxels[_low_shadow(ctx) & (ctx.shadows.occluders == label)]
         near = dilate(footprint(grid, voxels), grid, OWN_DEPTH)
-        ctx.own_near[candidate.label] = _column_counts(grid.shape, own) * near
-    return int(ctx.hidden_low[swept].sum() - ctx.own_near[candidate.label][swept].sum())
+        ctx.own_near[label] = _column_counts(grid.shape, own) * near
+        ctx.footprints[label] = Footprint.of(grid, voxels)
+    swept = swept_columns(grid, candidate.primitive, candidate.parameters, candidate.motion,
+                          ctx.footprints[label], SWEEP_HAND_WIDTH, from_step=1,
+                          lifted_clear=True)
+    return int(ctx.hidden_low[swept].sum() - ctx.own_near[label][swept].sum())
 
 
 def combine(information_value: float, dispersion_value: float, direction_value: float,
