@@ -157,7 +157,7 @@ def cmd_view(path: Path, summary: bool) -> int:
 def cmd_experiment(args) -> int:
     from .agent import AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsUnreadable
-    from .experiments.campaign import markdown, run_campaign
+    from .experiments.campaign import CampaignError, markdown, run_campaign
     from .world.scene import SceneError
 
     try:
@@ -169,7 +169,7 @@ def cmd_experiment(args) -> int:
                                pick_place=args.pick_place, sensed_prisms=args.sensed_prisms,
                                backend=args.backend, address=args.address, rays=args.rays)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable,
-            ImportError) as exc:
+            ImportError, CampaignError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(markdown(summary), end="")
@@ -181,6 +181,7 @@ def cmd_paper(args) -> int:
     from .agent import AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsUnreadable
     from .experiments import paper
+    from .experiments.campaign import CampaignError
     from .world.scene import SceneError
 
     agents = tuple(args.agents or paper.AGENTS)
@@ -194,7 +195,8 @@ def cmd_paper(args) -> int:
             report = paper.run_paper_experiment(args.out, args.seeds, args.workers, agents,
                                                 scenes, sensed_prisms=args.sensed_prisms,
                                                 rays=args.rays)
-    except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable) as exc:
+    except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable,
+            CampaignError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print((args.out / "table1.md").read_text(), end="")
@@ -209,6 +211,7 @@ def cmd_benchmark(args) -> int:
     from .agent import AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsUnreadable
     from .experiments import benchmark
+    from .experiments.campaign import CampaignError
     from .world.generate import GenerationFailed
     from .world.scene import SceneError
 
@@ -225,7 +228,8 @@ def cmd_benchmark(args) -> int:
         else:
             report = benchmark.run_benchmark(args.name, args.agents, args.out, args.workers,
                                              args.backend, args.address)
-    except (SceneError, AgentNotAvailable, WeightsUnreadable, GenerationFailed) as exc:
+    except (SceneError, AgentNotAvailable, WeightsUnreadable, GenerationFailed,
+            CampaignError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(benchmark.report_markdown(report), end="")

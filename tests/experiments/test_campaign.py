@@ -313,3 +313,25 @@ def test_a_record_from_before_the_ray_mode_was_recorded_counts_as_one_ray_per_po
 
     assert _recorded({"agent": "baseline"}, "rays") == "per-point"
     assert _recorded({"rays": "per-voxel"}, "rays") == "per-voxel"
+
+
+@pytest.mark.parametrize("agents, scenes, seeds, words", [
+    (["baseline"], ["C1", "C1"], [0], "scene 'C1' given more than once"),
+    (["baseline", "baseline"], ["C1"], [0], "agent given more than once: baseline"),
+    (["baseline"], ["C1"], [0, 0], "seed given more than once: 0"),
+])
+def test_duplicates_are_refused_before_any_episode(tmp_path, agents, scenes, seeds, words):
+    from cluttersearch.experiments.campaign import CampaignError, run_campaign
+
+    with pytest.raises(CampaignError, match=words):
+        run_campaign(agents, scenes, seeds, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_two_scene_files_of_one_name_are_refused(tmp_path, capsys):
+    from cluttersearch.world.scene import builtin_scene_dir
+
+    copy = tmp_path / "copy.toml"
+    copy.write_text((builtin_scene_dir() / "C1.toml").read_text())
+    assert main(["experiment", "--scenes", "C1", str(copy), "--out", str(tmp_path / "o")]) == 2
+    assert "are both named 'C1'" in capsys.readouterr().err

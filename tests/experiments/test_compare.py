@@ -17,7 +17,7 @@ def write_episodes(folder, scene, results):
         path = folder / scene / f"seed{seed}" / "episode.json"
         path.parent.mkdir(parents=True)
         path.write_text(json.dumps({
-            "scene": scene, "seed": seed, "success": actions is not None,
+            "agent": "baseline", "scene": scene, "seed": seed, "success": actions is not None,
             "actions": actions or 9, "failure": None if actions else "target left the workspace",
             "wall_time_s": 1.0}))
 

@@ -78,3 +78,15 @@ def test_builtin_scenes_are_valid():
             assert 8 <= n <= 10  # arbitrary sparse clutter (world/criteria.py)
         if scene.name.startswith("D"):
             assert 7 <= n <= 10
+
+
+@pytest.mark.parametrize("name", ["../../outside", "/abs", "a/b", ".hidden", "", "x" * 65,
+                                  "sp ace", "ä"])
+def test_a_scene_name_that_could_leave_the_output_folder_is_refused(name):
+    with pytest.raises(SceneError, match="name: expected"):
+        parse_scene({**scene_dict(), "name": name})
+
+
+def test_generated_and_builtin_names_are_valid_names():
+    for name in ("D1", "C1", "dense-8000", "random-v2.sparse-0001", "a_b"):
+        assert parse_scene({**scene_dict(), "name": name}).name == name

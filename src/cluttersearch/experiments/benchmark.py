@@ -21,12 +21,14 @@ whose generator drew some clutter in the target's colours (its files stay reprod
 
 from __future__ import annotations
 
-import json
+import logging
 import math
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -211,6 +213,7 @@ def report_markdown(report: dict[str, Any]) -> str:
 def load_benchmark_episodes(spec: BenchmarkSpec, episodes_root: Path, agents
                             ) -> dict[str, dict[str, dict]]:
     from .campaign import episode_path
+    from .records import InvalidRecord, read_record
 
     out: dict[str, dict[str, dict]] = {}
     for agent in agents:
@@ -218,18 +221,23 @@ def load_benchmark_episodes(spec: BenchmarkSpec, episodes_root: Path, agents
         for scene in spec.scene_names:
             path = episode_path(episodes_root, agent, scene, spec.trial_seed)
             if path.exists():
-                record = json.loads(path.read_text())
-                if "wall_time_s" in record:
+                try:
+                    record = read_record(path)
+                except InvalidRecord as exc:  # never counted; the campaign runs it again
+                    log.warning("left out: %s", exc)
+                    continue
+                if record is not None:
                     out[agent][scene] = record
     return out
 
 
 def write_benchmark_report(spec: BenchmarkSpec, out: Path, agents) -> dict[str, Any]:
     from .campaign import _write_atomic
+    from .records import dumps
 
     report = benchmark_report(spec, load_benchmark_episodes(spec, Path(out) / "episodes",
                                                             agents))
-    _write_atomic(Path(out) / "benchmark.json", json.dumps(report, indent=1))
+    _write_atomic(Path(out) / "benchmark.json", dumps(report, indent=1))
     _write_atomic(Path(out) / "benchmark.md", report_markdown(report))
     return report
 

@@ -15,7 +15,6 @@ on; its file stays unfinished, so the next run tries it again.
 
 from __future__ import annotations
 
-import json
 import logging
 import multiprocessing
 import time
@@ -24,6 +23,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from .records import InvalidRecord, dumps, read_record, set_aside
 
 log = logging.getLogger(__name__)
 
@@ -59,15 +60,19 @@ def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path
     return Path(out_root) / agent / scene_name / f"seed{seed}" / "episode.json"
 
 
-def _finished(path: Path, job: EpisodeJob) -> dict[str, Any] | None:
-    """The stored record when it is complete and was made by the same configuration."""
+def _finished(path: Path, job: EpisodeJob, progress=print) -> dict[str, Any] | None:
+    """The stored record when it is complete, valid and made by the same configuration; an
+    invalid one is moved aside (records.set_aside), said so, and run again."""
     if not path.exists():
         return None
     try:
-        record = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError, OSError):
+        record = read_record(path)
+    except InvalidRecord as exc:
+        aside = set_aside(path) if path.is_file() else None
+        progress(f"invalid record, not counted{f' (moved to {aside.name})' if aside else ''}, "
+                 f"run again: {exc}")
         return None
-    if "wall_time_s" not in record or record.get("seed") != job.seed:
+    if record is None or record.get("seed") != job.seed or record.get("agent") != job.agent:
         return None
     for key, value in job.expected.items():
         if key == "scene_sha256" and key not in record:
@@ -214,6 +219,34 @@ def mechanisms_markdown(mechanisms: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+class CampaignError(ValueError):
+    """A campaign that cannot be run as asked (duplicate agents, seeds or scenes)."""
+
+
+def check_distinct(values: list, what: str) -> None:
+    """Each value once: the same agent or seed twice would count its episodes twice."""
+    twice = sorted({str(v) for v in values if values.count(v) > 1})
+    if twice:
+        raise CampaignError(f"{what} given more than once: {', '.join(twice)}")
+
+
+def check_scene_names(refs: list[str], scenes: list) -> None:
+    """Each scene file once, and no two files of one name: a scene's episodes are written in
+    OUT/AGENT/NAME, so two files of one name would share (and overwrite) their folders."""
+    by_name: dict[str, tuple[str, Any]] = {}
+    for ref, scene in zip(refs, scenes, strict=True):
+        where = scene.path.resolve() if scene.path else None
+        if scene.name in by_name:
+            other_ref, other_where = by_name[scene.name]
+            if other_where == where:
+                raise CampaignError(f"scene {scene.name!r} given more than once ({other_ref!r} "
+                                    f"and {ref!r})")
+            raise CampaignError(f"scenes {other_ref!r} and {ref!r} are both named "
+                                f"{scene.name!r}: their episodes would share one folder "
+                                "(rename one: its `name` key)")
+        by_name[scene.name] = (ref, where)
+
+
 def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
               segmenter: str = "scenecut", completion_model: str | None = None,
               workers: int = 1, progress=print, completion_threshold: float | None = None,
@@ -247,9 +280,12 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
 
         OnnxCompleter(model)
     expected = {spec.name: describe(spec, config) for spec in specs}
+    check_distinct(agents, "agent")
+    check_distinct(seeds, "seed")
+    loaded = [load_scene(find_scene(ref)) for ref in scenes]  # fails early on a bad scene
+    check_scene_names(scenes, loaded)
     jobs, records = [], []
-    for scene_ref in scenes:
-        scene = load_scene(find_scene(scene_ref))  # fails early on a bad scene
+    for scene_ref, scene in zip(scenes, loaded, strict=True):
         scene_name = scene.name
         scene_sha = file_sha256(scene.path) if scene.path else None
         for agent in agents:
@@ -258,7 +294,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                 job = EpisodeJob(agent, scene_ref, scene_name, seed, path.parent, config,
                                  {**expected[agent], "scene_sha256": scene_sha,
                                   "physics": physics}, physics)
-                done = _finished(path, job)
+                done = _finished(path, job, progress)
                 if done is not None:
                     records.append(done)
                 else:
@@ -320,7 +356,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     mechanisms = {agent: summarize_mechanisms(_full_records(records, agent))
                   for agent in dict.fromkeys(agents)}
     out_root.mkdir(parents=True, exist_ok=True)
-    _write_atomic(out_root / "summary.json", json.dumps(
+    _write_atomic(out_root / "summary.json", dumps(
         {"segmenter": segmenter, "seeds": seeds, "completion_model": model,
          "completion_threshold": threshold, "pick_place_non_targets": pick_place,
          "physics": physics, "summary": summary,

@@ -10,7 +10,6 @@ every configuration has are compared, so the columns see the same jittered scene
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from pathlib import Path
@@ -23,15 +22,20 @@ class CompareError(ValueError):
 
 def load_episodes(folder: Path) -> dict[tuple[str, int], dict[str, Any]]:
     """(scene, seed) -> finished episode record, from folder/SCENE/seedN/episode.json."""
+    from .records import InvalidRecord, read_record
+
     folder = Path(folder)
+    if not folder.is_dir():
+        raise CompareError(f"{folder}: no finished episodes: not a folder of episodes "
+                           f"(expected {folder}/SCENE/seedN/episode.json)")
     episodes = {}
     for path in sorted(folder.glob("*/seed*/episode.json")):
         try:
-            record = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise CompareError(f"{path}: not JSON ({exc})") from exc
-        if "wall_time_s" in record:  # unfinished episodes are left out
-            episodes[(record["scene"], int(record["seed"]))] = record
+            record = read_record(path)
+        except InvalidRecord as exc:
+            raise CompareError(str(exc)) from None
+        if record is not None:  # unfinished episodes are left out
+            episodes[(record["scene"], record["seed"])] = record
     if not episodes:
         raise CompareError(f"{folder}: no finished episodes (expected "
                            f"{folder}/SCENE/seedN/episode.json)")

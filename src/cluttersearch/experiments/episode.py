@@ -16,7 +16,6 @@ already done is lost.
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 import time
 from collections.abc import Callable
@@ -31,6 +30,7 @@ from ..types import Referee, StepRecord, World
 from ..world.scene import Scene
 from ..world.sim import SimReferee, SimulationUnstable, SimWorld
 from .mechanisms import step_counters
+from .records import dumps
 
 log = logging.getLogger(__name__)
 LIFT_HEIGHT = 0.10
@@ -54,7 +54,7 @@ def _write(path: Path | None, record: dict[str, Any]) -> None:
         return
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(record, indent=2))
+    tmp.write_text(dumps(record, indent=2))
     tmp.replace(path)
 
 

@@ -70,12 +70,18 @@ STAGES = {  # paper stage -> the episode record's timing_s keys
 
 def stage_timing(paper_root: Path, agents) -> dict[str, dict[str, float]]:
     """agent -> paper stage -> mean seconds per action over every step of its episodes."""
+    from .records import InvalidRecord, read_record
+
     out = {}
     for agent in agents:
         steps = []
         for path in sorted((Path(paper_root) / agent).glob("*/seed*/episode.json")):
-            record = json.loads(path.read_text())
-            steps += [s["timing_s"] for s in record.get("steps", [])]
+            try:
+                record = read_record(path)
+            except InvalidRecord:  # never counted
+                continue
+            if record is not None:
+                steps += [s["timing_s"] for s in record.get("steps", [])]
         if not steps:
             continue
         out[agent] = {stage: statistics.fmean(sum(s.get(k, 0.0) for k in keys) for s in steps)

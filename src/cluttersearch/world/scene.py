@@ -8,6 +8,7 @@ Lengths are metres, angles degrees, colours RGB 0-255, positions in the table fr
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,8 @@ SHAPE_KEYS: dict[str, dict[str, str]] = {
     "superquadric": {"size": "vec3", "exponents": "vec2"},
 }
 SHAPE_DEFAULTS: dict[str, dict[str, Any]] = {"mug": {"handle": True}, "pitcher": {"handle": True}}
+SCENE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+"""What a scene's `name` may be: it names the folders its episodes are written in."""
 COMMON_OBJECT_KEYS = {"name", "shape", "mesh", "color", "position", "yaw", "roll", "pitch", "mass"}
 MESH_ONLY_KEYS = {"scale"}
 
@@ -377,6 +380,10 @@ def parse_scene(data: dict[str, Any], file: str = "<scene>", scene_dir: Path | N
     elif data["format"] != 1 or isinstance(data["format"], bool):
         check.error("format", f"unsupported format {data['format']!r} (expected 1)")
     name = check.string(data, "name", "", required=True)
+    if name is not None and not SCENE_NAME.fullmatch(name):
+        check.error("name", "expected letters, digits, '.', '_' or '-', starting with a letter "
+                    f"or digit, at most 64 (it names the episode folders), got {name!r}")
+        name = None
     description = data.get("description", "")
     if not isinstance(description, str):
         check.error("description", "expected a string")
