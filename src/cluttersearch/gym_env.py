@@ -19,6 +19,9 @@ The belief is the agent's (`agent` names it, as everywhere: baseline, memory, co
 full): the environment perceives every frame with that agent's stages, so memory and
 completion work as in an episode. An action the robot cannot run (no object, no grasp, no
 IK solution or path for any arm) moves nothing, costs a step, and says why in info["why"].
+An action outside the action space (a missing key, a wrong shape, a non-finite or
+out-of-range value) raises ValueError naming the field, before anything runs; `step` before
+`reset`, or after the episode ended, raises gymnasium.error.ResetNeeded.
 
 Reward: the paper's reward of the executed action, w . (information gain, dispersion,
 direction, collisions) on the belief it was planned on (planning/reward.py); 0 for an action
@@ -30,6 +33,7 @@ planner's own scored candidates, for learning a selection policy.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -37,6 +41,7 @@ import numpy as np
 try:
     import gymnasium as gym
     from gymnasium import spaces
+    from gymnasium.error import ResetNeeded
 except ImportError as exc:  # pragma: no cover - the message is the point
     raise ImportError("the Gymnasium environment needs gymnasium: "
                       "pip install 'cluttersearch[gym]'") from exc
@@ -100,6 +105,7 @@ class ClutterSearchEnv(gym.Env):
             "turn": _box(-SLIDE_MAX_YAW, SLIDE_MAX_YAW, (1,)),
         })
         self.world: SimWorld | None = None
+        self._ended = False
         self._generated: dict[int, Scene] = {}  # random scenes by seed
 
     # ------------------------------------------------------------------ episode
@@ -135,6 +141,7 @@ class ClutterSearchEnv(gym.Env):
                                 self.world.target_shape())
         self.actions = 0
         self.max_actions = self.scene.max_actions
+        self._ended = False
         self._perceive(self.world.observe())
         return self._obs(), {"seed": episode_seed, "scene": self.scene.name,
                              "max_actions": self.max_actions}
@@ -181,15 +188,60 @@ class ClutterSearchEnv(gym.Env):
             return slide_candidate(label, prism, grasp, np.asarray(action["goal"]), turn), ""
         return make_pick(label, prism, grasp, self.scene.workspace, self._agent_rng, True), ""
 
+    def check_action(self, action: Any) -> dict[str, Any]:
+        """The action as plain values, or ValueError naming the field that is missing, of the
+        wrong shape, not finite, or outside the action space (nothing is clipped: a Slide goal
+        off the table is an error, not a long drag)."""
+        if not isinstance(action, Mapping):
+            raise ValueError(f"an action is a dict with keys {', '.join(self.action_space)}, "
+                             f"got {type(action).__name__}")
+        out: dict[str, Any] = {}
+        for key, space in self.action_space.spaces.items():
+            if key not in action or action[key] is None:
+                raise ValueError(f"action[{key!r}]: missing")
+            value = action[key]
+            if isinstance(space, spaces.Discrete):
+                if isinstance(value, (bool, np.bool_)) or not isinstance(
+                        value, (int, np.integer)) and not (
+                        isinstance(value, np.ndarray) and value.shape == ()
+                        and np.issubdtype(value.dtype, np.integer)):
+                    raise ValueError(f"action[{key!r}]: expected an integer in "
+                                     f"0..{space.n - 1}, got {value!r}")
+                index = int(value)
+                if not 0 <= index < space.n:
+                    raise ValueError(f"action[{key!r}]: expected an integer in "
+                                     f"0..{space.n - 1}, got {index}")
+                out[key] = index
+                continue
+            try:
+                array = np.asarray(value, dtype=np.float64).reshape(space.shape)
+            except (TypeError, ValueError):
+                raise ValueError(f"action[{key!r}]: expected {space.shape[0]} numbers, got "
+                                 f"{value!r}") from None
+            if not np.all(np.isfinite(array)):
+                raise ValueError(f"action[{key!r}]: not finite: {array.tolist()}")
+            if np.any(array < space.low) or np.any(array > space.high):
+                raise ValueError(f"action[{key!r}]: {array.tolist()} is outside "
+                                 f"[{space.low.tolist()}, {space.high.tolist()}]")
+            out[key] = array
+        return out
+
     def step(self, action: dict[str, Any]):
-        candidate, why = self.candidate(action)
+        """One action (module docstring), checked first (`check_action`)."""
+        self._check_running()
+        candidate, why = self.candidate(self.check_action(action))
         return self.step_candidate(candidate, why)
+
+    def _check_running(self) -> None:
+        if self.world is None:
+            raise ResetNeeded("call reset() before step()")
+        if self._ended:
+            raise ResetNeeded("the episode has ended (terminated or truncated): call reset()")
 
     def step_candidate(self, candidate, why: str = ""):
         """Run one candidate primitive if an arm can (or count a step that could not run,
         with why)."""
-        if self.world is None:
-            raise RuntimeError("call reset() before step()")
+        self._check_running()
         executable = None
         if candidate is not None:
             executable, why = self.agent.planner.exact(candidate, self.seen.belief,
@@ -200,8 +252,7 @@ class ClutterSearchEnv(gym.Env):
     def step_action(self, executable, why: str = ""):
         """Run an executable action (types.Action, planned on the current belief), or count a
         step that moves nothing when it is None."""
-        if self.world is None:
-            raise RuntimeError("call reset() before step()")
+        self._check_running()
         self.actions += 1
         reward, info = 0.0, {"executed": executable is not None, "why": why}
         self.agent.will_execute(executable, self.seen.object_ids, self.seen.belief)
@@ -217,6 +268,7 @@ class ClutterSearchEnv(gym.Env):
         left = not self.referee.target_in_workspace()
         terminated = success or left
         truncated = not terminated and self.actions >= self.max_actions
+        self._ended = terminated or truncated
         info.update(success=success, actions=self.actions,
                     failure="target left the workspace" if left else
                     (f"move limit reached ({self.max_actions} actions)" if truncated else None))
@@ -293,8 +345,16 @@ class CandidateActions(gym.Wrapper):
         return self._with_candidates(obs), info
 
     def step(self, action):
-        index = int(action)
         env: ClutterSearchEnv = self.env.unwrapped
+        env._check_running()
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) \
+                and not (isinstance(action, np.ndarray) and action.shape == ()
+                         and np.issubdtype(action.dtype, np.integer)):
+            raise ValueError(f"action: expected a slot index in 0..{self.slots - 1}, got "
+                             f"{action!r}")
+        index = int(action)
+        if not 0 <= index < self.slots:
+            raise ValueError(f"action: expected a slot index in 0..{self.slots - 1}, got {index}")
         if index < len(self.actions):
             obs, reward, terminated, truncated, info = env.step_action(self.actions[index])
         else:
@@ -309,4 +369,8 @@ class CandidateActions(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-gym.register(id="cluttersearch/Search-v0", entry_point="cluttersearch.gym_env:ClutterSearchEnv")
+MAX_EPISODE_STEPS = 300
+"""The registration's step limit, a bound above every scene's own move limit (3 x its
+non-target objects), which truncates first."""
+gym.register(id="cluttersearch/Search-v0", entry_point="cluttersearch.gym_env:ClutterSearchEnv",
+             max_episode_steps=MAX_EPISODE_STEPS)
