@@ -43,7 +43,7 @@ def test_baseline_retrieves_the_target_in_scene_a(scene_a, tmp_path):
     assert all(s["primitive"] in ("push", "slide") for s in written["steps"][:-1])
     for step in written["steps"]:
         assert set(step["reward"]) == {"information", "dispersion", "direction", "collision",
-                                       "total"}
+                                       "sweep", "total"}
         assert {"observe", "segment", "map", "plan", "execute"} <= set(step["timing_s"])
 
 

@@ -1,11 +1,13 @@
 """Ship trained runs as the package's weights: copy each run's `model.onnx` into
 `completion/weights/NAME.onnx`, write `model_card.json` from the runs' training records, and
-`reference.npz`: a few fixed inputs and every shipped model's output on them, which the tests
+`reference.npz` (each model's SHA-256 in the card: a changed shipped file is refused on load):
+a few fixed inputs and every shipped model's output on them, which the tests
 compare against (so a changed export, runtime or file is caught). Torch-free.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 from pathlib import Path
@@ -50,7 +52,8 @@ def ship(runs: dict[str, Path], reference_data: Path, weights_dir: Path = WEIGHT
             "threads": config.get("threads"), "learning_rate": config["learning_rate"],
             "seed": config["seed"],
             "final_reconstruction_loss": round(float(record["final_reconstruction"]), 2),
-            "resolution": OnnxCompleter(onnx).resolution}
+            "resolution": OnnxCompleter(onnx).resolution,
+            "sha256": hashlib.sha256(onnx.read_bytes()).hexdigest()}
     card_path.write_text(json.dumps(card, indent=1) + "\n")
     data = load_dataset(reference_data)
     partial = data["partial"][:REFERENCE_EXAMPLES]
