@@ -223,3 +223,31 @@ def test_eval_reports_t_tests_per_set(tmp_path):
         expected = ttest_rel([r["c_chamfer"] for r in rows], [r["prism_chamfer"] for r in rows])
         assert test["n"] == 4 and test["t"] == pytest.approx(expected.statistic)
     assert result["t_tests"]["c vs prism"]["n"] == 8  # and over both sets together
+
+
+def test_resume_refuses_a_checkpoint_that_would_run_code(tmp_path, tiny_run):
+    """A pickle that calls a function when loaded is refused (weights_only=True), so is a
+    file that is not a checkpoint; nothing runs."""
+    import pickle
+
+    from cluttersearch.completion.train import CheckpointError
+
+    root, path, _ = tiny_run
+    run = tmp_path / "run"
+    run.mkdir()
+    marker = tmp_path / "ran"
+
+    class Evil:
+        def __reduce__(self):
+            return (open, (str(marker), "w"))
+
+    (run / "checkpoint.pt").write_bytes(pickle.dumps({"step": Evil()}))
+    config = TrainConfig(variant="free", steps=2, batch_size=8, checkpoint_every=1)
+    with pytest.raises(CheckpointError, match="not a training checkpoint"):
+        train(path, run, config, resume=True)
+    assert not marker.exists()
+    import torch
+
+    torch.save({"step": 1}, run / "checkpoint.pt")
+    with pytest.raises(CheckpointError, match="missing"):
+        train(path, run, config, resume=True)

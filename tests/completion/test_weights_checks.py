@@ -51,7 +51,8 @@ def test_a_well_formed_model_of_ones_own_loads_with_a_warning(tmp_path, caplog):
     ({"op": "Scalar", "out_shape": []}, "expects an output 'probability'"),
     ({"op": "NaN"}, "not a probability"),
     ({"op": "Identity"}, None),  # outputs 0 and 1 on the probe: a probability, accepted
-    ({"n": 16}, r"a 16\^3 grid"),
+    ({"n": 8}, r"a 8\^3 grid"),
+    ({"n": 16}, None),  # the test suite's tiny networks
     ({"inputs": ("occupied", "depth")}, "expected 'occupied' and optionally 'free'"),
 ])
 def test_a_model_that_is_not_a_completion_network_is_refused(tmp_path, kwargs, words):

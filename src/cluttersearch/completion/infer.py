@@ -33,7 +33,8 @@ def calibrated_threshold(occupancy_probability: float = 0.5,
 
 
 THRESHOLD = calibrated_threshold()  # 0.85: occupied when more likely than not
-RESOLUTIONS = (32, 64)  # voxels per object-grid side the pipeline is built and calibrated for
+RESOLUTIONS = (16, 32, 64)  # voxels per object-grid side the networks and grids are built for
+# (the shipped models: 32; 16 trains in seconds, for tests)
 log = logging.getLogger(__name__)
 
 

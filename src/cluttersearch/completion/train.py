@@ -23,6 +23,12 @@ import numpy as np
 from .data import DatasetError, load_dataset
 from .model import CompletionNet, Critic, gradient_penalty, torch, weighted_bce
 
+
+class CheckpointError(DatasetError):
+    """A checkpoint.pt that `--resume` cannot read as one this tool wrote (loaded with
+    torch.load(weights_only=True): tensors and plain values only, never code)."""
+
+
 VARIANTS = {"recgan": False, "free": True}  # name -> uses the free-space encoder
 
 
@@ -89,7 +95,17 @@ def train(data_path: str | Path | list, out_dir: str | Path, config: TrainConfig
     step, history, elapsed = 0, [], 0.0
     checkpoint = out / "checkpoint.pt"
     if resume and checkpoint.exists():
-        state = torch.load(checkpoint, weights_only=False)
+        try:  # tensors and plain values only: a checkpoint cannot run code when loaded
+            state = torch.load(checkpoint, weights_only=True)
+        except Exception as exc:  # torch raises UnpicklingError, RuntimeError, EOFError, ...
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise CheckpointError(f"{checkpoint}: not a training checkpoint this tool wrote "
+                                  f"({first}); delete it to start over") from None
+        missing = {"generator", "critic", "g_opt", "c_opt", "step", "history", "elapsed_s",
+                   "rng", "torch_rng"} - set(state if isinstance(state, dict) else ())
+        if missing:
+            raise CheckpointError(f"{checkpoint}: not a training checkpoint this tool wrote "
+                                  f"(missing {sorted(missing)}); delete it to start over")
         generator.load_state_dict(state["generator"])
         critic.load_state_dict(state["critic"])
         g_opt.load_state_dict(state["g_opt"])
