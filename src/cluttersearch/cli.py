@@ -125,7 +125,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
 
 def cmd_view(path: Path, summary: bool) -> int:
     """Open a recording in the rerun viewer, or (--summary) print what it holds."""
-    from .viz.recording import MissingExtra, recording_steps
+    from .viz.recording import ENTITIES, MissingExtra, recording_steps, truncation
 
     if not path.is_file():
         print(f"error: {path}: no such recording", file=sys.stderr)
@@ -138,12 +138,18 @@ def cmd_view(path: Path, summary: bool) -> int:
     except Exception as exc:  # rerun's reader: not an .rrd, or damaged
         print(f"error: {path}: not a readable rerun recording ({exc})", file=sys.stderr)
         return 1
+    problem = truncation(steps)
     if summary:
-        count = max((len(v) for v in steps.values()), default=0)
+        count = max((len(v) for k, v in steps.items() if k in ENTITIES), default=0)
         print(f"{path}: {count} steps, {len(steps)} entities")
         for entity, at in steps.items():
             print(f"  {entity}: {len(at)} steps")
+        if problem:
+            print(f"error: {path}: {problem}", file=sys.stderr)
+            return 1
         return 0
+    if problem:
+        print(f"warning: {path}: {problem}", file=sys.stderr)
     import subprocess
 
     try:

@@ -66,3 +66,18 @@ def test_a_strip_needs_a_decision(tmp_path):
 
     with pytest.raises(ValueError, match="at least one decision"):
         save_strip(tmp_path / "strip.png", [])
+
+
+def test_a_recording_cut_short_is_reported_as_truncated(recorded_episode, capsys, tmp_path):
+    from cluttersearch.viz.recording import END_ENTITY, recording_steps, truncation
+
+    whole = recorded_episode / "episode.rrd"
+    assert truncation(recording_steps(whole)) is None
+    assert END_ENTITY in recording_steps(whole)
+    data = whole.read_bytes()
+    cut = tmp_path / "cut.rrd"
+    cut.write_bytes(data[: len(data) // 2])
+    code = main(["view", str(cut), "--summary"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "truncated" in err or "not a readable rerun recording" in err

@@ -29,6 +29,9 @@ ENTITIES = (
     "world/plan/hand_path", "world/robot", "episode/decision",
 )
 """Every entity logged at every step."""
+END_ENTITY = "episode/end"
+"""Logged once, at the last step, when the recording is closed: a file without it was cut
+short (or written before 0.3.0)."""
 
 TARGET_COLOUR = np.array([200, 225, 76], np.uint8)
 SHADOW_COLOUR = np.array([128, 128, 128], np.uint8)
@@ -79,6 +82,11 @@ class EpisodeRecording:
         self.close()
 
     def close(self) -> None:
+        """Write the end marker (END_ENTITY at the last step) and close the file."""
+        if self.steps:
+            self._rec.set_time("step", sequence=self.steps - 1)
+            self._rec.log(END_ENTITY, self._rr.TextLog(f"end of the recording: {self.steps} "
+                                                       "steps"))
         self._rec.flush()
         self._rec.disconnect()
 
@@ -180,3 +188,18 @@ def recording_steps(path: str | Path) -> dict[str, list[int]]:
         values = batch.column("step").to_pylist()
         steps.setdefault(chunk.entity_path.lstrip("/"), set()).update(int(v) for v in values)
     return {k: sorted(v) for k, v in sorted(steps.items())}
+
+
+def truncation(steps: dict[str, list[int]]) -> str | None:
+    """Why a recording (recording_steps) is incomplete, or None when every entity was
+    logged at every step up to the end marker."""
+    end = steps.get(END_ENTITY)
+    logged = [max(v) for k, v in steps.items() if k in ENTITIES and v]
+    last = max(logged, default=-1)
+    if not end:
+        return (f"truncated: no end marker ({END_ENTITY}); the steps it holds end at step "
+                f"{last} (or it was written before 0.3.0)")
+    gaps = [k for k in ENTITIES if steps.get(k) != list(range(end[-1] + 1))]
+    if gaps:
+        return f"incomplete: {', '.join(gaps)} not logged at every step 0..{end[-1]}"
+    return None
