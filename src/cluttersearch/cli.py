@@ -173,7 +173,8 @@ def cmd_experiment(args) -> int:
                                args.segmenter, args.completion_model, args.workers,
                                completion_threshold=args.completion_threshold,
                                pick_place=args.pick_place, sensed_prisms=args.sensed_prisms,
-                               backend=args.backend, address=args.address, rays=args.rays)
+                               backend=args.backend, address=args.address, rays=args.rays,
+                               sweep_weight=args.sweep_weight)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable,
             ImportError, CampaignError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -627,6 +628,10 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--sensed-prisms", action="store_true",
                      help=SENSED_PRISMS_HELP)
     exp.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
+    exp.add_argument("--sweep-weight", type=float, default=None, metavar="W",
+                     help="the reward's weight per hidden voxel a candidate drags its object "
+                     "or the hand through (PlannerConfig.sweep_weight; 0 leaves the term "
+                     "out; default: the planner's)")
     exp.add_argument("--backend", choices=("local", "ray"), default="local",
                      help="local: a process pool of --workers (default); ray: every episode a "
                      "Ray task (pip install 'cluttersearch[distributed]')")

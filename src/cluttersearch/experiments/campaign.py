@@ -252,13 +252,15 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
               workers: int = 1, progress=print, completion_threshold: float | None = None,
               pick_place: bool = False, sensed_prisms: bool = False, backend: str = "local",
               address: str | None = None, rays: str = "per-point",
-              physics: str = "sleep", agent_config=None) -> dict[str, Any]:
+              physics: str = "sleep", agent_config=None,
+              sweep_weight: float | None = None) -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
     pick_place: the variant that also moves clutter by pick-and-place. backend: "local" (a
     process pool of `workers`) or "ray" (every episode a Ray task; `address` joins a running
     Ray cluster, else Ray starts here with `workers` CPUs). physics: world.sim.PHYSICS.
-    agent_config: an `agent.AgentConfig` to run instead of the one the other arguments make
-    (segmenter, completion model and threshold, pick_place, sensed_prisms, rays are then
+    sweep_weight: PlannerConfig.sweep_weight (None: its default). agent_config: an
+    `agent.AgentConfig` to run instead of the one the other arguments make (segmenter,
+    completion model and threshold, pick_place, sensed_prisms, rays, sweep_weight are then
     its own); the records' descriptions and the reuse check follow it."""
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r}: expected one of {BACKENDS}")
@@ -272,7 +274,8 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     config = agent_config or AgentConfig(
         segmenter=segmenter, completion_model=completion_model,
         completion_threshold=completion_threshold, sensor=SensorModel(rays=rays),
-        planner=PlannerConfig(pick_place_non_targets=pick_place, sensed_prisms=sensed_prisms))
+        planner=PlannerConfig(pick_place_non_targets=pick_place, sensed_prisms=sensed_prisms,
+                              **({} if sweep_weight is None else {"sweep_weight": sweep_weight})))
     model, threshold = config.completion_model, config.completion_threshold
     specs = [check_agent_name(agent) for agent in agents]
     if any(spec.completion == "network" for spec in specs):  # a bad weights file fails here
