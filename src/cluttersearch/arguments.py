@@ -47,6 +47,11 @@ nonnegative = at_least(0)
 """A trial seed, or an optional count: an integer of at least 0."""
 
 
+def finite(text: str) -> float:
+    """Any finite number (a weight)."""
+    return _float(text)
+
+
 def positive(text: str) -> float:
     """A finite number above 0 (metres, seconds)."""
     value = _float(text)

@@ -10,7 +10,16 @@ import os
 import sys
 from pathlib import Path
 
-from .arguments import at_least, count, nonnegative, open_unit, out_dir, out_file, positive
+from .arguments import (
+    at_least,
+    count,
+    finite,
+    nonnegative,
+    open_unit,
+    out_dir,
+    out_file,
+    positive,
+)
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 
@@ -628,7 +637,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--sensed-prisms", action="store_true",
                      help=SENSED_PRISMS_HELP)
     exp.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
-    exp.add_argument("--sweep-weight", type=float, default=None, metavar="W",
+    exp.add_argument("--sweep-weight", type=finite, default=None, metavar="W",
                      help="the reward's weight per hidden voxel a candidate drags its object "
                      "or the hand through (PlannerConfig.sweep_weight; 0 leaves the term "
                      "out; default: the planner's)")
