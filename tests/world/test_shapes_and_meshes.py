@@ -128,3 +128,18 @@ def test_every_shape_voxelises_to_its_volume(shape):
     grid = VoxelGrid.over_box((-0.2, -0.2, -0.01), (0.2, 0.2, 0.35), res)
     voxels = voxelize_solid(built.mesh, np.eye(4), grid)
     assert len(voxels) * res**3 == pytest.approx(built.mesh.volume, rel=0.25)
+
+
+def test_a_flat_mesh_is_a_clear_error(tmp_path):
+    """One planar triangle, tilted so that every axis spans more than a millimetre: qhull
+    cannot hull it; the loader says the mesh is degenerate."""
+    import trimesh
+
+    from cluttersearch.world.meshes import MeshLoadError, load_mesh_object
+
+    tri = trimesh.Trimesh(vertices=[[0, 0, 0], [0.1, 0.0, 0.05], [0.0, 0.1, 0.05]],
+                          faces=[[0, 1, 2]], process=False)
+    path = tmp_path / "flat.stl"
+    tri.export(path)
+    with pytest.raises(MeshLoadError, match="degenerate mesh"):
+        load_mesh_object(str(path), path)

@@ -168,6 +168,17 @@ def load_mesh_object(mesh: str, mesh_path: Path | None,
     if np.any(extent < 1e-3) or np.any(extent > 2.0):
         raise MeshLoadError(f"{mesh}: implausible size {extent.round(4).tolist()} m (meshes must "
                             "be in metres; use `scale`)")
+    if not _has_volume(visual):
+        raise MeshLoadError(f"{mesh}: a degenerate mesh (its points span no volume: flat, a "
+                            "line or a point)")
     if parts is None:
         parts = convex_decomposition(visual)
     return rest_on_origin(visual, parts)
+
+
+def _has_volume(mesh: trimesh.Trimesh) -> bool:
+    """Whether the mesh's convex hull encloses volume (qhull refuses flat point sets)."""
+    try:
+        return bool(mesh.convex_hull.volume > 1e-9)
+    except Exception:  # scipy's QhullError, or trimesh's on too few points
+        return False
