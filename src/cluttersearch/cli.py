@@ -296,9 +296,11 @@ def cmd_compare(configs: list[str], reference: str | None, json_path: Path | Non
     return 0
 
 
-def cmd_scene_check(paths: list[str]) -> int:
-    """Validate each file, load every mesh it names, and warn when the parked robot hides part
-    of the table from the camera. Exit 1 when any file has a problem."""
+def cmd_scene_check(paths: list[str], simulate: bool = True) -> int:
+    """Validate each file, load every mesh it names, warn when the parked robot hides part of
+    the table from the camera, and (simulate) check in simulation that the scene can be
+    played (world.playable). Exit 1 when any file has a problem."""
+    from .world.playable import playability
     from .world.scene import SceneError, check_meshes, load_scene
     from .world.sim import scene_robot_hidden_share
 
@@ -314,8 +316,14 @@ def cmd_scene_check(paths: list[str]) -> int:
             for problem in exc.problems:
                 print(problem, file=sys.stderr)
             continue
+        problems = playability(scene) if simulate else []
+        if problems:
+            bad += 1
+            for problem in problems:
+                print(f"{path}: cannot be played: {problem}", file=sys.stderr)
+            continue
         print(f"{path}: ok ({scene.name}: target + {len(scene.objects)} objects, robot "
-              f"{scene.robot.model})")
+              f"{scene.robot.model}{'' if simulate else '; not simulated'})")
         share = scene_robot_hidden_share(scene)
         where = (f"the parked robot hides {share:.1%} of the table x, y in [-0.4, 0.4] from "
                  f"the camera at {list(scene.camera.position)}")
@@ -702,10 +710,14 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--reference", default=None, help="label to test against (default: "
                       "the first)")
     cmp_.add_argument("--json", type=out_file, default=None, help="also write every figure here")
-    scene = sub.add_parser("scene", help="scene files: check, render")
+    scene = sub.add_parser("scene", help="scene files: check, generate, render")
     scene_sub = scene.add_subparsers(dest="scene_command", required=True)
-    check = scene_sub.add_parser("check", help="validate scene files")
+    check = scene_sub.add_parser("check", help="validate scene files and check in simulation "
+                                 "that each can be played")
     check.add_argument("paths", nargs="+")
+    check.add_argument("--no-simulate", action="store_true",
+                       help="only validate the files and their meshes (no simulation: the "
+                       "target hidden, settling, reach and the target's colour unchecked)")
     generate = scene_sub.add_parser("generate", help="random scene files over the reachable "
                                     "table, each checked in simulation (target hidden, settles,"
                                     " reachable; dense: most objects touch)")
@@ -861,7 +873,7 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_make_data(args)
     if args.command == "scene":
         if args.scene_command == "check":
-            return cmd_scene_check(args.paths)
+            return cmd_scene_check(args.paths, simulate=not args.no_simulate)
         if args.scene_command == "generate":
             return cmd_scene_generate(args.count, args.density, args.seed, args.out,
                                       args.palette, args.distractors)

@@ -53,7 +53,8 @@ def test_the_command_writes_one_file_per_scene(monkeypatch, tmp_path, capsys):
     assert main(["scene", "generate", "--count", "2", "--density", "sparse", "--seed", "5",
                  "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sparse-0005.toml", "sparse-0006.toml"]
-    assert main(["scene", "check", str(tmp_path / "sparse-0005.toml")]) == 0
+    # the stand-in check passed every draw: the files are valid, not necessarily playable
+    assert main(["scene", "check", "--no-simulate", str(tmp_path / "sparse-0005.toml")]) == 0
     with pytest.raises(ValueError, match="density 'medium'"):
         generate.draw(np.random.default_rng(0), "medium", "x")
 

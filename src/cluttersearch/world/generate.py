@@ -216,14 +216,11 @@ def touching_objects(world, within: float = 0.003) -> set[int]:
     return touching
 
 
-TARGET_GRASP_HEIGHTS = (0.06, 0.18)  # metres: a ball's grasp and the approach above it
-
-
 def check_draw(scene: Scene, density: str, palette: str = "v2") -> tuple[str | None, int]:
-    """(why the draw is rejected or None, objects touching another). From palette v2 on the
-    target must also be reachable where it is grasped (TARGET_GRASP_HEIGHTS), not only 10 cm
-    above the table."""
-    from ..robot.reach import ArmReach, reachable_from_above
+    """(why the draw is rejected or None, objects touching another): the playability checks
+    (world.playable; from palette v2 on the target must also be reachable where it is
+    grasped, not only 10 cm above the table), then, for dense scenes, enough contact."""
+    from .playable import playability
     from .sim import SimulationUnstable, SimWorld
 
     try:
@@ -231,17 +228,9 @@ def check_draw(scene: Scene, density: str, palette: str = "v2") -> tuple[str | N
     except (SceneError, SimulationUnstable) as exc:
         return f"does not settle: {exc}", 0
     with world:
-        if np.any(world.observe().ground_truth_labels == world.target_label):
-            return "the target is visible", 0
-        robot = world.robot
-        reaches = [ArmReach(robot, arm) for arm in robot.arms]
-        for state in world.object_states():
-            x, y = state.position[:2]
-            if not reachable_from_above(reaches, x, y):
-                return f"{state.name} is out of reach", 0
-            if state.is_target and palette != "v1" and not all(
-                    reachable_from_above(reaches, x, y, h) for h in TARGET_GRASP_HEIGHTS):
-                return "the target is out of reach where it is grasped", 0
+        problems = playability(scene, check_target_grasp=palette != "v1", world=world)
+        if problems:
+            return problems[0], 0
         touching = len(touching_objects(world))
     if density == "dense" and touching < (len(scene.objects) + 1) / 2:
         return f"only {touching} of {len(scene.objects) + 1} objects touch", touching
