@@ -25,6 +25,7 @@ bench: $(BIN)/activate
 	$(BIN)/pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/bench_step.py
 	$(BIN)/python benchmarks/bench_execution.py
+	$(BIN)/python benchmarks/bench_observe.py
 	$(BIN)/python benchmarks/bench_ik.py
 	$(BIN)/python benchmarks/bench_integration.py
 	$(BIN)/python benchmarks/bench_motion.py

@@ -7,7 +7,7 @@ Retrieving an Object from Dense Clutter" (ISRR 2019) on a MuJoCo simulation of a
 import ctypes.util
 import os
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 
 def _choose_gl_backend() -> None:

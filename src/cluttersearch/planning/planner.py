@@ -55,10 +55,12 @@ class PlannerConfig:
     push_directions: str = "sideways"
     """primitives.PUSH_DIRECTIONS: "sideways" to the viewing ray through the sampled shadow
     point (the authors'), or "uniform" (before 0.2.0)."""
-    sweep_weight: float = -1.0 / 2000.0
+    sweep_weight: float = 0.0
     """Weight of the reward's sweep term (planning.reward.sweep: hidden voxels a candidate
-    drags its object or the hand through), per voxel; 0 leaves it out (before 0.3.0). The
-    default costs a hidden voxel swept what a revealed one gains (information's weight)."""
+    drags its object or the hand through), per voxel, negative to penalise; 0 (the default)
+    leaves the term out (it is then neither computed nor recorded: `sweep` reads 0). On
+    the development set -1/2000 (a hidden voxel swept costs what a revealed one gains) and
+    -1/500 changed neither successes nor actions measurably (docs/decision-layer.md)."""
     sensed_prisms: bool = False
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
