@@ -9,8 +9,8 @@ import shutil
 import numpy as np
 import pytest
 
-onnx = pytest.importorskip("onnx", reason="building test models needs onnx (the [completion] "
-                           "extra)")
+onnx = pytest.importorskip("onnx", reason="building test models needs onnx (the [test] or "
+                           "[train] extra)")
 from onnx import TensorProto, helper  # noqa: E402
 
 from cluttersearch.completion import WEIGHTS_DIR, infer  # noqa: E402

@@ -69,19 +69,20 @@ STAGES = {  # paper stage -> the episode record's timing_s keys
 
 
 def stage_timing(paper_root: Path, agents) -> dict[str, dict[str, float]]:
-    """agent -> paper stage -> mean seconds per action over every step of its episodes."""
-    from .records import InvalidRecord, read_record
-
+    """agent -> paper stage -> mean seconds per action over every step of its episodes
+    (unreadable files left out)."""
     out = {}
     for agent in agents:
         steps = []
         for path in sorted((Path(paper_root) / agent).glob("*/seed*/episode.json")):
-            try:
-                record = read_record(path)
-            except InvalidRecord:  # never counted
+            try:  # finished or not, every executed step's timing counts
+                record = json.loads(path.read_bytes())
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError):
                 continue
-            if record is not None:
-                steps += [s["timing_s"] for s in record.get("steps", [])]
+            record_steps = record.get("steps") if isinstance(record, dict) else None
+            if isinstance(record_steps, list):
+                steps += [s["timing_s"] for s in record_steps
+                          if isinstance(s, dict) and isinstance(s.get("timing_s"), dict)]
         if not steps:
             continue
         out[agent] = {stage: statistics.fmean(sum(s.get(k, 0.0) for k in keys) for s in steps)
