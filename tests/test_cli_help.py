@@ -33,3 +33,13 @@ def test_help_renders(path: tuple[str, ...]) -> None:
     children = [p[-1] for p, _ in PARSERS if len(p) == len(path) + 1 and p[:-1] == path]
     for child in children:  # a group's help names each of its commands
         assert child in text
+
+
+def test_every_registered_agent_is_named_where_agents_are_chosen():
+    from cluttersearch.registry import AGENTS
+
+    for path in (("run",), ("demo",), ("experiment",), ("paper",), ("benchmark",)):
+        text = " ".join(dict(PARSERS)[path].format_help().split())
+        for name in AGENTS:
+            assert name in text.replace("oracle- shape", "oracle-shape").replace(
+                "oracle- target", "oracle-target"), (path, name)

@@ -20,6 +20,7 @@ from .arguments import (
     out_file,
     positive,
 )
+from .registry import AGENTS
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 
@@ -159,6 +160,12 @@ def cmd_view(path: Path, summary: bool) -> int:
         return 0
     if problem:
         print(f"warning: {path}: {problem}", file=sys.stderr)
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        print(f"error: no display for the rerun viewer (DISPLAY is not set); `cluttersearch "
+              f"view {path} --summary` prints what the recording holds, and `rerun {path}` "
+              "opens it on a machine with a screen", file=sys.stderr)
+        return 1
     import subprocess
 
     try:
@@ -413,9 +420,11 @@ def cmd_scene_render(path: str, out: Path, seed: int, renderer: str) -> int:
         return 2
     observation = world.observe()
     top = world.render_top()
-    save_scene_render(out, observation.rgb, top, f"scene {scene.name}, jitter seed {seed}")
+    out = out if out.suffix else out.with_suffix(".png")  # what matplotlib would write
+    written = save_scene_render(out, observation.rgb, top,
+                                f"scene {scene.name}, jitter seed {seed}")
     world.close()
-    print(f"wrote {out}")
+    print(f"wrote {written}")
     return 0
 
 
@@ -568,6 +577,8 @@ def cmd_completion_ship(args) -> int:
     return 0
 
 
+AGENT_HELP = (f"agents: {', '.join(AGENTS)} (oracle-shape and oracle-target are references "
+              "that use the simulator's truth)")
 SENSED_PRISMS_HELP = ("plan grasps and push contacts on each object's sensed voxels only "
                       "(completed voxels still count as obstacles and known space)")
 BENCHMARK_NAMES = ("random-v1", "random-v1-quick", "random-v2", "random-v2-quick",
@@ -591,8 +602,7 @@ def build_parser() -> argparse.ArgumentParser:
     def episode_args(p, scene_default=None):
         p.add_argument("--scene", default=scene_default, required=scene_default is None,
                        help="scene file or built-in scene name (A, B, C1-C3, D1-D3)")
-        p.add_argument("--agent", default="baseline",
-                       help="baseline, completion, or the reference oracle-target")
+        p.add_argument("--agent", default="baseline", help=AGENT_HELP)
         p.add_argument("--seed", type=nonnegative, default=0,
                        help="trial seed (jitter, noise, planner)")
         p.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"),
@@ -601,7 +611,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--depth-noise", default=None, choices=("kinect", "none"),
                        help="override the scene's depth noise model")
         p.add_argument("--completion-model", default=None,
-                       help="ONNX weights for --agent completion (default: the shipped c)")
+                       help="ONNX weights for --agent completion or full (default: the shipped "
+                       "free-space model, c_free_occluded.onnx)")
         p.add_argument("--completion-threshold", type=open_unit, default=None,
                        help="on the network output for --agent completion (default 0.85)")
         p.add_argument("--pick-place", action="store_true",
@@ -629,7 +640,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="print its steps and entities instead of opening the viewer")
     exp = sub.add_parser("experiment", help="agents x scenes x seeds, resumable, with a "
                          "summary table")
-    exp.add_argument("--agents", nargs="+", default=["baseline"])
+    exp.add_argument("--agents", nargs="+", default=["baseline"],
+                     help=f"{AGENT_HELP}; default: baseline")
     exp.add_argument("--scenes", nargs="+", default=["A", "B", "D1", "D2", "D3"],
                      help="scene files or built-in names")
     exp.add_argument("--seeds", type=count, default=5, help="trial seeds 0..N-1")
@@ -661,8 +673,7 @@ def build_parser() -> argparse.ArgumentParser:
                            "included) on the eight scenes; table 1, figure 7, H3-H6")
     paper.add_argument("--seeds", type=count, default=10, help="trial seeds 0..N-1 (paper: 10)")
     paper.add_argument("--agents", nargs="+", default=None,
-                       help="default: baseline memory completion full oracle-shape "
-                       "oracle-target")
+                       help=f"{AGENT_HELP}; default: every one")
     paper.add_argument("--scenes", nargs="+", default=None, help="default: the eight scenes")
     paper.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     paper.add_argument("--sensed-prisms", action="store_true",
@@ -681,7 +692,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "target's colours), lookalike-v1 (50 + 50, two look-alikes each), "
                        "random-v1 (the first version); *-quick: 5 + 5")
     bench.add_argument("--agents", nargs="+", default=["baseline", "memory", "completion",
-                                                       "full"])
+                                                       "full"],
+                       help=f"{AGENT_HELP}; default: baseline memory completion full")
     bench.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
     bench.add_argument("--backend", default="local", choices=("local", "ray"))
     bench.add_argument("--address", default=None, help="a running Ray cluster to join")
@@ -733,7 +745,8 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--out", type=out_dir, required=True, help="writes DENSITY-SEED.toml")
     render = scene_sub.add_parser("render", help="write the camera view and a top view")
     render.add_argument("path")
-    render.add_argument("--out", type=out_dir, required=True)
+    render.add_argument("--out", type=out_file, required=True, metavar="FILE.png",
+                        help="the picture to write (.png added when FILE has no suffix)")
     render.add_argument("--seed", type=nonnegative, default=0)
     render.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
     robot = sub.add_parser("robot", help="the robot model: reach")

@@ -81,3 +81,10 @@ def test_a_recording_cut_short_is_reported_as_truncated(recorded_episode, capsys
     err = capsys.readouterr().err
     assert code == 1
     assert "truncated" in err or "not a readable rerun recording" in err
+
+
+def test_view_without_a_display_points_to_summary(recorded_episode, capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", str(recorded_episode / "episode.rrd")]) == 1
+    assert "--summary" in capsys.readouterr().err
