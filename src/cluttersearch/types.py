@@ -114,6 +114,14 @@ class Action:
     """Segments to run after a target Pick that did not lift the target: open the hand where it
     stopped and go home (empty for every other action, which ends at home)."""
 
+    def __repr__(self) -> str:
+        """One line: the primitive, its object and arm, the reward, the path's length."""
+        waypoints = sum(len(seg.joint_path) for seg in self.segments)
+        target = ", target" if self.is_target else ""
+        return (f"Action({self.primitive} object {self.object_label}{target}, {self.arm} arm, "
+                f"reward {self.reward.total:+.3f}, {len(self.segments)} segments, "
+                f"{waypoints} waypoints)")
+
     def recovery(self) -> Action | None:
         """The action that runs `recover` on the same arm, or None when there is none."""
         if not self.recover:

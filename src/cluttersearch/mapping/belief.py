@@ -77,6 +77,16 @@ class Belief:
         self.completed = np.zeros(self.grid.shape, bool)
         self.remembered = np.zeros(self.grid.shape, bool)
 
+    def __repr__(self) -> str:
+        """One line: the grid, voxel counts by state, objects and the target."""
+        occupied = int(self.occupied.sum())
+        return (f"Belief({'x'.join(map(str, self.grid.shape))} voxels of "
+                f"{self.grid.resolution * 100:g} cm: {occupied} occupied "
+                f"({int(self.completed.sum())} completed, {int(self.remembered.sum())} "
+                f"remembered), {int(self.free.sum())} free, {int(self.unknown.sum())} unknown; "
+                f"{len(self.object_voxels)} objects, target "
+                f"{self.target_label if self.target_label else 'not seen'})")
+
     @property
     def occupied(self) -> np.ndarray:
         """(nx, ny, nz) bool: sensed occupied, or completed by shape completion."""

@@ -173,6 +173,12 @@ class Scene:
     objects: tuple[ObjectSpec, ...]
     path: Path | None = None
 
+    def __repr__(self) -> str:
+        """One line: the name, the objects, the robot and where it was read from."""
+        where = f", from {self.path}" if self.path else ""
+        return (f"Scene({self.name!r}: target + {len(self.objects)} objects, robot "
+                f"{self.robot.model}, move limit {self.max_actions}{where})")
+
     @property
     def all_objects(self) -> tuple[ObjectSpec, ...]:
         """The target first, then the other objects in file order."""
