@@ -41,7 +41,7 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
          depth_noise: str | None, overview: bool, completion_model: str | None = None,
          completion_threshold: float | None = None, pick_place: bool = False,
          sensed_prisms: bool = False, record_path: Path | None = None,
-         rays: str = "per-point") -> int:
+         rays: str = "per-point", save_belief: Path | None = None) -> int:
     from .agent import AgentConfig, AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsMissing, WeightsUnreadable
     from .experiments.episode import run_sim_episode
@@ -86,8 +86,22 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
 
     if overview:
         from .viz.strip import strip_panel
+    octomap = False
+    if save_belief is not None:
+        from .mapping import export
+
+        try:
+            import pyoctomap  # noqa: F401
+            octomap = True
+        except ImportError:
+            print("note: no pyoctomap, so no .bt files (pip install 'cluttersearch[bench]'); "
+                  "writing PLY only", file=sys.stderr)
 
     def keep(decision, observation):
+        if save_belief is not None:
+            export.save_belief(save_belief, len(snapshots.get("steps", [])), decision.belief,
+                               decision.shadows, decision.object_ids, octomap)
+            snapshots.setdefault("steps", []).append(1)
         snapshots["first"] = snapshots.get("first") or (decision, observation)
         if overview:
             panels.append(strip_panel(decision, len(panels) + 1))
@@ -111,7 +125,10 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
     print(f"result: {result} after {record['actions']} actions "
           f"(wall {record['wall_time_s']:.1f} s, simulated {record['sim_time_s']:.1f} s)")
     print(f"wrote {out / 'episode.json'}")
-    if overview and snapshots:
+    if save_belief is not None:
+        kinds = "PLY and OctoMap .bt" if octomap else "PLY"
+        print(f"wrote {len(snapshots.get('steps', []))} steps' beliefs ({kinds}) in {save_belief}")
+    if overview and "first" in snapshots:
         from .viz.overview import save_overview
 
         decision, observation = snapshots["first"]
@@ -631,6 +648,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="writes DIR/episode.json")
     run.add_argument("--overview", action="store_true",
                      help="also write DIR/overview.png and DIR/strip.png (a top view per step)")
+    run.add_argument("--save-belief", type=out_dir, default=None, metavar="DIR",
+                     help="write each step's belief to DIR: stepNNN-belief.ply (occupied "
+                     "voxels: object id, kind 0 seen / 1 completed / 2 remembered), "
+                     "stepNNN-shadows.ply and, with pyoctomap ([bench]), stepNNN-belief.bt")
     run.add_argument("--record", type=out_file, default=None, metavar="FILE.rrd",
                      help="write a 3D recording of every step for the rerun viewer (needs "
                      "[viz])")
@@ -853,7 +874,8 @@ def main(argv: list[str] | None = None) -> int:
                     args.depth_noise, overview=args.overview,
                     completion_model=args.completion_model,
                     completion_threshold=args.completion_threshold, pick_place=args.pick_place,
-                    sensed_prisms=args.sensed_prisms, record_path=args.record, rays=args.rays)
+                    sensed_prisms=args.sensed_prisms, record_path=args.record, rays=args.rays,
+                    save_belief=args.save_belief)
     if args.command == "view":
         return cmd_view(args.recording, args.summary)
     if args.command == "robot":

@@ -1,0 +1,112 @@
+"""The belief in the field's formats: PLY point clouds and an OctoMap `.bt` file.
+
+- `write_ply`: ASCII PLY (x, y, z metres, table frame, one vertex per voxel centre) with an
+  integer property per field; `belief_clouds` gives the two clouds a step writes: the
+  occupied voxels with their object id and kind (0 seen in this frame, 1 completed by the
+  network, 2 remembered), and the shadow (hidden) voxels with the object blamed for each.
+  Any point-cloud tool reads them (CloudCompare, Open3D, meshlab, PCL).
+- `write_octomap`: the belief's occupied and free voxels as an OctoMap OcTree at the
+  belief's resolution, written with OctoMap's own `writeBinary` through pyoctomap (the
+  `bench` extra: pip install 'cluttersearch[bench]'); octovis, ROS's octomap_server and
+  pyoctomap read it back. Unknown voxels are simply absent, as in OctoMap.
+- `save_belief`: both for one step into a folder (`run --save-belief DIR`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .belief import Belief
+from .shadows import Shadows
+
+KINDS = {"seen": 0, "completed": 1, "remembered": 2}
+
+
+class MissingExtra(ImportError):
+    """pyoctomap is not installed; the message names the extra."""
+
+
+def write_ply(path: str | Path, points: np.ndarray, fields: dict[str, np.ndarray]) -> Path:
+    """ASCII PLY of (N, 3) points (metres) with one int property per field ((N,) each)."""
+    path = Path(path)
+    points = np.asarray(points, np.float64).reshape(-1, 3)
+    header = ["ply", "format ascii 1.0", f"element vertex {len(points)}",
+              "property float x", "property float y", "property float z",
+              *[f"property int {name}" for name in fields], "end_header"]
+    columns = [points] + [np.asarray(v, np.int64).reshape(-1, 1) for v in fields.values()]
+    table = np.hstack(columns) if len(points) else np.zeros((0, 3 + len(fields)))
+    fmt = ["%.5f"] * 3 + ["%d"] * len(fields)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w") as out:
+        out.write("\n".join(header) + "\n")
+        np.savetxt(out, table, fmt=fmt)
+    return path
+
+
+def read_ply(path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(points (N, 3), fields) of a file `write_ply` wrote."""
+    lines = Path(path).read_text().splitlines()
+    end = lines.index("end_header")
+    names = [line.split()[-1] for line in lines[:end] if line.startswith("property")]
+    data = np.loadtxt(lines[end + 1:], ndmin=2) if end + 1 < len(lines) else np.zeros(
+        (0, len(names)))
+    return data[:, :3], {n: data[:, 3 + i].astype(np.int64) for i, n in enumerate(names[3:])}
+
+
+def belief_clouds(belief: Belief, shadows: Shadows | None = None,
+                  object_ids: dict[int, int] | None = None
+                  ) -> dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]:
+    """name -> (points, fields): "belief" (occupied voxels: object_id, kind) and "shadows"
+    (hidden voxels: occluder_id). object_ids: belief label -> object id (identity across
+    the episode; default the labels)."""
+    grid = belief.grid
+    occupied = np.argwhere(belief.occupied)
+    labels = belief.labels[tuple(occupied.T)] if len(occupied) else np.zeros(0, np.int64)
+    ids = object_ids or {}
+    to_id = np.vectorize(lambda k: ids.get(int(k), int(k)), otypes=[np.int64])
+    kind = np.full(len(occupied), KINDS["seen"], np.int64)
+    if len(occupied):
+        kind[belief.remembered[tuple(occupied.T)]] = KINDS["remembered"]
+        kind[belief.completed[tuple(occupied.T)]] = KINDS["completed"]
+    out = {"belief": (grid.centers(occupied),
+                      {"object_id": to_id(labels) if len(labels) else labels, "kind": kind})}
+    if shadows is not None:
+        blamed = shadows.occluders.astype(np.int64)
+        out["shadows"] = (grid.centers(shadows.voxels),
+                          {"occluder_id": to_id(blamed) if len(blamed) else blamed})
+    return out
+
+
+def write_octomap(path: str | Path, belief: Belief) -> Path:
+    """The belief's occupied and free voxels as an OctoMap .bt (module docstring)."""
+    try:
+        import pyoctomap
+    except ImportError as exc:
+        raise MissingExtra("OctoMap files need pyoctomap: pip install 'cluttersearch[bench]'"
+                           ) from exc
+    grid = belief.grid
+    tree = pyoctomap.OcTree(float(grid.resolution))
+    free = grid.centers(np.argwhere(belief.free))
+    occupied = grid.centers(np.argwhere(belief.occupied))
+    if len(free):
+        tree.updateNodes(np.ascontiguousarray(free), False)
+    if len(occupied):
+        tree.updateNodes(np.ascontiguousarray(occupied), True)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not tree.writeBinary(str(path)):
+        raise OSError(f"{path}: OctoMap could not write it")
+    return path
+
+
+def save_belief(folder: str | Path, step: int, belief: Belief, shadows: Shadows | None = None,
+                object_ids: dict[int, int] | None = None, octomap: bool = True) -> list[Path]:
+    """FOLDER/stepNNN-belief.ply, -shadows.ply and (octomap) -belief.bt; the paths written."""
+    folder = Path(folder)
+    written = [write_ply(folder / f"step{step:03d}-{name}.ply", points, fields)
+               for name, (points, fields) in belief_clouds(belief, shadows, object_ids).items()]
+    if octomap:
+        written.append(write_octomap(folder / f"step{step:03d}-belief.bt", belief))
+    return written

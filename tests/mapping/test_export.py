@@ -1,0 +1,58 @@
+"""The belief in the field's formats: PLY clouds read back, and an OctoMap .bt that
+pyoctomap (OctoMap's own reader) reads back with the same occupied and free voxels."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cluttersearch.cli import main
+from cluttersearch.mapping.export import belief_clouds, read_ply, save_belief, write_octomap
+from tests.planning.test_selection_and_reward import two_boxes
+
+
+def test_ply_clouds_hold_every_occupied_voxel_with_its_object_and_kind(tmp_path):
+    obs, belief, shadows = two_boxes()
+    belief.completed[tuple(belief.object_voxels[1][:5].T)] = True
+    paths = save_belief(tmp_path, 0, belief, shadows, {1: 7, 2: 9}, octomap=False)
+    assert [p.name for p in paths] == ["step000-belief.ply", "step000-shadows.ply"]
+    points, fields = read_ply(paths[0])
+    occupied = np.argwhere(belief.occupied)
+    assert len(points) == len(occupied)
+    np.testing.assert_allclose(points, belief.grid.centers(occupied), atol=1e-5)
+    assert set(fields["object_id"]) <= {0, 7, 9} and {7, 9} <= set(fields["object_id"])
+    assert np.count_nonzero(fields["kind"] == 1) == 5
+    shadow_points, shadow_fields = read_ply(paths[1])
+    assert len(shadow_points) == len(shadows.voxels) > 0
+    assert set(shadow_fields["occluder_id"]) <= {0, 7, 9}
+    assert belief_clouds(belief)["belief"][1]["object_id"].max() == 2  # labels by default
+
+
+def test_the_octomap_file_reads_back_with_the_same_voxels(tmp_path):
+    pyoctomap = pytest.importorskip("pyoctomap", reason="OctoMap files need pyoctomap "
+                                    "(the [bench] extra)")
+    obs, belief, _ = two_boxes()
+    path = write_octomap(tmp_path / "belief.bt", belief)
+    tree = pyoctomap.OcTree(0.1)
+    assert tree.readBinary(str(path)) and tree.getResolution() == pytest.approx(0.01)
+    grid = belief.grid
+    for mask, occupied in ((belief.occupied, True), (belief.free, False)):
+        centres = grid.centers(np.argwhere(mask))
+        sample = centres[np.random.default_rng(0).choice(len(centres), 200, replace=False)]
+        for point in sample:
+            node = tree.search(point)
+            assert node is not None and tree.isNodeOccupied(node) == occupied
+    unknown = grid.centers(np.argwhere(belief.unknown)[:50])
+    assert all(tree.search(p) is None for p in unknown)
+
+
+def test_run_save_belief_writes_every_step(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "--scene", "C1", "--seed", "0", "--out", str(out),
+                 "--save-belief", str(tmp_path / "belief")]) == 0
+    import json
+
+    steps = json.loads((out / "episode.json").read_text())["actions"]
+    plys = sorted(p.name for p in (tmp_path / "belief").glob("*-belief.ply"))
+    assert len(plys) == steps and plys[0] == "step000-belief.ply"
+    assert (tmp_path / "belief" / "step000-shadows.ply").exists()
