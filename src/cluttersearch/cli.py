@@ -207,7 +207,8 @@ def cmd_experiment(args) -> int:
                                completion_threshold=args.completion_threshold,
                                pick_place=args.pick_place, sensed_prisms=args.sensed_prisms,
                                backend=args.backend, address=args.address, rays=args.rays,
-                               sweep_weight=args.sweep_weight)
+                               sweep_weight=args.sweep_weight,
+                               spare_target=args.spare_target)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable,
             ImportError, CampaignError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -682,6 +683,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the reward's weight per hidden voxel a candidate drags its object "
                      "or the hand through (PlannerConfig.sweep_weight; 0 leaves the term "
                      "out; default: the planner's)")
+    exp.add_argument("--spare-target", action="store_true",
+                     help="when the target is visible but not graspable, never push or slide "
+                     "another object through its place (PlannerConfig.spare_target)")
     exp.add_argument("--backend", choices=("local", "ray"), default="local",
                      help="local: a process pool of --workers (default); ray: every episode a "
                      "Ray task (pip install 'cluttersearch[distributed]')")

@@ -82,3 +82,31 @@ def test_a_failed_target_pick_rules_out_its_grasp_and_then_the_detection():
         assert all(abs((y - np.deg2rad(failed_yaw) + np.pi / 2) % np.pi - np.pi / 2)
                    > np.deg2rad(35) for y in left)
     assert yaws(agent._untried(grasps, centre + [0.05, 0, 0])) == yaws(grasps)  # it moved
+
+
+def test_spare_target_drops_pushes_and_slides_through_the_visible_target():
+    from cluttersearch.mapping.belief import Belief
+    from cluttersearch.mapping.grid import VoxelGrid
+    from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+    from cluttersearch.planning.primitives import push_candidate
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.world.scene import Workspace
+
+    grid = VoxelGrid.over_box((-0.4, -0.6, -0.02), (0.4, 0.6, 0.5), 0.01)
+    belief = Belief(grid)
+
+    def block(x, y, half):
+        i, j = grid.index_of(np.array([[x, y, 0.05]]))[0][:2]
+        return np.array([(a, b, c) for a in range(i - half, i + half)
+                         for b in range(j - half, j + half) for c in range(2, 8)])
+
+    belief.object_voxels = {1: block(0.0, 0.0, 3), 2: block(0.0, 0.15, 4)}  # 2: the target
+    belief.target_label = 2
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(spare_target=True))
+    prism = object_prism(grid.centers(belief.object_voxels[1]), 0.01)
+    toward = push_candidate(1, prism, np.pi / 2, 20)  # along +y, into the target
+    away = push_candidate(1, prism, -np.pi / 2, 20)  # its hand starts 22.5 cm behind: there
+    sideways = push_candidate(1, prism, 0.0, 20)
+    assert not planner._spares(toward, belief, 2)
+    assert not planner._spares(away, belief, 2)
+    assert planner._spares(sideways, belief, 2)

@@ -43,6 +43,7 @@ class EpisodeJob:
 
 ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "physics": "awake",
                               "push_directions": "uniform", "sweep_weight": 0.0,
+                              "spare_target": False,
                               "memory": {"remember_target": True, "release_seen": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
 record without one was made with this value (so that older campaigns stay reusable)."""
@@ -253,12 +254,14 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
               pick_place: bool = False, sensed_prisms: bool = False, backend: str = "local",
               address: str | None = None, rays: str = "per-point",
               physics: str = "sleep", agent_config=None,
-              sweep_weight: float | None = None) -> dict[str, Any]:
+              sweep_weight: float | None = None, spare_target: bool = False
+              ) -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
     pick_place: the variant that also moves clutter by pick-and-place. backend: "local" (a
     process pool of `workers`) or "ray" (every episode a Ray task; `address` joins a running
     Ray cluster, else Ray starts here with `workers` CPUs). physics: world.sim.PHYSICS.
-    sweep_weight: PlannerConfig.sweep_weight (None: its default). agent_config: an
+    sweep_weight: PlannerConfig.sweep_weight (None: its default); spare_target:
+    PlannerConfig.spare_target. agent_config: an
     `agent.AgentConfig` to run instead of the one the other arguments make (segmenter,
     completion model and threshold, pick_place, sensed_prisms, rays, sweep_weight are then
     its own); the records' descriptions and the reuse check follow it."""
@@ -275,6 +278,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
         segmenter=segmenter, completion_model=completion_model,
         completion_threshold=completion_threshold, sensor=SensorModel(rays=rays),
         planner=PlannerConfig(pick_place_non_targets=pick_place, sensed_prisms=sensed_prisms,
+                              spare_target=spare_target,
                               **({} if sweep_weight is None else {"sweep_weight": sweep_weight})))
     model, threshold = config.completion_model, config.completion_threshold
     specs = [check_agent_name(agent) for agent in agents]

@@ -28,6 +28,7 @@ import numpy as np
 from ..mapping.belief import Belief
 from ..mapping.raycast import first_occupied_toward
 from ..mapping.shadows import Shadows
+from ..mapping.sweep import dilate, footprint, swept_columns
 from ..robot.collision import spheres_hit_voxels
 from ..robot.model import ArmSpec, RobotModel
 from ..robot.motion import JointSpacePlanner
@@ -61,12 +62,17 @@ class PlannerConfig:
     leaves the term out (it is then neither computed nor recorded: `sweep` reads 0). On
     the development set -1/2000 (a hidden voxel swept costs what a revealed one gains) and
     -1/500 changed neither successes nor actions measurably (docs/decision-layer.md)."""
+    spare_target: bool = False
+    """When the target is visible but no grasp of it is feasible, drop the pushes and slides
+    of other objects whose hand or object would sweep its columns (widened by SPARE_MARGIN):
+    moving a blocker must not knock the target away. Off: as the paper."""
     sensed_prisms: bool = False
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
     completed object is the object."""
 
 
+SPARE_MARGIN = 0.03  # metres around the visible target's columns that spare_target keeps clear
 FINGER_HALF_THICKNESS = 0.006  # metres: a finger's half size along the closing direction
 FINGER_SPHERE_RADIUS = 0.012  # metres: spheres covering a finger's cross-section
 FINGER_SPHERE_HEIGHTS = (0.008, 0.03, 0.052)  # metres above the fingertips
@@ -161,6 +167,8 @@ class ActionPlanner:
         self._obstacles_for: Belief | None = None  # the belief _obstacles was built from
         self._obstacles: dict[int, np.ndarray] = {}
         self._collision: dict[int, np.ndarray] = {}  # _collision_obstacles, same belief
+        self._target_zone_for: Belief | None = None  # the belief _target_zone was made from
+        self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
         first = self.arms[0]
         q = first.arm.parked_q
         tool_from_world = np.linalg.inv(first.kin.tool_pose(q))
@@ -301,6 +309,12 @@ class ActionPlanner:
                                       frozenset(excluded))
             candidates = self._sample_candidates(selector, prisms, rng,
                                                  observation.camera_position[:2])
+            if target and cfg.spare_target:
+                kept = [c for c in candidates if self._spares(c, belief, target)]
+                if len(kept) < len(candidates):
+                    result.notes.append(f"{len(candidates) - len(kept)} candidates dropped: "
+                                        "they would sweep the visible target")
+                candidates = kept
             if not candidates:
                 break
             result.scored += len(candidates)
@@ -322,6 +336,19 @@ class ActionPlanner:
         return PlanResult(None, f"no feasible action among {result.scored} candidates "
                           f"({result.checked} checked) on objects {sorted(excluded - unseen)}",
                           result.scored, result.checked, result.notes, result.candidates)
+
+    def _spares(self, cand: Candidate, belief: Belief, target: int) -> bool:
+        """Whether a push or slide of another object keeps its hand and its object out of the
+        visible target's columns (widened by SPARE_MARGIN)."""
+        g = belief.grid
+        if self._target_zone_for is not belief:
+            self._target_zone_for = belief
+            self._target_zone = dilate(footprint(g, belief.object_voxels[target]), g,
+                                       SPARE_MARGIN)
+        swept = swept_columns(g, cand.primitive, cand.parameters, cand.motion,
+                              belief.object_voxels.get(cand.label), 0.0, from_step=1,
+                              lifted_clear=True)
+        return not np.any(swept & self._target_zone)
 
     def _sample_candidates(self, selector: ObjectSelector, prisms: dict[int, Prism],
                            rng: np.random.Generator, camera_xy: np.ndarray | None = None
