@@ -108,3 +108,55 @@ def test_the_old_c1_fails_the_criteria_it_was_rebuilt_for(tmp_path):
     report = sparse_clutter_report(parse_scene(data), 0)
     problems = report.problems()
     assert report.target_behind_largest and any("objects (wanted" in p for p in problems)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_holds_ball_equals_the_erosion_of_the_whole_grid(seed):
+    from scipy import ndimage
+
+    from cluttersearch.world.criteria import holds_ball
+
+    rng = np.random.default_rng(seed)
+    shape = (30, 40, 25)
+    r = 4
+    a = np.arange(-r, r + 1)
+    ball = a[:, None, None] ** 2 + a[None, :, None] ** 2 + a[None, None, :] ** 2 <= r * r
+    lo = rng.integers(0, 12, 3)
+    size = rng.integers(4, 14, 3)
+    block = np.argwhere(np.ones(size, bool)) + lo
+    block = block[np.all(block < shape, axis=1)]
+    voxels = block[rng.random(len(block)) < [1.0, 0.97, 0.9, 0.8, 1.0, 0.95][seed]]
+    whole = np.zeros(shape, bool)
+    whole[tuple(voxels.T)] = True
+    assert holds_ball(voxels, ball) == bool(ndimage.binary_erosion(whole, structure=ball).any())
+
+
+def _hull_gap_reference(a, b):
+    """The footprint gap as first written: every vertex against every edge, in Python."""
+    from matplotlib.path import Path as PolyPath
+
+    def point_edge(p, poly):
+        best = np.inf
+        for i in range(len(poly)):
+            u, v = poly[i], poly[(i + 1) % len(poly)]
+            t = np.clip((p - u) @ (v - u) / max((v - u) @ (v - u), 1e-12), 0.0, 1.0)
+            best = min(best, float(np.linalg.norm(p - (u + t * (v - u)))))
+        return best
+
+    if PolyPath(a).contains_points(b).any() or PolyPath(b).contains_points(a).any():
+        return 0.0
+    return min(min(point_edge(p, b) for p in a), min(point_edge(p, a) for p in b))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_footprint_gap_equals_the_reference(seed):
+    from scipy.spatial import ConvexHull
+
+    from cluttersearch.world.criteria import _hull_gap
+
+    rng = np.random.default_rng(seed)
+    polys = []
+    for centre in (rng.uniform(-0.1, 0.1, 2), rng.uniform(-0.1, 0.1, 2)):
+        pts = centre + rng.uniform(-0.04, 0.04, (12, 2))
+        polys.append(pts[ConvexHull(pts).vertices])
+    assert _hull_gap(*polys) == pytest.approx(_hull_gap_reference(*polys), abs=1e-12)
