@@ -64,8 +64,10 @@ class PlannerConfig:
     -1/500 changed neither successes nor actions measurably (docs/decision-layer.md)."""
     spare_target: bool = False
     """When the target is visible but no grasp of it is feasible, drop the pushes and slides
-    of other objects whose hand or object would sweep its columns (widened by SPARE_MARGIN):
-    moving a blocker must not knock the target away. Off: as the paper."""
+    of other objects whose hand or object would sweep its columns (widened by SPARE_MARGIN),
+    unless none is left: moving a blocker should not knock the target away. Off (the
+    default): as the paper. Dropping them without that fallback ended 9 and 11 of 60
+    development episodes (completion, full) with no feasible action (docs/decision-layer.md)."""
     sensed_prisms: bool = False
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
@@ -311,10 +313,12 @@ class ActionPlanner:
                                                  observation.camera_position[:2])
             if target and cfg.spare_target:
                 kept = [c for c in candidates if self._spares(c, belief, target)]
-                if len(kept) < len(candidates):
+                if kept and len(kept) < len(candidates):
                     result.notes.append(f"{len(candidates) - len(kept)} candidates dropped: "
                                         "they would sweep the visible target")
-                candidates = kept
+                    candidates = kept
+                elif not kept:  # none spares it: moving nothing would end the episode
+                    result.notes.append("no candidate spares the visible target; all kept")
             if not candidates:
                 break
             result.scored += len(candidates)
