@@ -22,3 +22,15 @@ def test_short_reprs():
     scene = parse_scene(scene_dict(objects=[{"shape": "box", "size": [0.05, 0.05, 0.1],
                                              "position": [0.1, 0.1]}]))
     assert repr(scene) == "Scene('test': target + 1 objects, robot dual-iiwa7, move limit 3)"
+
+
+def test_the_console_names_objects_by_their_episode_json_id():
+    from cluttersearch.cli import _format_step
+    from cluttersearch.types import StepRecord
+
+    reward = {"total": 1.0, "information": 10, "dispersion": 0.1, "direction": 0.0,
+              "collision": 0}
+    step = StepRecord(index=1, primitive="push", object=3, object_is_target=False, arm="left",
+                      reward=reward, parameters={}, timing_s={"plan": 0.1},
+                      candidates_scored=1, candidates_checked=1, object_id=9)
+    assert "push  object 9 (left arm)" in _format_step(step)

@@ -30,7 +30,8 @@ def _format_step(step) -> str:
     t = step.timing_s
     times = " ".join(f"{k}={v:.2f}s" for k, v in t.items())
     target = " (target)" if step.object_is_target else ""
-    return (f"action {step.index:2d}: {step.primitive:5s} object {step.object}{target} "
+    obj = step.object_id or step.object  # the identity episode.json's object_id holds
+    return (f"action {step.index:2d}: {step.primitive:5s} object {obj}{target} "
             f"({step.arm} arm) | reward "
             f"{r['total']:+.3f} = info {r['information']:.0f}, disp {r['dispersion']:.3f}, "
             f"dir {r['direction']:+.3f}, coll {r['collision']:.0f} | {times}"
