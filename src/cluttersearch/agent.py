@@ -98,6 +98,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "push_directions": config.planner.push_directions,
            "sweep_weight": config.planner.sweep_weight,
            "spare_target": config.planner.spare_target,
+           "target_hue_range": [float(v) for v in config.detector.hue_range],
            "target_check": {**vars(config.target_check),
                             "failed_pick_radius": config.failed_pick_radius,
                             "failed_pick_yaw": config.failed_pick_yaw}}

@@ -43,3 +43,34 @@ def test_the_built_in_scenes_can_be_played():
 
     scene = load_scene(SCENES / "C1.toml")
     assert target_colour_detected(scene) and playability(scene) == []
+
+
+def test_a_scene_may_give_its_target_s_hue_range(tmp_path):
+    """A blue target is found when the scene says its hue; the agent's detector follows."""
+    import json
+
+    from cluttersearch.experiments.episode import run_sim_episode
+    from cluttersearch.world.playable import scene_detector
+
+    blue = {"shape": "sphere", "radius": 0.04, "color": [40, 40, 220], "position": [-0.05, 0.1]}
+    scene = parse_scene(scene_dict(target={**blue, "hue_range": [220, 260]},
+                                   objects=[{**BOX, "position": [0.05, 0.1]}]))
+    assert scene.target.hue_range == (220.0, 260.0)
+    assert target_colour_detected(scene)
+    assert scene_detector(scene).hue_range == (220.0, 260.0)
+    plain = parse_scene(scene_dict(target=blue, objects=[{**BOX, "position": [0.05, 0.1]}]))
+    assert not target_colour_detected(plain)
+    record = run_sim_episode(scene, "baseline", seed=0, max_actions=1)
+    assert json.loads(json.dumps(record, default=str))["target_hue_range"] == [220.0, 260.0]
+
+
+def test_hue_range_is_for_the_target_only_and_bounded():
+    import pytest
+
+    from cluttersearch.world.scene import SceneError
+
+    with pytest.raises(SceneError, match="objects\\[0\\].hue_range: unknown key"):
+        parse_scene(scene_dict(objects=[{**BOX, "position": [0.05, 0.1], "hue_range": [1, 2]}]))
+    with pytest.raises(SceneError, match="target.hue_range"):
+        parse_scene(scene_dict(target={"shape": "sphere", "radius": 0.04, "position": [0, 0],
+                                       "hue_range": [300, 400]}))

@@ -43,7 +43,7 @@ class EpisodeJob:
 
 ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "physics": "awake",
                               "push_directions": "uniform", "sweep_weight": 0.0,
-                              "spare_target": False,
+                              "spare_target": False, "target_hue_range": [58.0, 95.0],
                               "memory": {"remember_target": True, "release_seen": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
 record without one was made with this value (so that older campaigns stay reusable)."""
@@ -270,6 +270,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     from ..agent import AgentConfig, check_agent_name, describe
     from ..mapping.belief import SensorModel
     from ..planning.planner import PlannerConfig
+    from ..world.playable import scene_detector
     from ..world.scene import find_scene, load_scene
     from .episode import file_sha256
 
@@ -295,12 +296,13 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     for scene_ref, scene in zip(scenes, loaded, strict=True):
         scene_name = scene.name
         scene_sha = file_sha256(scene.path) if scene.path else None
+        hue = [float(v) for v in scene_detector(scene, config.detector).hue_range]
         for agent in agents:
             for seed in seeds:
                 path = episode_path(out_root, agent, scene_name, seed)
                 job = EpisodeJob(agent, scene_ref, scene_name, seed, path.parent, config,
                                  {**expected[agent], "scene_sha256": scene_sha,
-                                  "physics": physics}, physics)
+                                  "physics": physics, "target_hue_range": hue}, physics)
                 done = _finished(path, job, progress)
                 if done is not None:
                     records.append(done)

@@ -203,6 +203,12 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
     (scene.max_actions), for quick checks; the record says which limit held. physics:
     world.sim.PHYSICS ("sleep", the default, or the reference "awake")."""
     config = config or AgentConfig()
+    if scene.target.hue_range is not None:  # the scene says what colour its target is
+        from dataclasses import replace
+
+        from ..world.playable import scene_detector
+
+        config = replace(config, detector=scene_detector(scene, config.detector))
     world_rng, agent_rng = episode_rngs(seed)
     started = time.perf_counter()
     path = Path(out_dir) / "episode.json" if out_dir is not None else None

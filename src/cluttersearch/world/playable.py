@@ -19,12 +19,23 @@ from .scene import Scene, SceneError
 TARGET_GRASP_HEIGHTS = (0.06, 0.18)  # metres: a ball's grasp and the approach above it
 
 
-def target_colour_detected(scene: Scene, detector=None) -> bool:
-    """Whether the detector's colour test passes the target's colour, lit as the
-    simulator's camera sees it (at 70 % and 100 % of its value)."""
+def scene_detector(scene: Scene, detector=None):
+    """The colour test for this scene's target: `detector` (default ColorTargetDetector())
+    with the hue range the scene's [target] gives, if it gives one."""
+    from dataclasses import replace
+
     from ..perception.target import ColorTargetDetector
 
     detector = detector or ColorTargetDetector()
+    hue = scene.target.hue_range
+    return detector if hue is None else replace(detector, hue_range=hue)
+
+
+def target_colour_detected(scene: Scene, detector=None) -> bool:
+    """Whether the detector's colour test (default: the scene's, `scene_detector`) passes
+    the target's colour, lit as the simulator's camera sees it (70 % and 100 % of its
+    value)."""
+    detector = detector or scene_detector(scene)
     colour = np.asarray(scene.target.color, np.float64)
     pixels = np.array([[colour, colour * 0.7]]).clip(0, 255).astype(np.uint8)  # (1, 2, 3)
     return bool(detector.pixel_mask(pixels).all())

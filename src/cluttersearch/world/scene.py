@@ -159,6 +159,9 @@ class ObjectSpec:
     scale: tuple[float, float, float] | None = None
     mesh_path: Path | None = None
     is_target: bool = False
+    hue_range: tuple[float, float] | None = None
+    """The target only: [min, max] degrees of hue the colour test takes for the target (None:
+    the detector's default, perception.target.ColorTargetDetector)."""
 
 
 @dataclass(frozen=True)
@@ -368,6 +371,13 @@ def _parse_object(check: _Checker, table: Any, prefix: str, index: int, scene_di
             else:
                 scale = check.vector(table, "scale", prefix, (3,), positive=True,
                                      limit=MAX_SCALE)
+    if is_target:
+        allowed.add("hue_range")
+    hue_range = check.range_pair(table, "hue_range", prefix, None, 360.0)
+    if hue_range is not None and hue_range[0] < 0.0:
+        check.error(prefix + "hue_range", f"expected [min, max] degrees in 0-360, got "
+                    f"{list(hue_range)}")
+        hue_range = None
     check.unknown_keys(table, allowed, prefix)
     name = check.string(table, "name", prefix, default="target" if is_target else f"object_{index}")
     position = check.vector(table, "position", prefix, (2, 3), required=True)
@@ -390,6 +400,7 @@ def _parse_object(check: _Checker, table: Any, prefix: str, index: int, scene_di
         scale=scale,
         mesh_path=mesh_path,
         is_target=is_target,
+        hue_range=hue_range if is_target else None,
     )
 
 
