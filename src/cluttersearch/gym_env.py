@@ -65,6 +65,15 @@ MAX_DEPTH = 100.0  # metres; the depth observation is clipped to it (0 = no retu
 RANDOM_SCENES = {"random-sparse": "sparse", "random-dense": "dense"}
 
 
+def _is_integer(value: Any) -> bool:
+    """A Python or numpy integer (a 0-d integer array too), not a bool."""
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    return isinstance(value, (int, np.integer)) or (
+        isinstance(value, np.ndarray) and value.shape == ()
+        and np.issubdtype(value.dtype, np.integer))
+
+
 def _box(low, high, shape, dtype=np.float64) -> spaces.Box:
     return spaces.Box(low=np.full(shape, low, dtype), high=np.full(shape, high, dtype),
                       dtype=dtype)
@@ -201,10 +210,7 @@ class ClutterSearchEnv(gym.Env):
                 raise ValueError(f"action[{key!r}]: missing")
             value = action[key]
             if isinstance(space, spaces.Discrete):
-                if isinstance(value, (bool, np.bool_)) or not isinstance(
-                        value, (int, np.integer)) and not (
-                        isinstance(value, np.ndarray) and value.shape == ()
-                        and np.issubdtype(value.dtype, np.integer)):
+                if not _is_integer(value):
                     raise ValueError(f"action[{key!r}]: expected an integer in "
                                      f"0..{space.n - 1}, got {value!r}")
                 index = int(value)
@@ -347,9 +353,7 @@ class CandidateActions(gym.Wrapper):
     def step(self, action):
         env: ClutterSearchEnv = self.env.unwrapped
         env._check_running()
-        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) \
-                and not (isinstance(action, np.ndarray) and action.shape == ()
-                         and np.issubdtype(action.dtype, np.integer)):
+        if not _is_integer(action):
             raise ValueError(f"action: expected a slot index in 0..{self.slots - 1}, got "
                              f"{action!r}")
         index = int(action)
