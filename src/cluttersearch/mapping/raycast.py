@@ -184,6 +184,16 @@ def splat_zbuffer(points_cam, fx, fy, cx, cy, width, height, half_size):
     is drawn as a square of its projected footprint (half_size metres). -> (H, W) float64
     depth of the nearest voxel front, inf where empty."""
     z = np.full((height, width), np.inf)
+    splat_into(z, points_cam, fx, fy, cx, cy, half_size)
+    return z
+
+
+@numba.njit(cache=True)
+def splat_into(z, points_cam, fx, fy, cx, cy, half_size):
+    """Draw voxels into an existing (H, W) float64 z-buffer in place (as splat_zbuffer; the
+    buffer of a union of voxel sets is the elementwise minimum of theirs, so a buffer of the
+    voxels that stay can be reused for every motion of the others)."""
+    height, width = z.shape
     for n in range(points_cam.shape[0]):
         px, py, pz = points_cam[n, 0], points_cam[n, 1], points_cam[n, 2]
         if pz <= 1e-3:
@@ -201,7 +211,6 @@ def splat_zbuffer(points_cam, fx, fy, cx, cy, width, height, half_size):
             for uu in range(u0, u1 + 1):
                 if front < z[vv, uu]:
                     z[vv, uu] = front
-    return z
 
 
 @numba.njit(cache=True)

@@ -185,6 +185,17 @@ class ActionPlanner:
         c = self._hand_local[:, :3] @ pose[:3, :3].T + pose[:3, 3]
         return np.column_stack([c, self._hand_local[:, 3]])
 
+    def hand_sphere_sets(self, poses: list[np.ndarray]) -> np.ndarray:
+        """(W, S, 4) hand spheres at each of W (4, 4) world_from_tool poses (fingers closed)."""
+        local = self._hand_local
+        out = np.empty((len(poses), len(local), 4))
+        if poses:
+            P = np.asarray(poses)
+            out[:, :, :3] = np.matmul(local[None, :, :3], P[:, :3, :3].transpose(0, 2, 1)
+                                      ) + P[:, None, :3, 3]
+            out[:, :, 3] = local[:, 3]
+        return out
+
     def _prism_voxels(self, belief: Belief, voxels: np.ndarray) -> np.ndarray:
         """(M, 3) the voxels an object's primitives are planned on (PlannerConfig.sensed_prisms)."""
         if not self.config.sensed_prisms:
@@ -470,7 +481,7 @@ class ActionPlanner:
         solution."""
         obstacles = self._collision_obstacles(belief, cand.label)
         if joint_phases is None:
-            sets = [self.hand_spheres(p) for phase in cand.phases for p in phase.poses]
+            sets = self.hand_sphere_sets([p for phase in cand.phases for p in phase.poses])
         else:
             sets = [arm.spheres.at(q)[arm.spheres.is_hand] for phase in joint_phases
                     for q in phase]

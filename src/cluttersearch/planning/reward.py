@@ -6,6 +6,10 @@
   (the hidden voxels may belong to the object and move with it, paper section 4.5). Voxels
   already in front in the current z-buffer are not counted. Visibility is tested in a
   low-resolution z-buffer of the occupied voxels (ZBUFFER_SCALE of the camera resolution).
+  The buffer of the voxels that stay is drawn once per object and step, and each candidate
+  draws only its moved object into a copy (a z-buffer of a union is the minimum of theirs);
+  the shadow voxels' pixels are projected once per step. `information_reference` is the
+  direct form, kept for the tests.
 - dispersion: sum of squared distances of the object centroids from their mean, metres^2,
   after the motion.
 - direction: the object's displacement (metres) along the unit vector from the scene centroid
@@ -28,10 +32,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..mapping.belief import Belief
-from ..mapping.raycast import splat_zbuffer
+from ..mapping.raycast import splat_into, splat_zbuffer
 from ..mapping.shadows import Shadows
 from ..mapping.sweep import Footprint, dilate, footprint, swept_columns
-from ..robot.collision import spheres_hit_voxels
+from ..robot.collision import sets_hitting_voxels, spheres_hit_voxels
 from ..types import Observation, RewardTerms
 from .primitives import Candidate
 
@@ -60,6 +64,9 @@ class SceneContext:
     hidden_low: np.ndarray | None = None  # (nx, ny) int64 shadow voxels below SWEEP_HEIGHT
     own_near: dict[int, np.ndarray] = field(default_factory=dict)  # label -> (nx, ny) int64
     footprints: dict[int, Footprint | None] = field(default_factory=dict)  # label -> columns
+    occupied_camera: np.ndarray | None = None  # (N, 3) occupied_centres, camera frame
+    shadow_pixels: tuple | None = None  # (inside (S,) bool, v, u (S_in,) int64, front (S_in,))
+    static_zbuffers: dict[int, np.ndarray] = field(default_factory=dict)  # label -> (H, W)
 
 
 def build_context(belief: Belief, shadows: Shadows, observation: Observation) -> SceneContext:
@@ -76,6 +83,8 @@ def build_context(belief: Belief, shadows: Shadows, observation: Observation) ->
         occupied_labels=belief.labels[occ[:, 0], occ[:, 1], occ[:, 2]],
         shadow_centres=grid.centers(shadows.voxels), visible_now=np.zeros(0, bool),
         centroids={k: belief.object_centroid(k) for k in belief.object_voxels})
+    ctx.occupied_camera = _to_camera(ctx, ctx.occupied_centres)
+    ctx.shadow_pixels = _pixels(ctx, ctx.shadow_centres)
     zbuf = _zbuffer(ctx, ctx.occupied_centres)
     ctx.visible_now = _visible(ctx, zbuf, ctx.shadow_centres)
     return ctx
@@ -92,25 +101,64 @@ def _zbuffer(ctx: SceneContext, points: np.ndarray) -> np.ndarray:
                          ctx.width, ctx.height, ctx.belief.grid.resolution / 2)
 
 
-def _visible(ctx: SceneContext, zbuf: np.ndarray, points: np.ndarray) -> np.ndarray:
+def _pixels(ctx: SceneContext, points: np.ndarray) -> tuple:
+    """World points (N, 3) -> (inside (N,) bool: in front of the camera and in the z-buffer's
+    image; v, u (N_in,) int64 pixel; front (N_in,) float64 metres: depth of the voxel's front)."""
     p = _to_camera(ctx, points)
     z = p[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         u = np.floor(ctx.K[0, 0] * p[:, 0] / z + ctx.K[0, 2] + 0.5)
         v = np.floor(ctx.K[1, 1] * p[:, 1] / z + ctx.K[1, 2] + 0.5)
     inside = (z > 0) & (u >= 0) & (u < ctx.width) & (v >= 0) & (v < ctx.height)
-    out = np.zeros(len(points), bool)
-    ui, vi = u[inside].astype(np.int64), v[inside].astype(np.int64)
     half = ctx.belief.grid.resolution / 2
-    out[inside] = (z[inside] - half) <= zbuf[vi, ui] + 1e-6
+    return (inside, v[inside].astype(np.int64), u[inside].astype(np.int64),
+            z[inside] - half)
+
+
+def _visible_at(zbuf: np.ndarray, pixels: tuple) -> np.ndarray:
+    """(N,) bool: the points of `_pixels` in front of (or on) the z-buffer's surface."""
+    inside, v, u, front = pixels
+    out = np.zeros(len(inside), bool)
+    out[inside] = front <= zbuf[v, u] + 1e-6
     return out
+
+
+def _visible(ctx: SceneContext, zbuf: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return _visible_at(zbuf, _pixels(ctx, points))
 
 
 def _apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
     return points @ T[:3, :3].T + T[:3, 3]
 
 
+def _static_zbuffer(ctx: SceneContext, label: int) -> np.ndarray:
+    """(H, W) z-buffer of the occupied voxels of every object but `label` (once per step)."""
+    if label not in ctx.static_zbuffers:
+        K = ctx.K
+        z = np.full((ctx.height, ctx.width), np.inf)
+        splat_into(z, np.ascontiguousarray(ctx.occupied_camera[ctx.occupied_labels != label]),
+                   K[0, 0], K[1, 1], K[0, 2], K[1, 2], ctx.belief.grid.resolution / 2)
+        ctx.static_zbuffers[label] = z
+    return ctx.static_zbuffers[label]
+
+
 def information(ctx: SceneContext, candidate: Candidate) -> int:
+    """Shadow voxels the candidate's motion would reveal (module docstring)."""
+    K = ctx.K
+    zbuf = _static_zbuffer(ctx, candidate.label).copy()
+    moving = ctx.occupied_labels == candidate.label
+    splat_into(zbuf, _to_camera(ctx, _apply(candidate.motion, ctx.occupied_centres[moving])),
+               K[0, 0], K[1, 1], K[0, 2], K[1, 2], ctx.belief.grid.resolution / 2)
+    revealed = _visible_at(zbuf, ctx.shadow_pixels) & ~ctx.visible_now
+    own = ctx.shadows.occluders == candidate.label
+    if np.any(own):
+        moved_shadow = _visible(ctx, zbuf, _apply(candidate.motion, ctx.shadow_centres[own]))
+        revealed[own] |= moved_shadow & ~ctx.visible_now[own]
+    return int(np.count_nonzero(revealed))
+
+
+def information_reference(ctx: SceneContext, candidate: Candidate) -> int:
+    """`information` drawn directly: every voxel into a fresh z-buffer for each candidate."""
     moving = ctx.occupied_labels == candidate.label
     moved = np.vstack([ctx.occupied_centres[~moving],
                        _apply(candidate.motion, ctx.occupied_centres[moving])])
@@ -153,8 +201,20 @@ def obstacles_except(belief: Belief, label: int) -> np.ndarray:
     return ((belief.labels > 0) & (belief.labels != label)).astype(np.uint8)
 
 
-def count_colliding(sphere_sets: list[np.ndarray], obstacles: np.ndarray, belief: Belief) -> int:
-    """Number of sphere sets ((S, 4) each, one per waypoint) overlapping an obstacle voxel."""
+def count_colliding(sphere_sets: np.ndarray | list[np.ndarray], obstacles: np.ndarray,
+                    belief: Belief) -> int:
+    """Number of sphere sets ((W, S, 4), or W arrays (S, 4): one per waypoint) overlapping an
+    obstacle voxel."""
+    if len(sphere_sets) == 0:
+        return 0
+    g = belief.grid
+    sets = np.ascontiguousarray(np.asarray(sphere_sets, dtype=np.float64))
+    return int(sets_hitting_voxels(sets, obstacles, g.origin, g.resolution))
+
+
+def count_colliding_reference(sphere_sets: list[np.ndarray], obstacles: np.ndarray,
+                              belief: Belief) -> int:
+    """`count_colliding` one waypoint at a time (the direct form, kept for the tests)."""
     g = belief.grid
     return sum(bool(np.any(spheres_hit_voxels(s, obstacles, g.origin, g.resolution)))
                for s in sphere_sets)

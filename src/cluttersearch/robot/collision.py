@@ -73,40 +73,55 @@ class RobotSpheres:
 
 
 @numba.njit(cache=True)
+def _sphere_hits_voxels(cx, cy, cz, r, obstacles, grid_origin, res):
+    """True where the sphere (centre, radius, metres) overlaps the box of an obstacle voxel."""
+    nx, ny, nz = obstacles.shape
+    i0 = max(int(np.floor((cx - r - grid_origin[0]) / res)), 0)
+    i1 = min(int(np.floor((cx + r - grid_origin[0]) / res)), nx - 1)
+    j0 = max(int(np.floor((cy - r - grid_origin[1]) / res)), 0)
+    j1 = min(int(np.floor((cy + r - grid_origin[1]) / res)), ny - 1)
+    k0 = max(int(np.floor((cz - r - grid_origin[2]) / res)), 0)
+    k1 = min(int(np.floor((cz + r - grid_origin[2]) / res)), nz - 1)
+    for i in range(i0, i1 + 1):
+        bx0 = grid_origin[0] + i * res
+        dx = max(bx0 - cx, 0.0, cx - (bx0 + res))
+        for j in range(j0, j1 + 1):
+            by0 = grid_origin[1] + j * res
+            dy = max(by0 - cy, 0.0, cy - (by0 + res))
+            for k in range(k0, k1 + 1):
+                if obstacles[i, j, k] == 0:
+                    continue
+                bz0 = grid_origin[2] + k * res
+                dz = max(bz0 - cz, 0.0, cz - (bz0 + res))
+                if dx * dx + dy * dy + dz * dz < r * r:
+                    return True
+    return False
+
+
+@numba.njit(cache=True)
 def spheres_hit_voxels(spheres, obstacles, grid_origin, res):
     """(S, 4) spheres vs a uint8 obstacle grid -> (S,) bool, True where a sphere overlaps the
     box of any obstacle voxel (sphere-box distance test)."""
-    nx, ny, nz = obstacles.shape
     out = np.zeros(spheres.shape[0], np.bool_)
     for s in range(spheres.shape[0]):
-        cx, cy, cz, r = spheres[s, 0], spheres[s, 1], spheres[s, 2], spheres[s, 3]
-        i0 = max(int(np.floor((cx - r - grid_origin[0]) / res)), 0)
-        i1 = min(int(np.floor((cx + r - grid_origin[0]) / res)), nx - 1)
-        j0 = max(int(np.floor((cy - r - grid_origin[1]) / res)), 0)
-        j1 = min(int(np.floor((cy + r - grid_origin[1]) / res)), ny - 1)
-        k0 = max(int(np.floor((cz - r - grid_origin[2]) / res)), 0)
-        k1 = min(int(np.floor((cz + r - grid_origin[2]) / res)), nz - 1)
-        found = False
-        for i in range(i0, i1 + 1):
-            if found:
-                break
-            bx0 = grid_origin[0] + i * res
-            dx = max(bx0 - cx, 0.0, cx - (bx0 + res))
-            for j in range(j0, j1 + 1):
-                if found:
-                    break
-                by0 = grid_origin[1] + j * res
-                dy = max(by0 - cy, 0.0, cy - (by0 + res))
-                for k in range(k0, k1 + 1):
-                    if obstacles[i, j, k] == 0:
-                        continue
-                    bz0 = grid_origin[2] + k * res
-                    dz = max(bz0 - cz, 0.0, cz - (bz0 + res))
-                    if dx * dx + dy * dy + dz * dz < r * r:
-                        found = True
-                        break
-        out[s] = found
+        out[s] = _sphere_hits_voxels(spheres[s, 0], spheres[s, 1], spheres[s, 2],
+                                     spheres[s, 3], obstacles, grid_origin, res)
     return out
+
+
+@numba.njit(cache=True)
+def sets_hitting_voxels(sphere_sets, obstacles, grid_origin, res):
+    """(W, S, 4) sphere sets (one per waypoint) vs a uint8 obstacle grid -> how many sets
+    have a sphere overlapping an obstacle voxel (int)."""
+    count = 0
+    for w in range(sphere_sets.shape[0]):
+        for s in range(sphere_sets.shape[1]):
+            if _sphere_hits_voxels(sphere_sets[w, s, 0], sphere_sets[w, s, 1],
+                                   sphere_sets[w, s, 2], sphere_sets[w, s, 3], obstacles,
+                                   grid_origin, res):
+                count += 1
+                break
+    return count
 
 
 @numba.njit(cache=True)

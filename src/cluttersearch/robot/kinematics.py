@@ -27,13 +27,10 @@ MAX_WAYPOINT_JUMP = 0.6  # radians in any joint between consecutive Cartesian wa
 
 def tool_pose_down(position, yaw: float) -> np.ndarray:
     """(4, 4) world_from_tool with the fingers pointing down and closing along (cos, sin, 0)."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    pose = np.eye(4)
-    pose[:3, 0] = (-s, c, 0.0)
-    pose[:3, 1] = (c, s, 0.0)
-    pose[:3, 2] = (0.0, 0.0, -1.0)
-    pose[:3, 3] = position
-    return pose
+    c, s = float(np.cos(yaw)), float(np.sin(yaw))
+    x, y, z = (float(v) for v in position)
+    return np.array([[-s, c, 0.0, x], [c, s, 0.0, y], [0.0, 0.0, -1.0, z],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 def _rotation_error(current: np.ndarray, target: np.ndarray) -> np.ndarray:
