@@ -7,7 +7,9 @@ referee (`SimReferee`: success and failure) and the tests.
 
 from __future__ import annotations
 
+import hashlib
 import logging
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -75,6 +77,32 @@ TABLE_CHECK_XY = ((-0.4, 0.4), (-0.4, 0.4))  # metres: the table area the robot 
 
 
 TRUTH_POINT_SPACING = 0.005  # metres between the ground-truth points inside an object
+
+
+_inside_memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
+INSIDE_MEMO_SIZE = 256  # meshes whose inside points are kept per process
+
+
+def points_inside(mesh) -> np.ndarray:
+    """(N, 3) float64 points on a TRUTH_POINT_SPACING grid inside a trimesh's solid, in its
+    own frame (its vertices when none, or every grid point of a mesh that is not closed).
+    Kept per process by the mesh's vertices and faces: trimesh's `contains` costs about
+    40 ms an object, and a campaign builds the same objects for every episode."""
+    key = hashlib.sha256(np.ascontiguousarray(mesh.vertices, np.float64).tobytes()
+                         + np.ascontiguousarray(mesh.faces, np.int64).tobytes()).digest()
+    if key in _inside_memo:
+        _inside_memo.move_to_end(key)
+        return _inside_memo[key].copy()
+    lo, hi = mesh.bounds
+    step = TRUTH_POINT_SPACING
+    axes = [np.arange(a + step / 2, b, step) for a, b in zip(lo, hi, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    inside = mesh.contains(grid) if mesh.is_watertight else np.ones(len(grid), bool)
+    points = grid[inside] if np.any(inside) else np.array(mesh.vertices, np.float64)
+    _inside_memo[key] = points
+    while len(_inside_memo) > INSIDE_MEMO_SIZE:
+        _inside_memo.popitem(last=False)
+    return points.copy()
 
 
 def _posed(local: np.ndarray, world_from_object: np.ndarray) -> np.ndarray:
@@ -330,12 +358,7 @@ class SimWorld:
         shape, in its own frame; computed once per object (trimesh's contains)."""
         if label not in self._object_local:
             mesh = next(o for o in self.objects if o.label == label).shape.mesh
-            lo, hi = mesh.bounds
-            step = TRUTH_POINT_SPACING
-            axes = [np.arange(a + step / 2, b, step) for a, b in zip(lo, hi, strict=True)]
-            grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-            inside = mesh.contains(grid) if mesh.is_watertight else np.ones(len(grid), bool)
-            self._object_local[label] = grid[inside] if np.any(inside) else mesh.vertices.copy()
+            self._object_local[label] = points_inside(mesh)
         return self._object_local[label]
 
     def target_points(self) -> np.ndarray:
