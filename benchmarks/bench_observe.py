@@ -1,10 +1,12 @@
 """One observation of the simulated camera: the depth noise model's numba kernel against its
-numpy original (the test's reference), and the whole `SimWorld.observe`, on scene D1.
+numpy original (the test's reference), the renderer's two passes against mujoco.Renderer's
+three (colour, depth, segmentation), and the whole `SimWorld.observe`, on scene D1.
 
     python benchmarks/bench_observe.py [--scene D1] [--repeats 20]
 
-Prints the median seconds of each and the ratio numpy / kernel, measured in this run. The two
-give the same frame (tests/sensing/test_noise.py). Absolute times are this machine's.
+Prints the median seconds of each and the ratios, measured in this run. Each pair gives the
+same images (tests/sensing/test_noise.py, tests/sensing/test_camera.py). Absolute times are
+this machine's.
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ def main() -> None:
                                                   np.random.default_rng(1)), args.repeats)
         observe = median_s(world.observe, args.repeats)
         render = median_s(lambda: world.renderer.render(world.data), args.repeats)
+        reference = getattr(world.renderer, "render_reference", None)
+        three = median_s(lambda: reference(world.data), args.repeats) if reference else None
     h, w = depth.shape
     print(f"scene {scene.name}, {w} x {h}, renderer {world.renderer.name}, {args.repeats} "
           f"repeats (same frame from both: {same})")
@@ -68,6 +72,9 @@ def main() -> None:
           f"numpy / kernel = {numpy_ / kernel:.1f}x")
     print(f"  observe (render + noise + labels): {observe * 1e3:.0f} ms, of which render "
           f"{render * 1e3:.0f} ms")
+    if three is not None:
+        print(f"  render: two passes {render * 1e3:.0f} ms, mujoco.Renderer's three "
+              f"{three * 1e3:.0f} ms; three / two = {three / render:.2f}x")
 
 
 if __name__ == "__main__":

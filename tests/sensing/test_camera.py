@@ -67,3 +67,17 @@ def test_kinect_noise_grows_with_range_and_drops_edges():
     assert np.std(far) > 2 * np.std(near)
     assert (noisy[:, 79:81] == 0).mean() > 0.2  # the depth edge drops pixels
     assert noisy.dtype == np.float32
+
+
+def test_two_pass_rendering_equals_mujocos_three_passes():
+    from cluttersearch.world.scene import find_scene, load_scene
+
+    world = SimWorld(load_scene(find_scene("D1")), np.random.default_rng(0))
+    if world.renderer.name != "mujoco-opengl":
+        pytest.skip("no OpenGL context on this machine (the ray-cast renderer is in use)")
+    rgb, depth, ids = world.renderer.render(world.data)
+    ref_rgb, ref_depth, ref_ids = world.renderer.render_reference(world.data)
+    assert np.array_equal(rgb, ref_rgb)
+    assert np.array_equal(ids, ref_ids)
+    assert np.array_equal(depth, ref_depth)
+    assert len(np.unique(ids)) > 10 and (depth > 0).mean() > 0.5

@@ -40,8 +40,63 @@ class MujocoRenderer:
         self._option.geomgroup[:] = VISIBLE_GROUPS
 
     def render(self, data):
+        """Two passes: colour, then one segmentation pass whose colour buffer holds the geom
+        ids and whose depth buffer the depth (the depth pass of mujoco.Renderer draws the
+        same segmentation scene); `render_reference` is mujoco.Renderer's three passes."""
         r = self._renderer
         r.update_scene(data, camera=self._camera, scene_option=self._option)
+        rgb = r.render().copy()
+        try:
+            ids, depth = self._ids_and_depth()
+        except AttributeError:  # another mujoco.Renderer layout: its public passes
+            return self._reference_passes()
+        depth[(ids < 0) | (depth > MAX_RANGE)] = 0.0
+        return rgb, depth, ids
+
+    def _ids_and_depth(self) -> tuple[np.ndarray, np.ndarray]:
+        """((H, W) int32 geom ids, -1 = none; (H, W) float32 metres) from one segmentation
+        pass, converted as mujoco.Renderer converts each (rendering/classic/renderer.py)."""
+        r = self._renderer
+        scene, context, rect = r._scene, r._mjr_context, r._rect
+        original = scene.flags.copy()
+        try:
+            scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+            scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+            if r._gl_context:
+                r._gl_context.make_current()
+            mujoco.mjr_render(rect, scene, context)
+            colour = np.empty((r.height, r.width, 3), np.uint8)
+            z = np.empty((r.height, r.width), np.float32)
+            mujoco.mjr_readPixels(colour, z, rect, context)
+        finally:
+            np.copyto(scene.flags, original)
+        extent = r.model.stat.extent
+        zfar = np.float32(r.model.vis.map.zfar * extent)
+        znear = np.float32(r.model.vis.map.znear * extent)
+        c_coef = -(zfar + znear) / (zfar - znear)
+        d_coef = -(np.float32(2) * zfar * znear) / (zfar - znear)
+        c_coef = np.float32(-0.5) * c_coef - np.float32(0.5)
+        d_coef = np.float32(-0.5) * d_coef
+        depth = (d_coef / (z.astype(np.float64) + c_coef)).astype(np.float32)
+        image = colour.astype(np.uint32)
+        segid = image[:, :, 0] + image[:, :, 1] * (2**8) + image[:, :, 2] * (2**16)
+        geom_of = np.full(scene.ngeom + 1, -1, np.int32)
+        for g in scene.geoms[:scene.ngeom]:
+            if g.segid != -1 and g.objtype == int(mujoco.mjtObj.mjOBJ_GEOM):
+                geom_of[g.segid + 1] = g.objid
+        ids = geom_of[segid]
+        if r._gl_context:  # EGL and OSMesa images are upside down
+            ids, depth = np.flipud(ids), np.flipud(depth)
+        return np.ascontiguousarray(ids), np.ascontiguousarray(depth)
+
+    def render_reference(self, data):
+        """The same images from mujoco.Renderer's public colour, depth and segmentation
+        passes (the tests hold `render` to it)."""
+        self._renderer.update_scene(data, camera=self._camera, scene_option=self._option)
+        return self._reference_passes()
+
+    def _reference_passes(self):
+        r = self._renderer
         rgb = r.render().copy()
         r.enable_depth_rendering()
         depth = r.render().astype(np.float32)
