@@ -176,3 +176,51 @@ def test_backproject_valid_matches_numpy_backproject():
     points, valid = backproject_valid(depth, K, world_from_camera)
     assert np.array_equal(valid, np.isfinite(depth) & (depth > 0))
     np.testing.assert_allclose(points, backproject(depth, K, world_from_camera), atol=1e-12)
+
+
+def _projective_against_rays(depth, K, world_from_camera, grid):
+    from cluttersearch.mapping.raycast import backproject_valid, carve_projective
+
+    T = np.ascontiguousarray(world_from_camera, dtype=np.float64)
+    points, _ = backproject_valid(depth, K, T)
+    free, hit = carve_rays(T[:3, 3].copy(), points, grid.origin, grid.resolution, grid.shape)
+    exact = free.astype(bool) & ~hit.astype(bool)
+    p_hit, p_carved = carve_projective(depth, K, T, points, grid.origin, grid.resolution,
+                                       grid.shape)
+    return hit.astype(bool), exact, p_hit, p_carved
+
+
+@pytest.mark.parametrize("holes", [False, True])
+def test_projective_carving_equals_every_pixels_ray_on_boxes(holes):
+    from tests.mapping.test_belief_and_shadows import box_scene_observation
+
+    obs, _ = box_scene_observation([((-0.05, -0.05, 0.0), (0.05, 0.05, 0.10)),
+                                    ((0.08, 0.02, 0.0), (0.12, 0.09, 0.17)),
+                                    ((-0.15, -0.12, 0.0), (-0.10, 0.0, 0.05))], 200, 150)
+    depth = obs.depth.copy()
+    if holes:  # no return: NaN and zero pixels cast no ray
+        depth[40:80, 30:90] = np.nan
+        depth[:, 150:] = 0.0
+    grid = VoxelGrid.over_box((-0.2, -0.2, -0.02), (0.2, 0.2, 0.3), 0.01)
+    hit, exact, p_hit, p_carved = _projective_against_rays(depth, obs.K, obs.world_from_camera,
+                                                           grid)
+    assert exact.sum() > 10_000
+    assert np.array_equal(p_hit, hit)
+    assert np.array_equal(p_carved, exact)
+
+
+def test_projective_carving_equals_every_pixels_ray_on_a_random_depth_image():
+    rng = np.random.default_rng(8)
+    depth = rng.uniform(0.5, 1.4, (60, 80)).astype(np.float32)  # every pixel a silhouette
+    depth[rng.random(depth.shape) < 0.1] = 0.0
+    # the rays of a centred pixel graze voxel edges exactly (a tie either kernel may break
+    # its own way), so the principal point and the camera are off any voxel boundary here
+    K = np.array([[70.3, 0, 39.71], [0, 70.3, 29.43], [0, 0, 1]])
+    from cluttersearch.sensing.camera import look_at
+
+    T = look_at((0.7013, 0.2031, 0.6007), (0.0, 0.0, 0.05))
+    grid = VoxelGrid.over_box((-0.25, -0.25, -0.02), (0.25, 0.25, 0.3), 0.01)
+    hit, exact, p_hit, p_carved = _projective_against_rays(depth, K, T, grid)
+    assert exact.sum() > 1000 and hit.sum() > 100
+    assert np.array_equal(p_hit, hit)
+    assert np.array_equal(p_carved, exact)

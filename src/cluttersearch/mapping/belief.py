@@ -19,7 +19,7 @@ import numpy as np
 
 from ..types import Observation, Segmentation
 from .grid import VoxelGrid
-from .raycast import backproject_valid, carve_rays, carve_voxel_rays, label_points
+from .raycast import backproject_valid, carve_projective, carve_voxel_rays, label_points
 
 RAY_MODES = ("per-point", "per-voxel")
 
@@ -38,10 +38,11 @@ class SensorModel:
     clamp_min: float = 0.1192
     clamp_max: float = 0.971
     rays: str = "per-point"
-    """"per-point" (the default): every valid pixel's ray (raycast.carve_rays); "per-voxel":
-    one measured ray per distinct end voxel (raycast.carve_voxel_rays; 5x faster, 0.4 % fewer
-    free voxels; 410 against 435 successes in the paper's 480 episodes, 340 against 333 in
-    random-v1's 400 with the baseline and the full system)."""
+    """"per-point" (the default): every valid pixel's ray (raycast.carve_projective, the same
+    voxels as the voxel walk raycast.carve_rays); "per-voxel": one measured ray per distinct
+    end voxel (raycast.carve_voxel_rays; 0.4 % fewer free voxels; 410 against 435 successes
+    in the paper's 480 episodes, 340 against 333 in random-v1's 400 with the baseline and the
+    full system, measured on 0.1.0)."""
 
     def __post_init__(self) -> None:
         if self.rays not in RAY_MODES:
@@ -130,17 +131,20 @@ class FrameRays:
 def cast_frame(grid: VoxelGrid, observation: Observation, rays: str = "per-point"
                ) -> FrameRays:
     """Cast the frame's valid depth pixels (NaN or 0 = no return: no ray) from the camera.
-    rays "per-point": every pixel's ray (raycast.carve_rays); "per-voxel": one measured ray per
-    distinct end voxel (raycast.carve_voxel_rays; the same hit voxels as every ray, 0.4 % fewer
-    free ones on D1, 5x faster)."""
+    rays "per-point": every pixel's ray (raycast.carve_projective, the same voxels as the
+    voxel walk of raycast.carve_rays, found from the voxels' side); "per-voxel": one measured
+    ray per distinct end voxel (raycast.carve_voxel_rays; the same hit voxels as every ray,
+    0.4 % fewer free ones on D1)."""
     points, valid = backproject_valid(observation.depth, observation.K,
                                       np.ascontiguousarray(observation.world_from_camera,
                                                            dtype=np.float64))
     camera = observation.camera_position.astype(np.float64)
-    if rays == "per-point":
-        free, hit_u8 = carve_rays(camera, points, grid.origin, grid.resolution, grid.shape)
-        hit = hit_u8.astype(bool)
-        carved = free.astype(bool) & ~hit
+    if rays == "per-point":  # every pixel's ray, cast from the voxels' side (exact)
+        hit, carved = carve_projective(observation.depth,
+                                       np.ascontiguousarray(observation.K, dtype=np.float64),
+                                       np.ascontiguousarray(observation.world_from_camera,
+                                                            dtype=np.float64),
+                                       points, grid.origin, grid.resolution, grid.shape)
     elif rays == "per-voxel":
         hit, carved = carve_voxel_rays(camera, points, grid.origin, grid.resolution, grid.shape)
     else:

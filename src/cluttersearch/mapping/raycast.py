@@ -334,3 +334,133 @@ def carve_voxel_rays(origin_point, endpoints, grid_origin, res, shape):
             for k in range(nz):
                 carved[i, j, k] = free[i, j, k] != 0 and not hit[i, j, k]
     return hit, carved
+
+
+PROJECTIVE_BLOCK = 8  # pixels per side of the max-depth blocks that reject hidden voxels
+
+
+@numba.njit(cache=True, inline="always")
+def _pixel_carves(u, v, depth_m, fx, fy, cx, cy, R, ox, oy, oz, x0, y0, z0, res):
+    """Whether pixel (u, v)'s ray (from the camera through the pixel to its measured depth
+    depth_m, camera z, metres) leaves the box [x0, x0 + res) x ... before it ends: the box
+    is then carved free by that ray, as the voxel walk of carve_rays would mark it."""
+    xn, yn = (u - cx) / fx, (v - cy) / fy
+    wx = R[0, 0] * xn + R[0, 1] * yn + R[0, 2]  # world direction, per metre of camera z
+    wy = R[1, 0] * xn + R[1, 1] * yn + R[1, 2]
+    wz = R[2, 0] * xn + R[2, 1] * yn + R[2, 2]
+    t_in, t_out = -_BIG, _BIG
+    for o, w, lo in ((ox, wx, x0), (oy, wy, y0), (oz, wz, z0)):
+        if abs(w) < 1e-15:
+            if o < lo or o >= lo + res:
+                return False
+        else:
+            ta = (lo - o) / w
+            tb = (lo + res - o) / w
+            if ta > tb:
+                ta, tb = tb, ta
+            t_in = max(t_in, ta)
+            t_out = min(t_out, tb)
+    return t_in < t_out and t_out > 0.0 and depth_m > t_out
+
+
+@numba.njit(cache=True, parallel=True)
+def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shape):
+    """Every pixel's ray, cast from the voxels' side: each voxel looks up the pixels its box
+    projects onto and is carved free when one of their rays leaves it before its measured
+    end (`_pixel_carves`, exact per ray), the end voxels of `points` being hit. The same
+    sets as carve_rays up to floating-point ties (a ray through a voxel's edge or corner),
+    found faster because most voxels are settled by one pixel: a voxel whose centre's pixel
+    sees past its far corner is free, one that no pixel of its footprint sees past its near
+    corner (max depth over PROJECTIVE_BLOCK blocks) is hidden, and only the rest (near
+    surfaces and silhouettes) test each pixel of their footprint.
+
+    depth: (H, W) float32 metres along the optical axis (NaN or <= 0: no return); K: (3, 3);
+    world_from_camera: (4, 4); points: (N, 3) float64, the valid pixels back-projected
+    (backproject_valid), grid frame metres. Returns (hit, carved): (nx, ny, nz) bool each,
+    disjoint.
+    """
+    nx, ny, nz = shape
+    height, width = depth.shape
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    R = world_from_camera[:3, :3].copy()
+    ox, oy, oz = world_from_camera[0, 3], world_from_camera[1, 3], world_from_camera[2, 3]
+    d = np.empty((height, width), np.float64)
+    for v in range(height):
+        for u in range(width):
+            z = depth[v, u]
+            d[v, u] = np.float64(z) if np.isfinite(z) and z > 0 else -1.0
+    B = PROJECTIVE_BLOCK
+    hb, wb = (height + B - 1) // B, (width + B - 1) // B
+    block_max = np.full((hb, wb), -1.0)
+    for v in range(height):
+        for u in range(width):
+            if d[v, u] > block_max[v // B, u // B]:
+                block_max[v // B, u // B] = d[v, u]
+    hit = np.zeros(shape, np.bool_)
+    for n in range(points.shape[0]):
+        i = int(np.floor((points[n, 0] - grid_origin[0]) / res))
+        j = int(np.floor((points[n, 1] - grid_origin[1]) / res))
+        k = int(np.floor((points[n, 2] - grid_origin[2]) / res))
+        if 0 <= i < nx and 0 <= j < ny and 0 <= k < nz:
+            hit[i, j, k] = True
+    carved = np.zeros(shape, np.bool_)
+    tx = -(R[0, 0] * ox + R[1, 0] * oy + R[2, 0] * oz)  # camera_from_world translation
+    ty = -(R[0, 1] * ox + R[1, 1] * oy + R[2, 1] * oz)
+    tz = -(R[0, 2] * ox + R[1, 2] * oy + R[2, 2] * oz)
+    for i in numba.prange(nx):
+        x0 = grid_origin[0] + i * res
+        for j in range(ny):
+            y0 = grid_origin[1] + j * res
+            for k in range(nz):
+                if hit[i, j, k]:
+                    continue
+                z0 = grid_origin[2] + k * res
+                zmin, zmax = _BIG, -_BIG
+                umin, umax, vmin, vmax = _BIG, -_BIG, _BIG, -_BIG
+                behind = False
+                for c in range(8):
+                    px = x0 + res * (c & 1)
+                    py = y0 + res * ((c >> 1) & 1)
+                    pz = z0 + res * ((c >> 2) & 1)
+                    qx = R[0, 0] * px + R[1, 0] * py + R[2, 0] * pz + tx
+                    qy = R[0, 1] * px + R[1, 1] * py + R[2, 1] * pz + ty
+                    qz = R[0, 2] * px + R[1, 2] * py + R[2, 2] * pz + tz
+                    if qz <= 1e-3:
+                        behind = True
+                        break
+                    zmin, zmax = min(zmin, qz), max(zmax, qz)
+                    cu, cv = fx * qx / qz + cx, fy * qy / qz + cy
+                    umin, umax = min(umin, cu), max(umax, cu)
+                    vmin, vmax = min(vmin, cv), max(vmax, cv)
+                if behind:
+                    continue
+                u0 = max(int(np.floor(umin)), 0)
+                u1 = min(int(np.ceil(umax)), width - 1)
+                v0 = max(int(np.floor(vmin)), 0)
+                v1 = min(int(np.ceil(vmax)), height - 1)
+                if u0 > u1 or v0 > v1:
+                    continue
+                uc = min(max(int(np.floor((umin + umax) / 2 + 0.5)), u0), u1)
+                vc = min(max(int(np.floor((vmin + vmax) / 2 + 0.5)), v0), v1)
+                if d[vc, uc] > zmax and _pixel_carves(uc, vc, d[vc, uc], fx, fy, cx, cy, R,
+                                                       ox, oy, oz, x0, y0, z0, res):
+                    carved[i, j, k] = True
+                    continue
+                seen_past = -1.0
+                for bv in range(v0 // B, v1 // B + 1):
+                    for bu in range(u0 // B, u1 // B + 1):
+                        seen_past = max(seen_past, block_max[bv, bu])
+                if seen_past <= zmin:
+                    continue
+                found = False
+                for vv in range(v0, v1 + 1):
+                    if found:
+                        break
+                    for uu in range(u0, u1 + 1):
+                        if d[vv, uu] > zmin and _pixel_carves(uu, vv, d[vv, uu], fx, fy, cx,
+                                                              cy, R, ox, oy, oz, x0, y0, z0,
+                                                              res):
+                            found = True
+                            break
+                carved[i, j, k] = found
+    return hit, carved
