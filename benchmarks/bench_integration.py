@@ -2,7 +2,9 @@
 ray modes (the default "per-point", every pixel's ray; "per-voxel", one measured ray per
 distinct end voxel) against pyoctomap's insertPointCloud on the same points, in the same run,
 both with one ray per point (its default) and with discretize=True (one ray per end voxel).
-Also the bare kernels, and how far the per-voxel free space is from the exact one.
+Also the bare kernels: the per-point mode's carve_projective (every pixel's ray tested from
+the voxels' side) against the voxel walk carve_rays (every pixel's ray walked), whether the
+two give the same voxels, and how far the per-voxel free space is from the exact one.
 
     python benchmarks/bench_integration.py [--repeats 5]
 """
@@ -16,7 +18,12 @@ import numpy as np
 
 from cluttersearch.mapping.belief import RAY_MODES, Belief, SensorModel, integrate
 from cluttersearch.mapping.grid import VoxelGrid
-from cluttersearch.mapping.raycast import carve_rays, carve_voxel_rays
+from cluttersearch.mapping.raycast import (
+    backproject_valid,
+    carve_projective,
+    carve_rays,
+    carve_voxel_rays,
+)
 from cluttersearch.perception.segmenters import OracleSegmenter
 from cluttersearch.sensing.camera import backproject
 from cluttersearch.world.scene import find_scene, load_scene
@@ -58,6 +65,27 @@ def main() -> None:
     exact_free, exact_hit = carve_rays(origin, np.ascontiguousarray(points), grid.origin,
                                        grid.resolution, grid.shape)
     exact = exact_free.astype(bool) & ~exact_hit.astype(bool)
+    T = np.ascontiguousarray(obs.world_from_camera, dtype=np.float64)
+    K = np.ascontiguousarray(obs.K, dtype=np.float64)
+    valid_points, _ = backproject_valid(obs.depth, K, T)
+    p_hit, p_carved = carve_projective(obs.depth, K, T, valid_points, grid.origin,
+                                       grid.resolution, grid.shape)
+    print(f"every pixel's ray, projective against the voxel walk: hit voxels "
+          f"{int(p_hit.sum())} and {int(exact_hit.sum())} ({int((p_hit != exact_hit).sum())} "
+          f"differ), free {int(p_carved.sum())} and {int(exact.sum())} "
+          f"({int((p_carved != exact).sum())} differ)")
+    walk_ms, projective_ms = [], []
+    for _ in range(args.repeats):
+        t = time.perf_counter()
+        carve_rays(origin, valid_points, grid.origin, grid.resolution, grid.shape)
+        walk_ms.append((time.perf_counter() - t) * 1000)
+        t = time.perf_counter()
+        carve_projective(obs.depth, K, T, valid_points, grid.origin, grid.resolution,
+                         grid.shape)
+        projective_ms.append((time.perf_counter() - t) * 1000)
+    print(f"    every point of the frame: carve_rays {np.median(walk_ms):.1f} ms, "
+          f"carve_projective {np.median(projective_ms):.1f} ms, walk / projective = "
+          f"{np.median(walk_ms) / np.median(projective_ms):.1f}x")
     _, carved = carve_voxel_rays(origin, np.ascontiguousarray(points), grid.origin,
                                  grid.resolution, grid.shape)
     print(f"free voxels, one ray per point {exact.sum()}, one per voxel {carved.sum()}: "

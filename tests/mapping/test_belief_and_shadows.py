@@ -96,3 +96,21 @@ def test_ray_modes_per_point_is_every_pixel_and_per_voxel_never_adds_free_space(
     with pytest.raises(ValueError, match="rays"):
         cast_frame(grid, obs, "every")
     assert CLI_RAY_MODES == RAY_MODES
+
+
+def test_the_compiled_sensor_update_equals_numpys():
+    from cluttersearch.mapping.belief import FrameRays, apply_sensor, apply_sensor_reference
+
+    rng = np.random.default_rng(9)
+    grid = VoxelGrid(np.zeros(3), 0.01, (30, 20, 10))
+    fast, slow = Belief(grid), Belief(grid)
+    for _ in range(12):  # enough scans to reach both clamps
+        hit = rng.random(grid.shape) < 0.3
+        carved = (rng.random(grid.shape) < 0.5) & ~hit
+        rays = FrameRays(np.zeros((0, 3)), np.zeros((1, 1), bool), hit, carved, np.ones(3))
+        apply_sensor(fast, rays)
+        apply_sensor_reference(slow, rays)
+        assert np.array_equal(fast.log_odds, slow.log_odds)
+        assert np.array_equal(fast.observed, slow.observed)
+    assert fast.log_odds.max() == np.float32(np.log(0.971 / 0.029))
+    assert fast.log_odds.min() == np.float32(np.log(0.1192 / 0.8808))

@@ -19,7 +19,13 @@ import numpy as np
 
 from ..types import Observation, Segmentation
 from .grid import VoxelGrid
-from .raycast import backproject_valid, carve_projective, carve_voxel_rays, label_points
+from .raycast import (
+    backproject_valid,
+    carve_projective,
+    carve_voxel_rays,
+    label_points,
+    update_log_odds,
+)
 
 RAY_MODES = ("per-point", "per-voxel")
 
@@ -154,7 +160,17 @@ def cast_frame(grid: VoxelGrid, observation: Observation, rays: str = "per-point
 
 def apply_sensor(belief: Belief, rays: FrameRays) -> None:
     """OctoMap's update of the log-odds (in place): + logit(hit) where a ray ended, +
-    logit(miss) where one passed, clamped; both become observed."""
+    logit(miss) where one passed, clamped; both become observed (one compiled pass:
+    raycast.update_log_odds; `apply_sensor_reference` is the numpy form)."""
+    s = belief.sensor
+    f32 = np.float32
+    update_log_odds(belief.log_odds, belief.observed, rays.hit, rays.carved, f32(logit(s.hit)),
+                    f32(logit(s.miss)), f32(logit(s.clamp_min)), f32(logit(s.clamp_max)))
+    belief.camera_position = rays.camera_position
+
+
+def apply_sensor_reference(belief: Belief, rays: FrameRays) -> None:
+    """`apply_sensor` in numpy (kept for the tests)."""
     s = belief.sensor
     belief.log_odds[rays.hit] += logit(s.hit)
     belief.log_odds[rays.carved] += logit(s.miss)

@@ -364,6 +364,54 @@ def _pixel_carves(u, v, depth_m, fx, fy, cx, cy, R, ox, oy, oz, x0, y0, z0, res)
 
 
 @numba.njit(cache=True, parallel=True)
+def _lattice_projection(world_from_camera, fx, fy, cx, cy, grid_origin, res, shape):
+    """Camera depth and pixel coordinates of every voxel corner: (nx+1, ny+1, nz+1) float64
+    z (metres; <= 1e-3 behind the camera), u and v (pixels; undefined where z is)."""
+    nx, ny, nz = shape
+    R = world_from_camera[:3, :3]
+    ox, oy, oz = world_from_camera[0, 3], world_from_camera[1, 3], world_from_camera[2, 3]
+    z = np.empty((nx + 1, ny + 1, nz + 1))
+    u = np.empty((nx + 1, ny + 1, nz + 1))
+    v = np.empty((nx + 1, ny + 1, nz + 1))
+    for i in numba.prange(nx + 1):
+        px = grid_origin[0] + i * res - ox
+        for j in range(ny + 1):
+            py = grid_origin[1] + j * res - oy
+            for k in range(nz + 1):
+                pz = grid_origin[2] + k * res - oz
+                qx = R[0, 0] * px + R[1, 0] * py + R[2, 0] * pz
+                qy = R[0, 1] * px + R[1, 1] * py + R[2, 1] * pz
+                qz = R[0, 2] * px + R[1, 2] * py + R[2, 2] * pz
+                z[i, j, k] = qz
+                if qz > 1e-3:
+                    u[i, j, k] = fx * qx / qz + cx
+                    v[i, j, k] = fy * qy / qz + cy
+                else:
+                    u[i, j, k] = 0.0
+                    v[i, j, k] = 0.0
+    return z, u, v
+
+
+@numba.njit(cache=True, parallel=True)
+def _depth_and_block_max(depth, block):
+    """(H, W) float64 depth, -1 where no return (NaN or <= 0), and its maximum over each
+    block x block tile."""
+    height, width = depth.shape
+    d = np.empty((height, width), np.float64)
+    hb, wb = (height + block - 1) // block, (width + block - 1) // block
+    block_max = np.full((hb, wb), -1.0)
+    for bv in numba.prange(hb):
+        for v in range(bv * block, min((bv + 1) * block, height)):
+            for u in range(width):
+                z = depth[v, u]
+                value = np.float64(z) if np.isfinite(z) and z > 0 else -1.0
+                d[v, u] = value
+                if value > block_max[bv, u // block]:
+                    block_max[bv, u // block] = value
+    return d, block_max
+
+
+@numba.njit(cache=True, parallel=True)
 def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shape):
     """Every pixel's ray, cast from the voxels' side: each voxel looks up the pixels its box
     projects onto and is carved free when one of their rays leaves it before its measured
@@ -384,18 +432,10 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
     R = world_from_camera[:3, :3].copy()
     ox, oy, oz = world_from_camera[0, 3], world_from_camera[1, 3], world_from_camera[2, 3]
-    d = np.empty((height, width), np.float64)
-    for v in range(height):
-        for u in range(width):
-            z = depth[v, u]
-            d[v, u] = np.float64(z) if np.isfinite(z) and z > 0 else -1.0
     B = PROJECTIVE_BLOCK
-    hb, wb = (height + B - 1) // B, (width + B - 1) // B
-    block_max = np.full((hb, wb), -1.0)
-    for v in range(height):
-        for u in range(width):
-            if d[v, u] > block_max[v // B, u // B]:
-                block_max[v // B, u // B] = d[v, u]
+    d, block_max = _depth_and_block_max(depth, B)
+    lz, lu, lv = _lattice_projection(world_from_camera, fx, fy, cx, cy, grid_origin, res,
+                                     shape)
     hit = np.zeros(shape, np.bool_)
     for n in range(points.shape[0]):
         i = int(np.floor((points[n, 0] - grid_origin[0]) / res))
@@ -404,9 +444,6 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
         if 0 <= i < nx and 0 <= j < ny and 0 <= k < nz:
             hit[i, j, k] = True
     carved = np.zeros(shape, np.bool_)
-    tx = -(R[0, 0] * ox + R[1, 0] * oy + R[2, 0] * oz)  # camera_from_world translation
-    ty = -(R[0, 1] * ox + R[1, 1] * oy + R[2, 1] * oz)
-    tz = -(R[0, 2] * ox + R[1, 2] * oy + R[2, 2] * oz)
     for i in numba.prange(nx):
         x0 = grid_origin[0] + i * res
         for j in range(ny):
@@ -414,24 +451,18 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
             for k in range(nz):
                 if hit[i, j, k]:
                     continue
-                z0 = grid_origin[2] + k * res
                 zmin, zmax = _BIG, -_BIG
                 umin, umax, vmin, vmax = _BIG, -_BIG, _BIG, -_BIG
                 behind = False
                 for c in range(8):
-                    px = x0 + res * (c & 1)
-                    py = y0 + res * ((c >> 1) & 1)
-                    pz = z0 + res * ((c >> 2) & 1)
-                    qx = R[0, 0] * px + R[1, 0] * py + R[2, 0] * pz + tx
-                    qy = R[0, 1] * px + R[1, 1] * py + R[2, 1] * pz + ty
-                    qz = R[0, 2] * px + R[1, 2] * py + R[2, 2] * pz + tz
+                    a, b, e = i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1)
+                    qz = lz[a, b, e]
                     if qz <= 1e-3:
                         behind = True
                         break
                     zmin, zmax = min(zmin, qz), max(zmax, qz)
-                    cu, cv = fx * qx / qz + cx, fy * qy / qz + cy
-                    umin, umax = min(umin, cu), max(umax, cu)
-                    vmin, vmax = min(vmin, cv), max(vmax, cv)
+                    umin, umax = min(umin, lu[a, b, e]), max(umax, lu[a, b, e])
+                    vmin, vmax = min(vmin, lv[a, b, e]), max(vmax, lv[a, b, e])
                 if behind:
                     continue
                 u0 = max(int(np.floor(umin)), 0)
@@ -440,6 +471,7 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
                 v1 = min(int(np.ceil(vmax)), height - 1)
                 if u0 > u1 or v0 > v1:
                     continue
+                z0 = grid_origin[2] + k * res
                 uc = min(max(int(np.floor((umin + umax) / 2 + 0.5)), u0), u1)
                 vc = min(max(int(np.floor((vmin + vmax) / 2 + 0.5)), v0), v1)
                 if d[vc, uc] > zmax and _pixel_carves(uc, vc, d[vc, uc], fx, fy, cx, cy, R,
@@ -464,3 +496,22 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
                             break
                 carved[i, j, k] = found
     return hit, carved
+
+
+@numba.njit(cache=True, parallel=True)
+def update_log_odds(log_odds, observed, hit, carved, hit_step, miss_step, low, high):
+    """OctoMap's scan update in place: log_odds (nx, ny, nz) float32 += hit_step where hit,
+    += miss_step where carved (disjoint), every voxel clamped to [low, high]; observed (bool)
+    |= hit | carved. Steps and bounds float32, as numpy's in-place forms compute them."""
+    nx, ny, nz = log_odds.shape
+    for i in numba.prange(nx):
+        for j in range(ny):
+            for k in range(nz):
+                value = log_odds[i, j, k]
+                if hit[i, j, k]:
+                    value = np.float32(value + hit_step)
+                    observed[i, j, k] = True
+                elif carved[i, j, k]:
+                    value = np.float32(value + miss_step)
+                    observed[i, j, k] = True
+                log_odds[i, j, k] = min(max(value, low), high)
