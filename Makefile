@@ -10,9 +10,16 @@ $(BIN)/activate:
 .PHONY: install install-test demo test lint bench
 install: $(BIN)/activate
 	$(BIN)/pip install --quiet -e .
+	@$(MAKE) --no-print-directory $(VENV)/.kernels-compiled
 
 install-test: $(BIN)/activate
 	$(BIN)/pip install --quiet -e '.[test]'
+	@$(MAKE) --no-print-directory $(VENV)/.kernels-compiled
+
+# numba compiles each kernel on its first call; compile them once per change of the sources
+$(VENV)/.kernels-compiled: $(shell find src -name '*.py')
+	$(BIN)/python -m cluttersearch.warmup
+	@touch $@
 
 demo: install
 	$(BIN)/cluttersearch demo
