@@ -384,13 +384,19 @@ class SimWorld:
         dt = self.model.opt.timestep
         current = self.data.ctrl[idx.act].copy()
         limits = self.robot.arm(arm).speed_limits * SPEED_FRACTION
+        act = idx.act  # a slice when the arm's servos are consecutive actuators (a faster write)
+        if np.all(np.diff(act) == 1):
+            act = slice(int(act[0]), int(act[-1]) + 1)
+        ctrl, model, data = self.data.ctrl, self.model, self.data
         for waypoint in np.asarray(segment.joint_path, dtype=np.float64):
             duration = max(float(np.max(np.abs(waypoint - current) / limits)), MIN_SEGMENT_S)
             n = max(1, int(round(duration / dt)))
-            for k in range(1, n + 1):
-                self.data.ctrl[idx.act] = current + (waypoint - current) * (k / n)
-                mujoco.mj_step(self.model, self.data)
-                if k % 25 == 0:
+            # the servo targets of every step at once: current + (waypoint - current) * k / n
+            targets = current + (waypoint - current) * (np.arange(1, n + 1) / n)[:, None]
+            for k in range(n):
+                ctrl[act] = targets[k]
+                mujoco.mj_step(model, data)
+                if (k + 1) % 25 == 0:
                     self._check_stable()
             self.sim_time_s += n * dt
             current = waypoint
