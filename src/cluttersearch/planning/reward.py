@@ -6,10 +6,10 @@
   (the hidden voxels may belong to the object and move with it, paper section 4.5). Voxels
   already in front in the current z-buffer are not counted. Visibility is tested in a
   low-resolution z-buffer of the occupied voxels (ZBUFFER_SCALE of the camera resolution).
-  The buffer of the voxels that stay is drawn once per object and step, and each candidate
-  draws only its moved object into a copy (a z-buffer of a union is the minimum of theirs);
-  the shadow voxels' pixels are projected once per step. `information_reference` is the
-  direct form, kept for the tests.
+  The buffer of the voxels that stay, and which shadow voxels it shows, are made once per
+  object and step; a candidate draws only its moved object, and only the shadow voxels on the
+  pixels it covers can change (a z-buffer of a union is the minimum of theirs:
+  `_revealed_count`). `information_reference` is the direct form, kept for the tests.
 - dispersion: sum of squared distances of the object centroids from their mean, metres^2,
   after the motion.
 - direction: the object's displacement (metres) along the unit vector from the scene centroid
@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from ..mapping.belief import Belief
@@ -67,6 +68,9 @@ class SceneContext:
     occupied_camera: np.ndarray | None = None  # (N, 3) occupied_centres, camera frame
     shadow_pixels: tuple | None = None  # (inside (S,) bool, v, u (S_in,) int64, front (S_in,))
     static_zbuffers: dict[int, np.ndarray] = field(default_factory=dict)  # label -> (H, W)
+    hidden_now: np.ndarray | None = None  # (S,) bool, ~visible_now
+    by_pixel: tuple | None = None  # (order (S_in,), start (H*W+1,)): shadow voxels per pixel
+    per_label: dict[int, tuple] = field(default_factory=dict)  # see _label_terms
 
 
 def build_context(belief: Belief, shadows: Shadows, observation: Observation) -> SceneContext:
@@ -87,6 +91,7 @@ def build_context(belief: Belief, shadows: Shadows, observation: Observation) ->
     ctx.shadow_pixels = _pixels(ctx, ctx.shadow_centres)
     zbuf = _zbuffer(ctx, ctx.occupied_centres)
     ctx.visible_now = _visible(ctx, zbuf, ctx.shadow_centres)
+    ctx.hidden_now = ~ctx.visible_now
     return ctx
 
 
@@ -142,19 +147,86 @@ def _static_zbuffer(ctx: SceneContext, label: int) -> np.ndarray:
     return ctx.static_zbuffers[label]
 
 
+def _shadows_by_pixel(ctx: SceneContext) -> tuple[np.ndarray, np.ndarray]:
+    """(order, start): the shadow voxels (indices into shadow_centres) inside the image,
+    grouped by pixel: those on pixel p are order[start[p]:start[p + 1]]."""
+    if ctx.by_pixel is None:
+        inside, v, u, _ = ctx.shadow_pixels
+        index = np.flatnonzero(inside)
+        pixel = v * ctx.width + u
+        sort = np.argsort(pixel, kind="stable")
+        start = np.searchsorted(pixel[sort], np.arange(ctx.width * ctx.height + 1))
+        ctx.by_pixel = (index[sort], start.astype(np.int64))
+    return ctx.by_pixel
+
+
+def _label_terms(ctx: SceneContext, label: int) -> tuple:
+    """Per object, once a step: (its occupied voxel centres (M, 3), the shadow voxels it
+    occludes (K,) int64 and their centres (K, 3), the shadow voxels hidden now and shown once
+    the object is gone (S,) bool, their count, each shadow voxel's front depth (S,) and
+    pixel (S,) int64, -1 outside the image)."""
+    if label not in ctx.per_label:
+        static = _static_zbuffer(ctx, label)
+        shown = _visible_at(static, ctx.shadow_pixels) & ~ctx.visible_now
+        inside, v, u, front = ctx.shadow_pixels
+        pixel = np.full(len(inside), -1, np.int64)
+        pixel[inside] = v * ctx.width + u
+        fronts = np.zeros(len(inside))
+        fronts[inside] = front
+        own = np.flatnonzero(ctx.shadows.occluders == label)
+        ctx.per_label[label] = (ctx.occupied_centres[ctx.occupied_labels == label], own,
+                                ctx.shadow_centres[own], shown, int(np.count_nonzero(shown)),
+                                fronts, pixel)
+    return ctx.per_label[label]
+
+
+@numba.njit(cache=True)
+def _revealed_count(static, moved, order, start, shown, shown_count, fronts, hidden_now,
+                    own, own_inside, own_v, own_u, own_front):
+    """Shadow voxels revealed with the object moved: those `shown` without it, less those the
+    moved object's z-buffer `moved` ((H, W), inf where it draws nothing) now covers, plus the
+    object's own shadow voxels not counted so, whose moved copy (own_v, own_u pixel, own_front
+    depth; own_inside: in the image) is in front of both buffers. The same count as
+    information_reference (visibility: front <= buffer + 1e-6)."""
+    height, width = moved.shape
+    count = shown_count
+    lost = np.zeros(shown.shape[0], np.bool_)
+    for p in range(height * width):
+        zm = moved[p // width, p % width]
+        if zm == np.inf:
+            continue
+        for n in range(start[p], start[p + 1]):
+            s = order[n]
+            if shown[s] and fronts[s] > zm + 1e-6:
+                lost[s] = True
+                count -= 1
+    m = 0
+    for k in range(own.shape[0]):
+        s = own[k]
+        if not own_inside[k]:
+            continue
+        v, u = own_v[m], own_u[m]
+        front = own_front[m]
+        m += 1
+        if not hidden_now[s] or (shown[s] and not lost[s]):
+            continue
+        if front <= min(static[v, u], moved[v, u]) + 1e-6:
+            count += 1
+    return count
+
+
 def information(ctx: SceneContext, candidate: Candidate) -> int:
     """Shadow voxels the candidate's motion would reveal (module docstring)."""
     K = ctx.K
-    zbuf = _static_zbuffer(ctx, candidate.label).copy()
-    moving = ctx.occupied_labels == candidate.label
-    splat_into(zbuf, _to_camera(ctx, _apply(candidate.motion, ctx.occupied_centres[moving])),
-               K[0, 0], K[1, 1], K[0, 2], K[1, 2], ctx.belief.grid.resolution / 2)
-    revealed = _visible_at(zbuf, ctx.shadow_pixels) & ~ctx.visible_now
-    own = ctx.shadows.occluders == candidate.label
-    if np.any(own):
-        moved_shadow = _visible(ctx, zbuf, _apply(candidate.motion, ctx.shadow_centres[own]))
-        revealed[own] |= moved_shadow & ~ctx.visible_now[own]
-    return int(np.count_nonzero(revealed))
+    moving, own, own_centres, shown, shown_count, fronts, _ = _label_terms(ctx, candidate.label)
+    order, start = _shadows_by_pixel(ctx)
+    moved = np.full((ctx.height, ctx.width), np.inf)
+    splat_into(moved, _to_camera(ctx, _apply(candidate.motion, moving)), K[0, 0], K[1, 1],
+               K[0, 2], K[1, 2], ctx.belief.grid.resolution / 2)
+    inside, v, u, front = _pixels(ctx, _apply(candidate.motion, own_centres))
+    return int(_revealed_count(_static_zbuffer(ctx, candidate.label), moved, order, start,
+                               shown, shown_count, fronts, ctx.hidden_now, own, inside, v, u,
+                               front))
 
 
 def information_reference(ctx: SceneContext, candidate: Candidate) -> int:
