@@ -96,3 +96,14 @@ def test_batched_hand_spheres_equal_one_pose_at_a_time(yaw):
     batched = planner.hand_sphere_sets(poses)
     assert np.array_equal(batched, np.stack([planner.hand_spheres(p) for p in poses]))
     assert planner.hand_sphere_sets([]).shape == (0, len(batched[0]), 4)
+
+
+def test_batched_tool_poses_equal_one_at_a_time():
+    from cluttersearch.robot.kinematics import tool_poses_down
+
+    rng = np.random.default_rng(7)
+    positions = rng.uniform(-0.5, 0.5, (40, 3))
+    yaws = rng.uniform(-4.0, 4.0, 40)
+    batched = tool_poses_down(positions, yaws)
+    assert np.array_equal(batched, np.stack([tool_pose_down(p, y)
+                                             for p, y in zip(positions, yaws, strict=True)]))

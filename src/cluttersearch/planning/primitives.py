@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..robot.iiwa7 import MAX_OPENING
-from ..robot.kinematics import tool_pose_down
+from ..robot.kinematics import tool_pose_down, tool_poses_down
 from .prism import GRASP_MARGIN, Grasp, Prism
 
 PUSH_STEP = 0.015
@@ -172,11 +172,10 @@ def slide_candidate(label: int, prism: Prism, grasp: Grasp, goal_xy: np.ndarray,
     g = grasp.position
     lifted = g + [0, 0, SLIDE_LIFT]
     n = max(1, int(np.ceil(np.linalg.norm(goal_xy - g[:2]) / SLIDE_STEP)))
-    drag = []
-    for k in range(1, n + 1):
-        s = k / n
-        p = np.array([*(g[:2] + (goal_xy - g[:2]) * s), lifted[2]])
-        drag.append(tool_pose_down(p, grasp.yaw + dyaw * s))
+    s = np.arange(1, n + 1) / n  # the drag's waypoints, all at once
+    drag_xy = g[:2] + (goal_xy - g[:2]) * s[:, None]
+    drag = list(tool_poses_down(np.column_stack([drag_xy, np.full(n, lifted[2])]),
+                                grasp.yaw + dyaw * s))
     end = np.array([*goal_xy, lifted[2]])
     phases += [
         Phase([tool_pose_down(lifted, grasp.yaw)], None, "lift"),

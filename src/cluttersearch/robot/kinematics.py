@@ -33,6 +33,19 @@ def tool_pose_down(position, yaw: float) -> np.ndarray:
                      [0.0, 0.0, 0.0, 1.0]])
 
 
+def tool_poses_down(positions: np.ndarray, yaws: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) `tool_pose_down` of each of (N, 3) positions (metres) and (N,) yaws (rad)."""
+    positions = np.asarray(positions, np.float64)
+    c, s = np.cos(yaws), np.sin(yaws)
+    poses = np.zeros((len(positions), 4, 4))
+    poses[:, 0, 0], poses[:, 1, 0] = -s, c
+    poses[:, 0, 1], poses[:, 1, 1] = c, s
+    poses[:, 2, 2] = -1.0
+    poses[:, :3, 3] = positions
+    poses[:, 3, 3] = 1.0
+    return poses
+
+
 def _rotation_error(current: np.ndarray, target: np.ndarray) -> np.ndarray:
     """(3,) axis-angle error, world frame, rotating `current` onto `target` (both (3, 3))."""
     delta = target @ current.T
