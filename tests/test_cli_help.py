@@ -43,3 +43,22 @@ def test_every_registered_agent_is_named_where_agents_are_chosen():
         for name in AGENTS:
             assert name in text.replace("oracle- shape", "oracle-shape").replace(
                 "oracle- target", "oracle-target"), (path, name)
+
+
+def test_every_command_ends_its_help_with_examples_that_parse(tmp_path, monkeypatch):
+    import shlex
+
+    from cluttersearch.cli import EXAMPLES
+
+    monkeypatch.chdir(tmp_path)  # examples name relative output folders
+    leaves = [p for p, parser in PARSERS if p and not any(
+        isinstance(a, argparse._SubParsersAction) for a in parser._actions)]
+    assert set(leaves) == set(EXAMPLES)
+    for path in leaves:
+        text = dict(PARSERS)[path].format_help()
+        assert "examples:" in text
+        for example in EXAMPLES[path]:
+            assert example in text
+            words = shlex.split(example)
+            assert words[0] == "cluttersearch" and tuple(words[1:1 + len(path)]) == path
+            build_parser().parse_args(words[1:])  # exits (SystemExit) if it does not parse

@@ -613,6 +613,56 @@ RAYS_HELP = ("per-point (default): the belief casts every depth pixel's ray (exa
              "docs/benchmarks.md)")
 
 
+EXAMPLES: dict[tuple[str, ...], tuple[str, ...]] = {
+    ("demo",): ("cluttersearch demo", "cluttersearch demo --scene A --agent full"),
+    ("run",): ("cluttersearch run --scene D1 --agent full --seed 3 --out runs/d1-full",
+               "cluttersearch run --scene my_scene.toml --record runs/mine.rrd --out runs/mine"),
+    ("view",): ("cluttersearch view runs/mine.rrd", "cluttersearch view --summary runs/mine.rrd"),
+    ("experiment",): (
+        "cluttersearch experiment --scenes A D1 --agents baseline full --seeds 10 --out runs/e",
+        "cluttersearch experiment --scenes runs/dev/scenes/*.toml --agents completion "
+        "--seeds 2 --out runs/dev/c"),
+    ("paper",): ("cluttersearch paper --out runs/paper",
+                 "cluttersearch paper --report-only --out runs/paper"),
+    ("benchmark",): ("cluttersearch benchmark --name random-v2-quick --out runs/quick",
+                     "cluttersearch benchmark --name random-v2 --agents baseline full "
+                     "--out runs/random-v2"),
+    ("reproduce",): ("cluttersearch reproduce --quick --out runs/reproduce-quick",),
+    ("compare",): ("cluttersearch compare base=runs/e/baseline full=runs/e/full",),
+    ("scene", "check"): ("cluttersearch scene check my_scene.toml",
+                         "cluttersearch scene check --no-simulate scenes/*.toml"),
+    ("scene", "generate"): ("cluttersearch scene generate --count 10 --density dense --seed 8000 "
+                            "--out runs/dev/scenes",
+                            "cluttersearch scene generate --count 5 --density sparse "
+                            "--distractors 2 --out runs/lookalikes"),
+    ("scene", "render"): ("cluttersearch scene render D1 --out d1.png",),
+    ("robot", "reach"): ("cluttersearch robot reach --out reach.png",),
+    ("segment", "eval"): ("cluttersearch segment eval --scenes D1 D2 --seeds 3",),
+    ("completion", "make-data"): ("cluttersearch completion make-data --out data/train.npz "
+                                  "--examples 20",),
+    ("completion", "train"): ("cluttersearch completion train --data data/train.npz "
+                              "--out runs/net --steps 2000",),
+    ("completion", "eval"): ("cluttersearch completion eval --model c runs/net/model.onnx "
+                             "--set seen data/test.npz",),
+    ("completion", "scene-data"): ("cluttersearch completion scene-data --out data/scenes.npz "
+                                   "--scenes D1 D2 --seeds 4",),
+    ("completion", "ship"): ("cluttersearch completion ship --run c=runs/c --run d=runs/d "
+                             "--reference data/test.npz",),
+}
+"""Each command's examples, printed at the end of its help (tests parse every one)."""
+
+
+def _add_examples(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()) -> None:
+    """End the help of each command in EXAMPLES with its examples."""
+    if path in EXAMPLES:
+        parser.formatter_class = argparse.RawDescriptionHelpFormatter
+        parser.epilog = "examples:\n" + "\n".join(f"  {e}" for e in EXAMPLES[path])
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, child in action.choices.items():
+                _add_examples(child, (*path, name))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cluttersearch", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -862,6 +912,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "d=DIR (free, occluded + clutter), e=DIR (recgan, occluded + clutter)")
     sh.add_argument("--reference", type=Path, required=True,
                     help="dataset whose first examples become the reference inputs")
+    _add_examples(parser)
     return parser
 
 
