@@ -74,7 +74,9 @@ def test_a_seen_object_that_becomes_hidden_decays_at_the_documented_rate_and_is_
             break
         assert np.allclose(probability(belief, box)[kept], p[kept], atol=1e-5)
         assert belief.remembered[box][kept].all()
-        assert (belief.labels[box][kept] == 1).all()  # remembered voxels keep their object
+        # the memory keeps whose they were; the planner's objects are this frame's only
+        assert (memory.belief.labels[box][kept] == 1).all()
+        assert (belief.labels[box][kept] == 0).all()
     # removed after step frames: unknown again (hidden), exactly when the formula says
     assert frames_hidden == 5  # 0.95 -> 0.84, 0.752, 0.682, 0.625, 0.58 (|0.58 - 0.4| < 0.2)
     hidden_now = box & ~rays.hit & ~rays.carved
@@ -161,8 +163,10 @@ def test_a_slid_object_appears_at_its_new_pose():
     expected = expected[GRID.inside(expected)]
     hidden = ~rays.hit[tuple(expected.T)] & ~rays.carved[tuple(expected.T)]
     assert hidden.mean() > 0.9
-    now = belief.labels[tuple(expected[hidden].T)]
+    now = memory.belief.labels[tuple(expected[hidden].T)]  # the memory's own record
     assert (now == 1).all() and belief.remembered[tuple(expected[hidden].T)].all()
+    assert belief.occupied[tuple(expected[hidden].T)].all()  # in the space layer
+    assert not belief.labels[tuple(expected[hidden].T)].any()  # not an object of the frame
     assert memory.last.moved == len(before) - (len(before) - len(expected))
     # where the box was, the camera now sees the table: no voxel of the box is left there
     assert not (belief.labels[tuple(before.T)] == 1).any()
@@ -222,3 +226,21 @@ def test_completion_overrides_negative_memory_exactly_where_it_says_occupied():
 def test_decay_config_rejects_rates_outside_the_unit_interval():
     with pytest.raises(ValueError, match="alpha_hidden = 1.5"):
         DecayConfig(alpha_hidden=1.5)
+
+
+def test_the_planners_objects_are_this_frames_and_the_space_is_the_memorys():
+    memory = VolumetricMemory(GRID, SensorModel())
+    insert(memory, frame(BOX))
+    hide = ((-0.02, -0.2, 0.0), (0.1, 0.2, 0.25), GREY, 2)  # in front of the box
+    belief, rays = insert(memory, frame(hide))
+    remembered = belief.remembered
+    assert remembered.sum() > 50 and belief.occupied[remembered].all()
+    assert not belief.labels[remembered].any()  # no object owns remembered space
+    assert set(belief.object_voxels) == {2}  # the wall alone is an object of this frame
+    labelled = np.argwhere(belief.labels > 0)
+    assert rays.hit[tuple(labelled.T)].all()
+    before = VolumetricMemory(GRID, SensorModel(), MemoryConfig(objects_from_frame=False))
+    insert(before, frame(BOX))
+    old, _ = insert(before, frame(hide))
+    assert set(old.object_voxels) == {1, 2}  # before 0.4.0: the hidden box stayed an object
+    assert np.array_equal(old.occupied, belief.occupied)  # the same space either way

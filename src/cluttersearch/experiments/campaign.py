@@ -44,7 +44,8 @@ class EpisodeJob:
 ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "physics": "awake",
                               "push_directions": "uniform", "sweep_weight": 0.0,
                               "spare_target": False, "target_hue_range": [58.0, 95.0],
-                              "memory": {"remember_target": True, "release_seen": False}}
+                              "memory": {"remember_target": True, "release_seen": False,
+                                         "objects_from_frame": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
 record without one was made with this value (so that older campaigns stay reusable)."""
 

@@ -9,6 +9,16 @@ decays (memory.decay); voxels the frame hit take the frame's object ids, the oth
 id they had (`MemoryConfig.release_seen` makes an object in view only what the view
 shows). Shape completion, run after this, may mark remembered free space occupied for that
 frame (`Belief.free` excludes completed voxels).
+
+The belief handed to the planner has two layers (`MemoryConfig.objects_from_frame`, on by
+default since 0.4.0, as the authors): the *space* is the memory's whole map (free, occupied
+and unknown voxels; remembered occupied voxels flagged `remembered`, with no object label),
+and the *objects* are this frame's segments (the voxels the frame hit, with their object ids;
+completion adds to them). Selection, grasps, pushes, blockers, collisions, the motion a
+candidate predicts and the target come from the objects; shadows, the information term's
+occluders and the completion network's free space from the space. The memory keeps, for
+itself, which object each remembered voxel belonged to, so that positive memory can move a
+held object's hidden voxels with the hand.
 """
 
 from __future__ import annotations
@@ -45,6 +55,12 @@ class MemoryConfig:
     (its remembered voxels can be picked at). Off (the default since 0.2.0, as the authors):
     only the current frame's detection is the target; memory never holds its identity (seen
     on: a sugar box taken for the target in two frames was picked 28 times in a row)."""
+    objects_from_frame: bool = True
+    """On (the default since 0.4.0, as the authors): the planner's objects are this frame's
+    segments, and remembered voxels are occupied space without an object (module
+    docstring). Off: a remembered voxel keeps its object's id, so it moves with its object in
+    the reward's prediction, blocks grasps and counts in feasibility and blockers as part of
+    that object (before 0.4.0)."""
     release_seen: bool = False
     """On: a remembered voxel of an object the frame shows stays occupied but leaves the
     object (label 0), so the object's shape is what the frame shows. Off (as measured): a
@@ -111,4 +127,20 @@ class VolumetricMemory:
         b.segmentation_source = source
         update.remembered = int(b.remembered.sum())
         self.last = update
-        return b
+        return self._frame_objects(rays, target_label) if self.config.objects_from_frame else b
+
+    def _frame_objects(self, rays: FrameRays, target_label: int) -> Belief:
+        """The planner's belief: the memory's space, and as objects only the voxels this frame
+        hit (with remember_target, the remembered target's voxels too)."""
+        b = self.belief
+        view = Belief(b.grid, b.sensor)
+        view.log_odds, view.observed = b.log_odds.copy(), b.observed.copy()
+        view.remembered = b.remembered.copy()
+        keep = rays.hit.copy()
+        if self.config.remember_target and target_label:
+            keep |= b.labels == target_label
+        view.labels = np.where(keep, b.labels, 0).astype(np.int32)
+        view.camera_position = b.camera_position
+        view.segmentation_source = b.segmentation_source
+        index_objects(view, target_label)
+        return view
