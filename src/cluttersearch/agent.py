@@ -14,8 +14,9 @@ it is told where the target is. Code downstream asks the spec (`describe`), neve
   where the target is, counts only hidden space that holds the target in its information term;
   its actions measure how hard a scene is.
 Every agent tracks object identity across frames (mapping.identity) and reports it; agents
-with memory also use the ids as their belief's labels, so that what they remember of an object
-stays that object's.
+with memory also use the ids as their belief's labels. With memory the planner's belief has
+two layers (memory.volumetric): its objects are this frame's segments, its space the memory's
+whole map, remembered voxels being occupied space that no object owns.
 """
 
 from __future__ import annotations

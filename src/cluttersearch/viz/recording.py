@@ -55,7 +55,8 @@ def object_colours(labels: np.ndarray, target_label: int) -> np.ndarray:
     """(N, 3) uint8 colour of each voxel's segment label (N,), the target's fixed."""
     palette = (label_colours(int(labels.max()) if labels.size else 0) * 255).astype(np.uint8)
     colours = palette[labels]
-    colours[labels == target_label] = TARGET_COLOUR
+    if target_label:  # label 0 (remembered space no object owns) is never the target
+        colours[labels == target_label] = TARGET_COLOUR
     return colours
 
 
@@ -122,11 +123,12 @@ class EpisodeRecording:
         rr, rec = self._rr, self._rec
         grid = belief.grid
         half = [grid.resolution / 2] * 3
-        occupied = belief.labels > 0
+        labelled = belief.labels > 0
         groups = {
-            "seen": occupied & ~belief.completed & ~belief.remembered,
-            "completed": occupied & belief.completed,
-            "remembered": occupied & belief.remembered & ~belief.completed,
+            "seen": labelled & ~belief.completed & ~belief.remembered,
+            "completed": labelled & belief.completed,
+            # remembered space (with memory's two layers no object owns it: label 0)
+            "remembered": belief.occupied & belief.remembered & ~belief.completed,
         }
         for name, mask in groups.items():
             index = np.argwhere(mask)
