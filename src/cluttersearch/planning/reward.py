@@ -69,6 +69,7 @@ class SceneContext:
     shadow_pixels: tuple | None = None  # (inside (S,) bool, v, u (S_in,) int64, front (S_in,))
     static_zbuffers: dict[int, np.ndarray] = field(default_factory=dict)  # label -> (H, W)
     hidden_now: np.ndarray | None = None  # (S,) bool, ~visible_now
+    shadow_fronts: np.ndarray | None = None  # (S,) shadow_pixels' front, 0 outside the image
     by_pixel: tuple | None = None  # (order (S_in,), start (H*W+1,)): shadow voxels per pixel
     per_label: dict[int, tuple] = field(default_factory=dict)  # see _label_terms
 
@@ -92,6 +93,9 @@ def build_context(belief: Belief, shadows: Shadows, observation: Observation) ->
     zbuf = _zbuffer(ctx, ctx.occupied_centres)
     ctx.visible_now = _visible(ctx, zbuf, ctx.shadow_centres)
     ctx.hidden_now = ~ctx.visible_now
+    inside, _, _, front = ctx.shadow_pixels
+    ctx.shadow_fronts = np.zeros(len(inside))
+    ctx.shadow_fronts[inside] = front
     return ctx
 
 
@@ -163,20 +167,13 @@ def _shadows_by_pixel(ctx: SceneContext) -> tuple[np.ndarray, np.ndarray]:
 def _label_terms(ctx: SceneContext, label: int) -> tuple:
     """Per object, once a step: (its occupied voxel centres (M, 3), the shadow voxels it
     occludes (K,) int64 and their centres (K, 3), the shadow voxels hidden now and shown once
-    the object is gone (S,) bool, their count, each shadow voxel's front depth (S,) and
-    pixel (S,) int64, -1 outside the image)."""
+    the object is gone (S,) bool, and their count)."""
     if label not in ctx.per_label:
         static = _static_zbuffer(ctx, label)
-        shown = _visible_at(static, ctx.shadow_pixels) & ~ctx.visible_now
-        inside, v, u, front = ctx.shadow_pixels
-        pixel = np.full(len(inside), -1, np.int64)
-        pixel[inside] = v * ctx.width + u
-        fronts = np.zeros(len(inside))
-        fronts[inside] = front
+        shown = _visible_at(static, ctx.shadow_pixels) & ctx.hidden_now
         own = np.flatnonzero(ctx.shadows.occluders == label)
         ctx.per_label[label] = (ctx.occupied_centres[ctx.occupied_labels == label], own,
-                                ctx.shadow_centres[own], shown, int(np.count_nonzero(shown)),
-                                fronts, pixel)
+                                ctx.shadow_centres[own], shown, int(np.count_nonzero(shown)))
     return ctx.per_label[label]
 
 
@@ -218,15 +215,15 @@ def _revealed_count(static, moved, order, start, shown, shown_count, fronts, hid
 def information(ctx: SceneContext, candidate: Candidate) -> int:
     """Shadow voxels the candidate's motion would reveal (module docstring)."""
     K = ctx.K
-    moving, own, own_centres, shown, shown_count, fronts, _ = _label_terms(ctx, candidate.label)
+    moving, own, own_centres, shown, shown_count = _label_terms(ctx, candidate.label)
     order, start = _shadows_by_pixel(ctx)
     moved = np.full((ctx.height, ctx.width), np.inf)
     splat_into(moved, _to_camera(ctx, _apply(candidate.motion, moving)), K[0, 0], K[1, 1],
                K[0, 2], K[1, 2], ctx.belief.grid.resolution / 2)
     inside, v, u, front = _pixels(ctx, _apply(candidate.motion, own_centres))
     return int(_revealed_count(_static_zbuffer(ctx, candidate.label), moved, order, start,
-                               shown, shown_count, fronts, ctx.hidden_now, own, inside, v, u,
-                               front))
+                               shown, shown_count, ctx.shadow_fronts, ctx.hidden_now, own,
+                               inside, v, u, front))
 
 
 def information_reference(ctx: SceneContext, candidate: Candidate) -> int:
