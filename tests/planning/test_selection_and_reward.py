@@ -84,7 +84,8 @@ def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkey
     from cluttersearch.world.scene import Workspace
 
     obs, belief, shadows = two_boxes()
-    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
+    # the stubs below return strings for actions: no way home to plan
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(safe_return=False))
     rounds = []
 
     def one_object_per_round(selector, prisms, rng, camera_xy=None):

@@ -44,6 +44,8 @@ class EpisodeJob:
 ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "physics": "awake",
                               "push_directions": "uniform", "sweep_weight": 0.0,
                               "spare_target": False, "target_hue_range": [58.0, 95.0],
+                              "stall_guard": False, "finger_clearance": False,
+                              "arm_clearance": False, "safe_return": False,
                               "memory": {"remember_target": True, "release_seen": False,
                                          "objects_from_frame": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
@@ -303,7 +305,8 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                 path = episode_path(out_root, agent, scene_name, seed)
                 job = EpisodeJob(agent, scene_ref, scene_name, seed, path.parent, config,
                                  {**expected[agent], "scene_sha256": scene_sha,
-                                  "physics": physics, "target_hue_range": hue}, physics)
+                                  "physics": physics, "stall_guard": True,
+                                  "target_hue_range": hue}, physics)
                 done = _finished(path, job, progress)
                 if done is not None:
                     records.append(done)

@@ -220,13 +220,15 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
             "scene": scene.name, "scene_file": str(scene.path) if scene.path else None,
             "scene_sha256": file_sha256(scene.path) if scene.path else None,
             **agent.describe(), "seed": seed, "robot": world.robot.name,
-            "renderer": world.renderer.name, "physics": physics, "version": __version__,
+            "renderer": world.renderer.name, "physics": physics,
+            "stall_guard": world.stall_guard, "version": __version__,
             "steps": [],
         }
         record = run_episode(world, agent, SimReferee(world, LIFT_HEIGHT), agent_rng,
                              scene.max_actions if max_actions is None else max_actions,
                              record, path, on_step, on_decision)
         record["sim_time_s"] = round(world.sim_time_s, 3)
+        record["stalled_segments"] = list(world.stalls)  # what the stall guard cut short
     record["wall_time_s"] = round(time.perf_counter() - started, 3)
     _write(path, public(record))
     return record

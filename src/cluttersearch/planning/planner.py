@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..mapping.belief import Belief
+from ..mapping.grid import VoxelGrid
 from ..mapping.raycast import first_occupied_toward
 from ..mapping.shadows import Shadows
 from ..mapping.sweep import dilate, footprint, swept_columns
@@ -36,7 +37,7 @@ from ..robot.reach import ArmReach
 from ..robot.rrt import RRTConfig
 from ..types import Action, Observation, RewardTerms, TrajectorySegment
 from . import reward
-from .primitives import Candidate, make_pick, make_push, make_slide
+from .primitives import APPROACH_HEIGHT, Candidate, grasp_opening, make_pick, make_push, make_slide
 from .prism import TIP_TO_TCP, Grasp, Prism, object_prism, prism_grasps
 from .selection import ObjectSelector
 
@@ -68,6 +69,24 @@ class PlannerConfig:
     unless none is left: moving a blocker should not knock the target away. Off (the
     default): as the paper. Dropping them without that fallback ended 9 and 11 of 60
     development episodes (completion, full) with no feasible action (docs/decision-layer.md)."""
+    finger_clearance: bool = True
+    """Every grasp (Slide, Pick) is feasible only when its open fingers clear the table and
+    the other objects at the grasp and on the way down to it (open_finger_spheres): the
+    paper's "initial pose of the hand must be free from collisions", with the hand open.
+    Off (before 0.5.0): only the target's grasps were checked, at the grasp, and other grasps
+    by the closed hand; on a development scene a finger landing on a neighbour tipped it onto
+    the hidden ball and off the table (docs/decision-layer.md)."""
+    arm_clearance: bool = True
+    """A candidate is feasible only when the arm's links (the hand left out) touch no other
+    object's voxels at any waypoint of its hand path. Off (before 0.5.0): the links were
+    checked against the table, the frame and the other arm only, and on a development scene
+    the forearm, descending to a grasp, shoved a tall neighbour onto the hidden ball."""
+    safe_return: bool = True
+    """The way home after an action is planned (RRT-Connect) around the belief's occupied
+    voxels, the acted-on object at its predicted place, and its hidden space (without the
+    hidden space when the hand starts inside it); a straight joint-space line only when no
+    path is found. Off (before 0.5.0): always the straight line, which swept clutter and the
+    hidden ball off the table on development scenes."""
     sensed_prisms: bool = False
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
@@ -78,6 +97,28 @@ SPARE_MARGIN = 0.03  # metres around the visible target's columns that spare_tar
 FINGER_HALF_THICKNESS = 0.006  # metres: a finger's half size along the closing direction
 FINGER_SPHERE_RADIUS = 0.012  # metres: spheres covering a finger's cross-section
 FINGER_SPHERE_HEIGHTS = (0.008, 0.03, 0.052)  # metres above the fingertips
+
+
+FINGER_DESCENT_STEP = 0.03  # metres between the finger checks on the way down to a grasp
+
+
+def open_finger_spheres(grasp: Grasp, opening: float, descent: float = 0.0) -> np.ndarray:
+    """(6 K, 4) finger_spheres at the grasp and raised by FINGER_DESCENT_STEP up to `descent`
+    metres above it (K heights): the open fingers on their way down."""
+    base = finger_spheres(grasp, opening)
+    lifts = np.arange(0.0, descent + 1e-9, FINGER_DESCENT_STEP)
+    out = np.repeat(base[None], len(lifts), axis=0)
+    out[:, :, 2] += lifts[:, None]
+    return out.reshape(-1, 4)
+
+
+def fingers_collide(grasp: Grasp, opening: float, obstacles: np.ndarray, grid,
+                    descent: float = 0.0) -> bool:
+    """Whether the open fingers at `grasp` (and on the way down from `descent` metres above
+    it) dip below the table top or overlap an obstacle voxel (uint8 grid on `grid`)."""
+    fingers = open_finger_spheres(grasp, opening, descent)
+    return bool(np.any(fingers[:, 2] - fingers[:, 3] < 0.0) or np.any(
+        spheres_hit_voxels(fingers, obstacles, grid.origin, grid.resolution)))
 
 
 def finger_spheres(grasp: Grasp, opening: float) -> np.ndarray:
@@ -136,9 +177,11 @@ class ArmPlanner:
         self.motion = JointSpacePlanner(self.spheres, arm.lower, arm.upper, config=motion,
                                         static_valid=self.reach.clear_of_table_and_frame)
 
-    def solve(self, candidate: Candidate) -> tuple[list[np.ndarray] | None, str]:
+    def solve(self, candidate: Candidate, objects: np.ndarray | None = None,
+              grid: VoxelGrid | None = None) -> tuple[list[np.ndarray] | None, str]:
         """Joint paths (one (N_k, 7) array per phase) of this arm along the candidate's hand
-        path, or (None, why not)."""
+        path, or (None, why not). objects: uint8 voxels on `grid` that the arm's links (the
+        hand left out: the reward counts its collisions) must not touch at any waypoint."""
         poses = [p for phase in candidate.phases for p in phase.poses]
         first = self.reach.solve(poses[0])
         if first is None:
@@ -146,10 +189,15 @@ class ArmPlanner:
         path, reason = self.kin.solve_path(poses, first)
         if path is None:
             return None, f"{self.name} arm: {reason}"
+        links = ~self.spheres.is_hand
         for k, q in enumerate(path):
-            if not self.reach.clear_of_table_and_frame(self.spheres.at(q)):
+            spheres = self.spheres.at(q)
+            if not self.reach.clear_of_table_and_frame(spheres):
                 return None, (f"{self.name} arm: waypoint {k} hits the table, the frame or "
                               "the other arm")
+            if objects is not None and np.any(spheres_hit_voxels(
+                    spheres[links], objects, grid.origin, grid.resolution)):
+                return None, f"{self.name} arm: its links hit an object at waypoint {k}"
         out, k = [], 0
         for phase in candidate.phases:
             out.append(path[k:k + len(phase.poses)])
@@ -226,17 +274,11 @@ class ActionPlanner:
         target = belief.target_label
         grasps = (prism_grasps(prisms[target], self.max_opening) if target_grasps is None
                   else target_grasps)
-        from .primitives import grasp_opening
-
         g = belief.grid
         obstacles = self._obstacles_except(belief, target)
-        clear = []
-        for grasp in grasps:
-            fingers = finger_spheres(grasp, grasp_opening(grasp))
-            if np.any(fingers[:, 2] - fingers[:, 3] < 0.0) or np.any(
-                    spheres_hit_voxels(fingers, obstacles, g.origin, g.resolution)):
-                continue
-            clear.append(grasp)
+        descent = APPROACH_HEIGHT if self.config.finger_clearance else 0.0
+        clear = [grasp for grasp in grasps
+                 if not fingers_collide(grasp, grasp_opening(grasp), obstacles, g, descent)]
         if notes is not None and len(clear) < len(grasps):
             notes.append(f"{len(grasps) - len(clear)} of the target's {len(grasps)} grasps "
                          "dropped: the open fingers would hit a neighbour or the table")
@@ -285,8 +327,69 @@ class ActionPlanner:
 
     def plan(self, belief: Belief, shadows: Shadows, observation: Observation,
              rng: np.random.Generator, target_grasps: list[Grasp] | None = None) -> PlanResult:
-        """The action for this belief (module docstring). target_grasps: the target's grasps
-        from its known shape (None: planned on the prism of its voxels)."""
+        """The action for this belief (module docstring), with its way home planned
+        (PlannerConfig.safe_return). target_grasps: the target's grasps from its known shape
+        (None: planned on the prism of its voxels)."""
+        result = self._plan(belief, shadows, observation, rng, target_grasps)
+        if result.action is not None and self.config.safe_return:
+            self.plan_home(result.action, belief, shadows, rng.spawn(1)[0])
+        return result
+
+    def _home_obstacles(self, belief: Belief, shadows: Shadows, action: Action
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """(occupied, occupied and hidden): uint8 (nx, ny, nz) grids of the belief after the
+        action, its object's voxels moved by the predicted motion (a target Pick that did not
+        lift it leaves it where it was)."""
+        g = belief.grid
+        occupied = belief.labels > 0
+        voxels = belief.object_voxels.get(action.object_label)
+        motion = action.predicted_motion
+        if not action.is_target and motion is not None and voxels is not None and len(voxels):
+            occupied = occupied.copy()
+            occupied[tuple(voxels.T)] = False
+            centres = g.centers(voxels) @ motion[:3, :3].T + motion[:3, 3]
+            moved = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
+            inside = np.all((moved >= 0) & (moved < np.array(g.shape)), axis=1)
+            occupied[tuple(moved[inside].T)] = True
+        hidden = occupied.copy()
+        if len(shadows.voxels):
+            hidden[tuple(shadows.voxels.T)] = True
+        return occupied.astype(np.uint8), hidden.astype(np.uint8)
+
+    def plan_home(self, action: Action, belief: Belief, shadows: Shadows,
+                  rng: np.random.Generator) -> str:
+        """Replace the action's return-home segment (and its recovery's) by a path planned
+        around the belief after the action (_home_obstacles: first with its hidden space,
+        then without it when the hand starts inside it), or keep the straight line when
+        none is found; records how in action.parameters["home_path"] and returns it."""
+        arm = next(a for a in self.arms if a.name == action.arm)
+        g = belief.grid
+        occupied, hidden = self._home_obstacles(belief, shadows, action)
+        how = "none"
+        for segments in (action.segments, action.recover):
+            for k, seg in enumerate(segments):
+                if seg.label != "return-home":
+                    continue
+                start, goal = seg.joint_path[0], seg.joint_path[-1]
+                path, how = None, "straight: no collision-free path found"
+                for obstacles, name in ((hidden, "around objects and hidden space"),
+                                        (occupied, "around objects")):
+                    if not arm.motion.config_valid(start, obstacles, g.origin, g.resolution):
+                        continue
+                    path, _ = arm.motion.plan(start, goal, obstacles, g.origin, g.resolution,
+                                              rng)
+                    if path is not None:
+                        how = name
+                        break
+                if path is not None:
+                    segments[k] = TrajectorySegment(path, seg.gripper_opening, seg.label,
+                                                    seg.hold_s)
+        action.parameters["home_path"] = how
+        return how
+
+    def _plan(self, belief: Belief, shadows: Shadows, observation: Observation,
+              rng: np.random.Generator, target_grasps: list[Grasp] | None = None) -> PlanResult:
+        """`plan` without the way home."""
         cfg = self.config
         current = observation.joint_positions
         motion_rng = rng.spawn(1)[0]  # approach paths; leaves rng's own stream as it is
@@ -463,9 +566,14 @@ class ActionPlanner:
         if np.any(start[:, 2] - start[:, 3] < 0.0) or np.any(
                 spheres_hit_voxels(start, obstacles, g.origin, g.resolution)):
             return [], "start hand pose collides"
+        if (self.config.finger_clearance and cand.grasp is not None
+                and fingers_collide(cand.grasp, grasp_opening(cand.grasp), obstacles, g,
+                                    APPROACH_HEIGHT)):
+            return [], "the open fingers collide on the way down to the grasp"
+        objects = self._obstacles_except(belief, cand.label) if self.config.arm_clearance else None
         feasible, whys = [], []
         for arm in self.arms:
-            phases, why = arm.solve(cand)
+            phases, why = arm.solve(cand, objects, g)
             if phases is None:
                 whys.append(why)
             else:

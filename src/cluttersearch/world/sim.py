@@ -39,6 +39,12 @@ AFTER_ACTION_SETTLE_S = 1.5
 RUNAWAY_SPEED = 50.0  # m/s or rad/s in any joint: the simulation is unstable
 SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path
 MIN_SEGMENT_S = 0.02
+STALL_RAD = 0.1
+"""Radians between an arm's servo target and its joints at which it counts as blocked (the
+stall guard, SimWorld(stall_guard=True)): free motion and ordinary pushes lag by at most
+0.02-0.05; an arm driven into a pile it cannot move lags by 0.2 and more."""
+STALL_CHECK_STEPS = 25  # physics steps between stall checks
+STALL_LIFT = 0.12  # metres the hand lifts from where a stalled primitive stopped
 PHYSICS = ("sleep", "awake")
 """How the simulation treats objects at rest once the scene has settled: "sleep" (default)
 lets MuJoCo put every body tree whose speed stays under `SLEEP_TOLERANCE` to sleep, skipping
@@ -196,11 +202,18 @@ class SimWorld:
 
     def __init__(self, scene: Scene, rng: np.random.Generator, renderer: str = "auto",
                  depth_noise: str | None = None, timestep: float = 0.002,
-                 physics: str = "sleep"):
+                 physics: str = "sleep", stall_guard: bool = True):
+        """stall_guard: an arm that cannot follow its path (STALL_RAD behind its servo
+        targets) stops there and gives up the rest of that segment, as a robot's collision
+        detection would stop it; off (before 0.5.0), the servos kept pulling, and when the next
+        segment began the pent-up error swung the arm through the clutter."""
         if physics not in PHYSICS:
             raise ValueError(f"physics {physics!r}: expected one of {PHYSICS}")
         self.scene = scene
         self.physics = physics
+        self.stall_guard = stall_guard
+        self.stalls: list[str] = []  # the labels of the segments the stall guard cut short
+        self._kinematics: dict = {}  # arm name -> robot.kinematics.RobotKinematics, on a stall
         self.rng = rng
         self.robot: RobotModel = scene.robot.build()
         self.objects: list[PlacedObject] = place_objects(scene, rng)
@@ -372,9 +385,10 @@ class SimWorld:
         half = float(np.clip(opening / 2, 0.0, self.robot.arm(arm).max_opening / 2))
         self.data.ctrl[idx.finger_act] = half
 
-    def follow(self, arm: str, segment: TrajectorySegment) -> None:
+    def follow(self, arm: str, segment: TrajectorySegment) -> bool:
         """Track a joint path of one arm with its position servos (the other arms hold their
-        poses), then hold for segment.hold_s."""
+        poses), starting from where its joints are, then hold for segment.hold_s. Returns
+        whether the stall guard (STALL_RAD) stopped it short of the path's end."""
         if arm not in self._arms:
             raise ValueError(f"the robot {self.robot.name!r} has no arm {arm!r} (arms: "
                              f"{', '.join(self._arms)})")
@@ -383,11 +397,15 @@ class SimWorld:
             self.set_gripper(arm, segment.gripper_opening)
         dt = self.model.opt.timestep
         current = self.data.ctrl[idx.act].copy()
+        if self.stall_guard:  # from where the arm is: no lag left over from the last segment
+            current = self.data.qpos[idx.qadr].copy()
         limits = self.robot.arm(arm).speed_limits * SPEED_FRACTION
         act = idx.act  # a slice when the arm's servos are consecutive actuators (a faster write)
         if np.all(np.diff(act) == 1):
             act = slice(int(act[0]), int(act[-1]) + 1)
         ctrl, model, data = self.data.ctrl, self.model, self.data
+        qadr = idx.qadr
+        stalled = False
         for waypoint in np.asarray(segment.joint_path, dtype=np.float64):
             duration = max(float(np.max(np.abs(waypoint - current) / limits)), MIN_SEGMENT_S)
             n = max(1, int(round(duration / dt)))
@@ -396,18 +414,60 @@ class SimWorld:
             for k in range(n):
                 ctrl[act] = targets[k]
                 mujoco.mj_step(model, data)
-                if (k + 1) % 25 == 0:
+                if (k + 1) % STALL_CHECK_STEPS == 0:
                     self._check_stable()
-            self.sim_time_s += n * dt
+                    lag = np.max(np.abs(data.qpos[qadr] - targets[k]))
+                    if self.stall_guard and lag > STALL_RAD:
+                        stalled = True
+                        break
+            self.sim_time_s += (k + 1) * dt
+            if stalled:  # hold where the arm is: nothing pent up for the next segment
+                ctrl[act] = data.qpos[qadr]
+                self.stalls.append(segment.label)
+                break
             current = waypoint
         self._step(max(1, int(round((0.15 + segment.hold_s) / dt))))
+        return stalled
 
     def execute(self, action: Action) -> None:
-        """Run every segment of the action on action.arm, then let the scene settle."""
+        """Run every segment of the action on action.arm, then let the scene settle. After a
+        segment the stall guard cut short, the rest of the primitive is given up: the hand
+        opens where it stopped ("release"), lifts STALL_LIFT straight up from there instead
+        of the planned "retreat", and goes home; the other segments are skipped."""
         arm = action.arm or self.robot.arms[0].name
+        stalled = False
         for segment in action.segments:
-            self.follow(arm, segment)
+            if stalled:
+                if segment.label == "release":
+                    segment = TrajectorySegment(self.joint_positions[arm][None].copy(),
+                                                segment.gripper_opening, segment.label,
+                                                segment.hold_s)
+                elif segment.label == "retreat":
+                    segment = self._lift_from_here(arm)
+                elif segment.label != "return-home":
+                    continue
+            stalled = self.follow(arm, segment) or stalled
         self._settle(AFTER_ACTION_SETTLE_S)
+
+    def _lift_from_here(self, arm: str) -> TrajectorySegment:
+        """A "retreat" lifting the hand STALL_LIFT metres straight up from where it is now,
+        in 3 cm steps (as far as IK reaches)."""
+        from ..robot.kinematics import RobotKinematics
+
+        if arm not in self._kinematics:
+            self._kinematics[arm] = RobotKinematics(self.robot.arm(arm))
+        kin = self._kinematics[arm]
+        q = self.joint_positions[arm].copy()
+        pose = kin.tool_pose(q)
+        path = [q]
+        for dz in np.arange(0.03, STALL_LIFT + 1e-9, 0.03):
+            target = pose.copy()
+            target[2, 3] += dz
+            result = kin.solve(target, path[-1])
+            if not result.ok:
+                break
+            path.append(result.q)
+        return TrajectorySegment(np.array(path), None, "retreat")
 
     # ---------------------------------------------------------------- status
     def held_labels(self) -> set[int]:
