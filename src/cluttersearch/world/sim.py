@@ -439,7 +439,7 @@ class SimWorld:
         for segment in action.segments:
             if stalled:
                 if segment.label == "release":
-                    segment = TrajectorySegment(self.joint_positions[arm][None].copy(),
+                    segment = TrajectorySegment(self.joint_positions()[arm][None].copy(),
                                                 segment.gripper_opening, segment.label,
                                                 segment.hold_s)
                 elif segment.label == "retreat":
@@ -457,7 +457,7 @@ class SimWorld:
         if arm not in self._kinematics:
             self._kinematics[arm] = RobotKinematics(self.robot.arm(arm))
         kin = self._kinematics[arm]
-        q = self.joint_positions[arm].copy()
+        q = self.joint_positions()[arm].copy()
         pose = kin.tool_pose(q)
         path = [q]
         for dz in np.arange(0.03, STALL_LIFT + 1e-9, 0.03):
