@@ -1,0 +1,133 @@
+"""Grasps whose open fingers or whose arm would hit a neighbour are infeasible, and the way
+home is planned around the belief (PlannerConfig.finger_clearance, arm_clearance,
+safe_return)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cluttersearch.mapping.belief import Belief
+from cluttersearch.mapping.grid import VoxelGrid
+from cluttersearch.mapping.shadows import Shadows
+from cluttersearch.planning.planner import (
+    FINGER_DESCENT_STEP,
+    ActionPlanner,
+    PlannerConfig,
+    finger_spheres,
+    fingers_collide,
+    open_finger_spheres,
+)
+from cluttersearch.planning.primitives import APPROACH_HEIGHT, grasp_opening, slide_candidate
+from cluttersearch.planning.prism import Grasp, object_prism
+from cluttersearch.robot.kinematics import tool_pose_down
+from cluttersearch.robot.model import dual_iiwa7
+from cluttersearch.types import Action, RewardTerms, TrajectorySegment
+from cluttersearch.world.scene import Workspace
+
+GRID = VoxelGrid.over_box((-0.4, -0.6, -0.02), (0.4, 0.6, 0.5), 0.01)
+
+
+def block(x: float, y: float, half: int, top: float) -> np.ndarray:
+    """(M, 3) voxels of a square column 2 half voxels wide centred at (x, y) metres, from the
+    table up to `top` metres."""
+    i, j = GRID.index_of(np.array([[x, y, 0.05]]))[0][:2]
+    k_top = GRID.index_of(np.array([[x, y, top]]))[0][2]
+    return np.array([(a, b, c) for a in range(i - half, i + half)
+                     for b in range(j - half, j + half) for c in range(2, k_top)])
+
+
+def belief_of(objects: dict[int, np.ndarray]) -> Belief:
+    belief = Belief(GRID)
+    for label, voxels in objects.items():
+        belief.labels[tuple(voxels.T)] = label
+        belief.log_odds[tuple(voxels.T)] = 5.0
+        belief.observed[tuple(voxels.T)] = True
+    belief.object_voxels = objects
+    return belief
+
+
+def test_open_fingers_are_checked_on_their_way_down():
+    g = Grasp(np.array([0.0, 0.0, 0.05]), 0.0, 0.06, 0.06)
+    spheres = open_finger_spheres(g, grasp_opening(g), APPROACH_HEIGHT)
+    heights = np.arange(0.0, APPROACH_HEIGHT + 1e-9, FINGER_DESCENT_STEP)
+    assert spheres.shape == (6 * len(heights), 4)
+    assert np.allclose(spheres[:6], finger_spheres(g, grasp_opening(g)))
+    assert np.allclose(spheres[-6:, 2] - spheres[:6, 2], heights[-1])
+    # a neighbour's overhang where the right finger passes 8-12 cm above the grasp
+    x = 0.0 + grasp_opening(g) / 2 + 0.006
+    overhang = np.array([(i, j, k) for i, j, _ in GRID.index_of(np.array([[x, 0.0, 0.0]]))
+                         for k in range(GRID.index_of(np.array([[0, 0, 0.14]]))[0][2],
+                                        GRID.index_of(np.array([[0, 0, 0.18]]))[0][2])])
+    obstacles = np.zeros(GRID.shape, np.uint8)
+    obstacles[tuple(overhang.T)] = 1
+    assert not fingers_collide(g, grasp_opening(g), obstacles, GRID)  # at the grasp: clear
+    assert fingers_collide(g, grasp_opening(g), obstacles, GRID, APPROACH_HEIGHT)
+
+
+@pytest.mark.parametrize("clearance", [True, False])
+def test_a_slide_whose_finger_lands_on_a_neighbour_is_infeasible(clearance):
+    target_box = block(0.0, -0.3, 3, 0.10)
+    grasp = Grasp(np.array([0.0, -0.3, 0.08]), np.pi / 2, 0.06, 0.06)  # closing along y
+    finger_y = -0.3 + grasp_opening(grasp) / 2 + 0.006
+    neighbour = block(0.0, finger_y, 1, 0.09)  # low: where a finger lands, below the palm
+    belief = belief_of({1: target_box, 2: neighbour})
+    planner = ActionPlanner(dual_iiwa7(), Workspace(),
+                            PlannerConfig(finger_clearance=clearance, arm_clearance=False))
+    prism = object_prism(GRID.centers(target_box), 0.01)
+    slide = slide_candidate(1, prism, grasp, np.array([0.1, -0.3]), 0.0)
+    feasible, why = planner._feasible(slide, belief, (belief.labels > 0).astype(np.uint8))
+    if clearance:
+        assert feasible == [] and "open fingers" in why
+    else:
+        assert "open fingers" not in why
+
+
+def test_arm_links_that_would_hit_an_object_make_a_candidate_infeasible():
+    box = block(0.0, -0.3, 3, 0.10)
+    belief = belief_of({1: box})
+    prism = object_prism(GRID.centers(box), 0.01)
+    grasp = Grasp(np.array([0.0, -0.3, 0.08]), 0.0, 0.06, 0.06)
+    slide = slide_candidate(1, prism, grasp, np.array([0.1, -0.3]), 0.0)
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
+    occupied = (belief.labels > 0).astype(np.uint8)
+    feasible, _ = planner._feasible(slide, belief, occupied)
+    assert feasible  # reachable, nothing else on the table
+    arm, phases = feasible[0]
+    links = ~arm.spheres.is_hand
+    q = phases[0][0]
+    elbow = arm.spheres.at(q)[links][-1]  # a link sphere at the first pose: put a wall there
+    wall = np.array([GRID.index_of(elbow[None, :3])[0]])
+    belief = belief_of({1: box, 2: wall})
+    feasible, why = planner._feasible(slide, belief, (belief.labels > 0).astype(np.uint8))
+    assert arm.name not in {a.name for a, _ in feasible} and "links hit an object" in why
+
+
+def test_the_way_home_goes_around_the_belief_not_through_it():
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
+    arm = planner.arms[0]
+    parked = arm.arm.parked_q
+    # a start configuration above the table whose straight line home crosses a wall of voxels
+    start = next(q for y in (0.3, -0.3)
+                 if (q := arm.reach.solve(tool_pose_down((0.0, y, 0.25), 0.0))) is not None)
+    line = np.linspace(start, parked, 40)
+    middle = arm.spheres.at(line[5])  # the hand over the far side of the table, 35 cm up
+    wall = np.unique(np.vstack([GRID.index_of(middle[:, :3] + d) for d in
+                                np.array(np.meshgrid(*[[-0.02, 0, 0.02]] * 3)).reshape(3, -1).T]),
+                     axis=0)
+    inside = np.all((wall >= 0) & (wall < np.array(GRID.shape)), axis=1)
+    belief = belief_of({1: wall[inside]})
+    assert not all(arm.motion.config_valid(q, (belief.labels > 0).astype(np.uint8), GRID.origin,
+                                           GRID.resolution) for q in line)
+    action = Action("push", 2, {}, RewardTerms(0, 0, 0, 0, 0),
+                    [TrajectorySegment(np.array([start, parked]), None, "return-home")],
+                    arm=arm.name)
+    how = planner.plan_home(action, belief, Shadows(np.zeros((0, 3), np.int64),
+                                                    np.zeros(0, np.int32)),
+                            np.random.default_rng(0))
+    assert how == "around objects and hidden space" and action.parameters["home_path"] == how
+    path = action.segments[0].joint_path
+    assert np.allclose(path[0], start) and np.allclose(path[-1], parked) and len(path) > 2
+    occupied = (belief.labels > 0).astype(np.uint8)
+    assert all(arm.motion.config_valid(q, occupied, GRID.origin, GRID.resolution)
+               for q in path[1:])
