@@ -102,6 +102,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "finger_clearance": config.planner.finger_clearance,
            "arm_clearance": config.planner.arm_clearance,
            "safe_return": config.planner.safe_return,
+           "push_unreachable_target": config.planner.push_unreachable_target,
            "target_hue_range": [float(v) for v in config.detector.hue_range],
            "target_check": {**vars(config.target_check),
                             "failed_pick_radius": config.failed_pick_radius,

@@ -131,3 +131,37 @@ def test_the_way_home_goes_around_the_belief_not_through_it():
     occupied = (belief.labels > 0).astype(np.uint8)
     assert all(arm.motion.config_valid(q, occupied, GRID.origin, GRID.resolution)
                for q in path[1:])
+
+
+def test_a_target_out_of_reach_is_pushed_toward_the_centre(monkeypatch):
+    ball = block(0.1, 0.45, 4, 0.095)
+    belief = belief_of({1: block(-0.1, 0.0, 3, 0.10), 2: ball})
+    belief.target_label = 2
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
+    tried = []
+
+    def try_exact(cand, *args):
+        tried.append(cand)
+        if cand.primitive == "pick":
+            return None, "left arm: first pose unreachable; right arm: first pose unreachable"
+        return ("pushed", cand), ""
+
+    monkeypatch.setattr(planner, "_try_exact", try_exact)
+    monkeypatch.setattr(planner, "_best_feasible", lambda *args: None)
+    monkeypatch.setattr("cluttersearch.planning.reward.build_context", lambda *args: None)
+    shadows = Shadows(np.zeros((0, 3), np.int64), np.zeros(0, np.int32))
+    obs = type("Obs", (), {"joint_positions": {}, "camera_position": np.array([0.85, 0, 0.75])})
+    result = planner._plan(belief, shadows, obs, np.random.default_rng(0))
+    assert "out of reach: pushed" in result.reason
+    push = result.action[1]
+    assert push.primitive == "push" and push.label == 2 and push.parameters["steps"] == 15
+    centroid = GRID.centers(ball).mean(axis=0)[:2]
+    toward = -centroid / np.linalg.norm(centroid)  # the workspace's centre is the origin
+    d = np.deg2rad(push.parameters["direction_deg"])
+    assert np.dot([np.cos(d), np.sin(d)], toward) > 0.99
+    assert all(c.primitive == "pick" for c in tried[:-1])
+
+    monkeypatch.setattr(planner.config, "push_unreachable_target", False)
+    tried.clear()
+    planner._plan(belief, shadows, obs, np.random.default_rng(0))
+    assert not any(c.primitive == "push" and c.label == 2 for c in tried)

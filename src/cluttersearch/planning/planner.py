@@ -37,7 +37,16 @@ from ..robot.reach import ArmReach
 from ..robot.rrt import RRTConfig
 from ..types import Action, Observation, RewardTerms, TrajectorySegment
 from . import reward
-from .primitives import APPROACH_HEIGHT, Candidate, grasp_opening, make_pick, make_push, make_slide
+from .primitives import (
+    APPROACH_HEIGHT,
+    PUSH_STEPS,
+    Candidate,
+    grasp_opening,
+    make_pick,
+    make_push,
+    make_slide,
+    push_candidate,
+)
 from .prism import TIP_TO_TCP, Grasp, Prism, object_prism, prism_grasps
 from .selection import ObjectSelector
 
@@ -76,6 +85,12 @@ class PlannerConfig:
     Off (before 0.5.0): only the target's grasps were checked, at the grasp, and other grasps
     by the closed hand; on a development scene a finger landing on a neighbour tipped it onto
     the hidden ball and off the table (docs/decision-layer.md)."""
+    push_unreachable_target: bool = True
+    """When the target is visible and every grasp of it that clears its neighbours is out of
+    every arm's reach, push it toward the workspace's centre (the first feasible of
+    REACH_PUSH_TURNS, a short push) before acting on anything else. Off (before 0.5.0): the
+    blockers were moved, which cannot bring it within reach; on a development scene the ball,
+    knocked onto a box at the table's edge, was seen and not picked for 12 actions."""
     arm_clearance: bool = True
     """A candidate is feasible only when the arm's links (the hand left out) touch no other
     object's voxels at any waypoint of its hand path. Off (before 0.5.0): the links were
@@ -93,6 +108,7 @@ class PlannerConfig:
     completed object is the object."""
 
 
+REACH_PUSH_TURNS = tuple(np.deg2rad([0.0, 25.0, -25.0, 50.0, -50.0]))  # radians, in order
 SPARE_MARGIN = 0.03  # metres around the visible target's columns that spare_target keeps clear
 FINGER_HALF_THICKNESS = 0.006  # metres: a finger's half size along the closing direction
 FINGER_SPHERE_RADIUS = 0.012  # metres: spheres covering a finger's cross-section
@@ -412,6 +428,13 @@ class ActionPlanner:
                                       result.checked, result.notes, result.candidates)
                 whys.append(why)
             blockers = self._blockers(belief, prisms[target], picks)
+            if whys and cfg.push_unreachable_target and all(_out_of_reach(why) for why in whys):
+                action = self._push_within_reach(target, prisms[target], ctx, belief,
+                                                 occupied_all, current, result, motion_rng)
+                if action is not None:
+                    return PlanResult(action, "target visible but out of reach: pushed toward "
+                                      "the table's centre", result.scored, result.checked,
+                                      result.notes, result.candidates)
             if whys and not blockers and all(_out_of_reach(why) for why in whys):
                 # nothing is in the way: moving other objects cannot make it reachable
                 return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
@@ -454,6 +477,26 @@ class ActionPlanner:
         return PlanResult(None, f"no feasible action among {result.scored} candidates "
                           f"({result.checked} checked) on objects {sorted(excluded - unseen)}",
                           result.scored, result.checked, result.notes, result.candidates)
+
+    def _push_within_reach(self, target: int, prism: Prism, ctx, belief: Belief,
+                           occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
+                           motion_rng: np.random.Generator) -> Action | None:
+        """The first feasible of the short pushes (PUSH_STEPS[0] steps) of the target toward
+        the workspace's centre, straight or turned by REACH_PUSH_TURNS, or None."""
+        ws = self.workspace
+        centre = np.array([np.mean(ws.x), np.mean(ws.y)])
+        to_centre = centre - prism.centroid_xy
+        if np.linalg.norm(to_centre) < 1e-6:
+            return None
+        heading = float(np.arctan2(to_centre[1], to_centre[0]))
+        for turn in REACH_PUSH_TURNS:
+            cand = push_candidate(target, prism, heading + turn, PUSH_STEPS[0])
+            action, _ = self._try_exact(cand, ctx, belief, occupied_all, current, result,
+                                        motion_rng)
+            if action is not None:
+                return action
+        result.notes.append("the target is out of reach and no push brings it nearer")
+        return None
 
     def _spares(self, cand: Candidate, belief: Belief, target: int) -> bool:
         """Whether a push or slide of another object keeps its hand and its object out of the
