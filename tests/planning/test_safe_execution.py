@@ -165,3 +165,24 @@ def test_a_target_out_of_reach_is_pushed_toward_the_centre(monkeypatch):
     tried.clear()
     planner._plan(belief, shadows, obs, np.random.default_rng(0))
     assert not any(c.primitive == "push" and c.label == 2 for c in tried)
+
+
+def test_when_nothing_clears_the_contact_checks_it_plans_again_without_them(monkeypatch):
+    from cluttersearch.planning.planner import PlanResult
+
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(safe_return=False))
+    calls = []
+
+    def plan_once(*args):
+        calls.append(planner._contact_checks and planner._fingers_checked())
+        return PlanResult("slide object 1" if len(calls) == 2 else None, "no feasible action")
+
+    monkeypatch.setattr(planner, "_plan", plan_once)
+    result = planner.plan(None, None, None, np.random.default_rng(0))
+    assert calls == [True, False] and planner._contact_checks  # restored afterwards
+    assert result.action == "slide object 1" and "without the open-finger" in result.reason
+    assert "with the open-finger and arm-link checks: no feasible action" in result.notes[0]
+    calls.clear()
+    planner.config.finger_clearance = planner.config.arm_clearance = False
+    planner.plan(None, None, None, np.random.default_rng(0))
+    assert calls == [False]  # the checks off: planned once

@@ -82,9 +82,9 @@ class PlannerConfig:
     """Every grasp (Slide, Pick) is feasible only when its open fingers clear the table and
     the other objects at the grasp and on the way down to it (open_finger_spheres): the
     paper's "initial pose of the hand must be free from collisions", with the hand open.
-    Off (before 0.5.0): only the target's grasps were checked, at the grasp, and other grasps
-    by the closed hand; on a development scene a finger landing on a neighbour tipped it onto
-    the hidden ball and off the table (docs/decision-layer.md)."""
+    Off (before 0.5.0): the target's grasps were checked at the grasp only, other grasps only
+    with the hand closed. When no candidate passes this and arm_clearance, `plan` tries again
+    without both (touching a neighbour beats giving up the episode)."""
     push_unreachable_target: bool = True
     """When the target is visible and every grasp of it that clears its neighbours is out of
     every arm's reach, push it toward the workspace's centre (the first feasible of
@@ -92,10 +92,10 @@ class PlannerConfig:
     blockers were moved, which cannot bring it within reach; on a development scene the ball,
     knocked onto a box at the table's edge, was seen and not picked for 12 actions."""
     arm_clearance: bool = True
-    """A candidate is feasible only when the arm's links (the hand left out) touch no other
-    object's voxels at any waypoint of its hand path. Off (before 0.5.0): the links were
-    checked against the table, the frame and the other arm only, and on a development scene
-    the forearm, descending to a grasp, shoved a tall neighbour onto the hidden ball."""
+    """A candidate is feasible only when the arm's links (the hand left out: the reward counts
+    its collisions) touch no other object's voxels at any waypoint of its hand path. Off
+    (before 0.5.0): the links were checked against the table, the frame and the other arm
+    only. Relaxed with finger_clearance when nothing passes both."""
     safe_return: bool = True
     """The way home after an action is planned (RRT-Connect) around the belief's occupied
     voxels, the acted-on object at its predicted place, and its hidden space (without the
@@ -235,6 +235,7 @@ class ActionPlanner:
         self._collision: dict[int, np.ndarray] = {}  # _collision_obstacles, same belief
         self._target_zone_for: Belief | None = None  # the belief _target_zone was made from
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
+        self._contact_checks = True  # off while `plan` tries again without them
         first = self.arms[0]
         q = first.arm.parked_q
         tool_from_world = np.linalg.inv(first.kin.tool_pose(q))
@@ -259,6 +260,11 @@ class ActionPlanner:
                                       ) + P[:, None, :3, 3]
             out[:, :, 3] = local[:, 3]
         return out
+
+    def _fingers_checked(self) -> bool:
+        """Whether the open fingers are checked on the way down (finger_clearance, unless
+        `plan` is trying again without the contact checks)."""
+        return self.config.finger_clearance and self._contact_checks
 
     def _prism_voxels(self, belief: Belief, voxels: np.ndarray) -> np.ndarray:
         """(M, 3) the voxels an object's primitives are planned on (PlannerConfig.sensed_prisms)."""
@@ -292,7 +298,7 @@ class ActionPlanner:
                   else target_grasps)
         g = belief.grid
         obstacles = self._obstacles_except(belief, target)
-        descent = APPROACH_HEIGHT if self.config.finger_clearance else 0.0
+        descent = APPROACH_HEIGHT if self._fingers_checked() else 0.0
         clear = [grasp for grasp in grasps
                  if not fingers_collide(grasp, grasp_opening(grasp), obstacles, g, descent)]
         if notes is not None and len(clear) < len(grasps):
@@ -347,6 +353,18 @@ class ActionPlanner:
         (PlannerConfig.safe_return). target_grasps: the target's grasps from its known shape
         (None: planned on the prism of its voxels)."""
         result = self._plan(belief, shadows, observation, rng, target_grasps)
+        cfg = self.config
+        if result.action is None and (cfg.finger_clearance or cfg.arm_clearance):
+            strict = result.reason  # nothing passes the checks: touching beats giving up
+            self._contact_checks = False
+            try:
+                result = self._plan(belief, shadows, observation, rng, target_grasps)
+            finally:
+                self._contact_checks = True
+            result.notes.insert(0, f"with the open-finger and arm-link checks: {strict}; "
+                                "planned again without them")
+            if result.action is not None:
+                result.reason += " (without the open-finger and arm-link checks)"
         if result.action is not None and self.config.safe_return:
             self.plan_home(result.action, belief, shadows, rng.spawn(1)[0])
         return result
@@ -609,11 +627,12 @@ class ActionPlanner:
         if np.any(start[:, 2] - start[:, 3] < 0.0) or np.any(
                 spheres_hit_voxels(start, obstacles, g.origin, g.resolution)):
             return [], "start hand pose collides"
-        if (self.config.finger_clearance and cand.grasp is not None
+        if (self._fingers_checked() and cand.grasp is not None
                 and fingers_collide(cand.grasp, grasp_opening(cand.grasp), obstacles, g,
                                     APPROACH_HEIGHT)):
             return [], "the open fingers collide on the way down to the grasp"
-        objects = self._obstacles_except(belief, cand.label) if self.config.arm_clearance else None
+        objects = (self._obstacles_except(belief, cand.label)
+                   if self.config.arm_clearance and self._contact_checks else None)
         feasible, whys = [], []
         for arm in self.arms:
             phases, why = arm.solve(cand, objects, g)
