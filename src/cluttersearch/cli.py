@@ -361,6 +361,38 @@ def cmd_scene_check(paths: list[str], simulate: bool = True) -> int:
     return 1 if bad else 0
 
 
+def cmd_target_hue(image: Path, box: list[int], json_path: Path | None) -> int:
+    """Print the hue band of the target's pixels in `box` of a photo (perception/hue.py)."""
+    import numpy as np
+    from PIL import Image, UnidentifiedImageError
+
+    from .perception.hue import measure_hue_band
+
+    try:
+        with Image.open(image) as im:
+            rgb = np.asarray(im.convert("RGB"))
+    except (OSError, UnidentifiedImageError) as exc:
+        print(f"error: {image}: not a readable image ({exc})", file=sys.stderr)
+        return 2
+    try:
+        band = measure_hue_band(rgb, tuple(box))
+    except ValueError as exc:
+        print(f"error: {image}: {exc}", file=sys.stderr)
+        return 1
+    lo, hi = band.hue_range
+    print(f"{image}: {band.pixels} of the box's {band.box_pixels} pixels are saturated and "
+          f"bright enough; median hue {band.median_deg:.1f} degrees")
+    print(f"hue_range = [{lo:.1f}, {hi:.1f}]        # for the scene file's [target] table")
+    if band.outside_share > 0.01:
+        print(f"warning: {band.outside_share:.1%} of the vivid pixels outside the box fall in "
+              "this band: clutter of the target's colour (the ball test must tell them apart)")
+    if json_path is not None:
+        json_path.write_text(json.dumps({"image": str(image), "box": list(box),
+                                         **band.as_dict()}, indent=2) + "\n")
+        print(f"wrote {json_path}")
+    return 0
+
+
 def cmd_robot_reach(scene_ref: str | None, out: Path, json_path: Path | None, step: float
                     ) -> int:
     """The reach map of a scene's robot (or the default robot): PNG and reached fractions."""
@@ -638,6 +670,7 @@ EXAMPLES: dict[tuple[str, ...], tuple[str, ...]] = {
     ("scene", "render"): ("cluttersearch scene render D1 --out d1.png",),
     ("robot", "reach"): ("cluttersearch robot reach --out reach.png",),
     ("segment", "eval"): ("cluttersearch segment eval --scenes D1 D2 --seeds 3",),
+    ("target", "hue"): ("cluttersearch target hue runs/mine/camera.png --box 300 200 340 240",),
     ("completion", "make-data"): ("cluttersearch completion make-data --out data/train.npz "
                                   "--examples 20",),
     ("completion", "train"): ("cluttersearch completion train --data data/train.npz "
@@ -833,6 +866,15 @@ def build_parser() -> argparse.ArgumentParser:
     reach.add_argument("--out", type=out_file, default=Path("runs/reach.png"), help="PNG map")
     reach.add_argument("--json", type=out_file, default=None, help="also write the fractions")
     reach.add_argument("--step", type=positive, default=0.05, help="grid spacing, metres")
+    target = sub.add_parser("target", help="the target's colour: measure its hue band")
+    target_sub = target.add_subparsers(dest="target_command", required=True)
+    hue = target_sub.add_parser("hue", help="the hue band ([target] hue_range) of the target's "
+                                "pixels in a box of a photo from your camera")
+    hue.add_argument("image", type=Path, help="an RGB photo (PNG, JPEG) with the target in it")
+    hue.add_argument("--box", type=int, nargs=4, required=True,
+                     metavar=("X0", "Y0", "X1", "Y1"),
+                     help="pixels around the target, x1 and y1 excluded (draw it on the ball)")
+    hue.add_argument("--json", type=out_file, default=None, help="also write the band as JSON")
     segment = sub.add_parser("segment", help="segmentation tools: eval")
     segment_sub = segment.add_subparsers(dest="segment_command", required=True)
     ev = segment_sub.add_parser("eval", help="compare a segmenter with the ground truth")
@@ -936,6 +978,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_view(args.recording, args.summary)
     if args.command == "robot":
         return cmd_robot_reach(args.scene, args.out, args.json, args.step)
+    if args.command == "target":
+        return cmd_target_hue(args.image, args.box, args.json)
     if args.command == "experiment":
         return cmd_experiment(args)
     if args.command == "paper":
