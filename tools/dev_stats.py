@@ -42,6 +42,11 @@ def describe(agent: str, records: dict) -> None:
           f"{other} of {len(tp)} recorded")
     if reasons:
         print(f"{'':14s} failures: {dict(reasons)}")
+    stalls = Counter(label for r in rs for label in r.get("stalled_segments", []))
+    homes = Counter(s["parameters"].get("home_path") for r in rs for s in r["steps"]
+                    if s["parameters"].get("home_path"))
+    if stalls or homes:
+        print(f"{'':14s} stall guard cut short: {dict(stalls)}; ways home: {dict(homes)}")
     if mech:
         free = np.mean([m["target_free_share"] for m in mech])
         ghosts = np.mean([m["ghost_voxels"] for m in mech])
