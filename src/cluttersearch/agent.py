@@ -54,6 +54,7 @@ from .registry import (  # noqa: F401  (re-exported: the registry's home is regi
 )
 from .types import Action, Observation, Segmentation
 
+FUTILE_STILL_SHARE = 0.7  # of a slid object's seen voxels still occupied: it did not move
 DISTURBED_WIDEN = 0.05  # metres: how far around its sweep an action may have moved things,
 # when the target's size is not known (else the target's radius)
 
@@ -77,6 +78,12 @@ class AgentConfig:
     (within failed_pick_yaw) at a ball detected this close to it; once every direction there
     has failed, that detection is not the target until it moves farther."""
     failed_pick_yaw: float = 35.0  # degrees, a closing line and its opposite being one
+    avoid_futile_slides: bool = True
+    """A Slide after which the next frame still shows its object where it was (the grasp
+    closed on nothing, or the object did not follow) is not repeated: no later Slide grasps
+    within planner.FUTILE_GRASP_RADIUS of its grasp point. Off (before 0.5.0): on a scene
+    where a grasp closed on a part the belief held and the object lacked, the same Slide was
+    chosen until the move limit."""
 
     def __post_init__(self) -> None:
         if self.completion_model is None:
@@ -106,7 +113,8 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "target_hue_range": [float(v) for v in config.detector.hue_range],
            "target_check": {**vars(config.target_check),
                             "failed_pick_radius": config.failed_pick_radius,
-                            "failed_pick_yaw": config.failed_pick_yaw}}
+                            "failed_pick_yaw": config.failed_pick_yaw},
+           "avoid_futile_slides": config.avoid_futile_slides}
     if spec.completion == "network":
         from .experiments.episode import file_sha256
 
@@ -199,6 +207,9 @@ class Agent:
         self._target_id = 0  # the object id last classified as the target
         self._failed_picks: list[tuple[np.ndarray, float]] = []  # (ball centre (3,), yaw rad)
         self._disturbed: np.ndarray | None = None  # (nx, ny) columns the last action swept
+        self._grasped: tuple[np.ndarray, np.ndarray] | None = None  # the last Slide's object
+        # voxels (M, 3) as seen and its grasp point (3,) metres, until the next frame
+        self._futile_grasps: list[np.ndarray] = []  # grasp points of Slides that moved nothing
 
     def describe(self) -> dict:
         return describe(self.spec, self.config)
@@ -215,7 +226,9 @@ class Agent:
         """Perceive the frame, plan, and remember the chosen action as the one executed."""
         seen = self.perceive(observation)
         t = time.perf_counter()
-        plan = self.planner.plan(seen.belief, seen.shadows, observation, rng, seen.target_grasps)
+        futile = np.array(self._futile_grasps) if self._futile_grasps else None
+        plan = self.planner.plan(seen.belief, seen.shadows, observation, rng, seen.target_grasps,
+                                 futile)
         seen.timing_s["plan"] = time.perf_counter() - t
         if plan.action is not None and plan.action.is_target and seen.target.fit is not None:
             plan.action.parameters["ball_centre"] = np.round(seen.target.fit.centre, 4).tolist()
@@ -232,6 +245,12 @@ class Agent:
         `belief`, the one it was planned on). None: nothing moves."""
         self._last = ((action, object_ids.get(action.object_label, 0))
                       if action is not None else None)
+        self._grasped = None
+        if (self.config.avoid_futile_slides and action is not None and belief is not None
+                and action.primitive == "slide" and action.object_label in belief.object_voxels):
+            v = belief.object_voxels[action.object_label]
+            sensed = v[~belief.completed[tuple(v.T)] & ~belief.remembered[tuple(v.T)]]
+            self._grasped = (sensed, np.asarray(action.parameters["grasp"], np.float64))
         self._disturbed = None
         if action is not None and belief is not None and self.memory is not None:
             from .memory.disturbed import disturbed_columns
@@ -258,6 +277,7 @@ class Agent:
         rays = cast_frame(self.grid, observation, self.config.sensor.rays)
         labels = frame_labels(self.grid, rays, segmentation)
         timing["map"] = time.perf_counter() - t
+        self._note_futile_slide(labels)
 
         t = time.perf_counter()
         held = None
@@ -314,6 +334,17 @@ class Agent:
         timing["shadows"] = time.perf_counter() - t
         return Perception(segmentation, belief, shadows, timing, object_ids, memory_update,
                           detection, target_grasps)
+
+    def _note_futile_slide(self, labels: np.ndarray) -> None:
+        """A Slide after which this frame still shows its object where it was (at least
+        FUTILE_STILL_SHARE of the voxels it was seen at are this frame's object voxels) moved
+        nothing: remember its grasp point, so that no Slide grasps there again."""
+        if self._grasped is None:
+            return
+        voxels, grasp = self._grasped
+        self._grasped = None
+        if len(voxels) and np.mean(labels[tuple(voxels.T)] > 0) >= FUTILE_STILL_SHARE:
+            self._futile_grasps.append(grasp)
 
     def _note_failed_pick(self) -> None:
         """A frame after a target Pick means the Pick did not lift the target (success ends

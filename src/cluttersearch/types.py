@@ -160,6 +160,10 @@ class StepRecord:
     target_refused: dict[str, str] = field(default_factory=dict)
     """Target-coloured segments (labels) of the frame that were not taken for the target, and
     why (their geometry does not fit the target, or a Pick there already failed)."""
+    plan_reason: str = ""
+    """Why the planner chose this action ("best feasible candidate", "target visible: pick",
+    "target visible but out of reach: pushed toward the table's centre", and whether it was
+    planned without the open-finger and arm-link checks)."""
     mechanisms: dict[str, Any] | None = None
     """Evaluation only, from the simulator's truth (experiments.mechanisms): the share of the
     true target believed free, ghost voxels, shadow blamed on unseen objects, each reward

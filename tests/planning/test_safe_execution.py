@@ -186,3 +186,24 @@ def test_when_nothing_clears_the_contact_checks_it_plans_again_without_them(monk
     planner.config.finger_clearance = planner.config.arm_clearance = False
     planner.plan(None, None, None, np.random.default_rng(0))
     assert calls == [False]  # the checks off: planned once
+
+
+def test_a_slide_that_moved_nothing_is_not_repeated_at_its_grasp():
+    from cluttersearch.agent import make_agent
+
+    box = block(0.0, -0.3, 3, 0.10)
+    belief = belief_of({1: box})
+    agent = make_agent("baseline", Workspace(), dual_iiwa7())
+    prism = object_prism(GRID.centers(box), 0.01)
+    grasp = Grasp(np.array([0.0, -0.3, 0.08]), 0.0, 0.06, 0.06)
+    slide = slide_candidate(1, prism, grasp, np.array([0.1, -0.3]), 0.0)
+    action = Action("slide", 1, dict(slide.parameters), RewardTerms(0, 0, 0, 0, 0))
+    agent.will_execute(action, {1: 1}, belief)
+    agent._note_futile_slide(belief.labels)  # the next frame shows the box where it was
+    assert len(agent._futile_grasps) == 1
+    agent.planner._futile = np.array(agent._futile_grasps)
+    assert agent.planner._is_futile(grasp)
+    assert not agent.planner._is_futile(Grasp(np.array([0.0, -0.25, 0.08]), 0.0, 0.06, 0.06))
+    agent.will_execute(action, {1: 1}, belief)
+    agent._note_futile_slide(np.zeros_like(belief.labels))  # it has gone: the slide worked
+    assert len(agent._futile_grasps) == 1

@@ -46,7 +46,7 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "spare_target": False, "target_hue_range": [58.0, 95.0],
                               "stall_guard": False, "finger_clearance": False,
                               "arm_clearance": False, "safe_return": False,
-                              "push_unreachable_target": False,
+                              "push_unreachable_target": False, "avoid_futile_slides": False,
                               "memory": {"remember_target": True, "release_seen": False,
                                          "objects_from_frame": False}}
 """Description keys (and keys inside a described dict) added after records were written: a

@@ -123,7 +123,8 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                                      for k in decision.segmentation.segment_ids}),
                 memory=(None if decision.memory is None else
                         {k: int(v) for k, v in vars(decision.memory).items()}),
-                target_pick=pick, target_refused=_refused(decision), mechanisms=mechanisms)
+                target_pick=pick, target_refused=_refused(decision),
+                plan_reason=decision.plan.reason, mechanisms=mechanisms)
             record["steps"].append(step.as_dict())
             if on_step is not None:
                 on_step(step)

@@ -109,6 +109,7 @@ class PlannerConfig:
 
 
 REACH_PUSH_TURNS = tuple(np.deg2rad([0.0, 25.0, -25.0, 50.0, -50.0]))  # radians, in order
+FUTILE_GRASP_RADIUS = 0.03  # metres around a grasp that moved nothing
 SPARE_MARGIN = 0.03  # metres around the visible target's columns that spare_target keeps clear
 FINGER_HALF_THICKNESS = 0.006  # metres: a finger's half size along the closing direction
 FINGER_SPHERE_RADIUS = 0.012  # metres: spheres covering a finger's cross-section
@@ -236,6 +237,7 @@ class ActionPlanner:
         self._target_zone_for: Belief | None = None  # the belief _target_zone was made from
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
         self._contact_checks = True  # off while `plan` tries again without them
+        self._futile = np.zeros((0, 3))  # `plan`'s futile_grasps
         first = self.arms[0]
         q = first.arm.parked_q
         tool_from_world = np.linalg.inv(first.kin.tool_pose(q))
@@ -348,10 +350,15 @@ class ActionPlanner:
                                   rng.spawn(1)[0])
 
     def plan(self, belief: Belief, shadows: Shadows, observation: Observation,
-             rng: np.random.Generator, target_grasps: list[Grasp] | None = None) -> PlanResult:
+             rng: np.random.Generator, target_grasps: list[Grasp] | None = None,
+             futile_grasps: np.ndarray | None = None) -> PlanResult:
         """The action for this belief (module docstring), with its way home planned
         (PlannerConfig.safe_return). target_grasps: the target's grasps from its known shape
-        (None: planned on the prism of its voxels)."""
+        (None: planned on the prism of its voxels); futile_grasps: (K, 3) metres, grasp points
+        of earlier Slides that did not move their object: no Slide or Pick of another object
+        grasps within FUTILE_GRASP_RADIUS of one."""
+        self._futile = (np.zeros((0, 3)) if futile_grasps is None
+                        else np.asarray(futile_grasps, np.float64).reshape(-1, 3))
         result = self._plan(belief, shadows, observation, rng, target_grasps)
         cfg = self.config
         if result.action is None and (cfg.finger_clearance or cfg.arm_clearance):
@@ -550,7 +557,8 @@ class ActionPlanner:
                     candidates.append(make_push(label, prism, rng, camera_xy,
                                                 selector.last_point, cfg.push_directions))
                     continue
-                grasps = prism_grasps(prism, self.max_opening)[: cfg.grasps_per_slide]
+                grasps = [g for g in prism_grasps(prism, self.max_opening)
+                          if not self._is_futile(g)][: cfg.grasps_per_slide]
                 if not grasps:
                     continue
                 seed = int(rng.integers(2**31))
@@ -561,6 +569,12 @@ class ActionPlanner:
                     else:
                         candidates.append(make_pick(label, prism, g, self.workspace, sub, False))
         return candidates
+
+    def _is_futile(self, grasp: Grasp) -> bool:
+        """Whether a grasp lies within FUTILE_GRASP_RADIUS of a Slide's grasp that did not move
+        its object (`plan`'s futile_grasps)."""
+        return bool(len(self._futile) and np.min(np.linalg.norm(
+            self._futile - grasp.position, axis=1)) < FUTILE_GRASP_RADIUS)
 
     def _best_feasible(self, candidates: list[Candidate], ctx, belief: Belief,
                        occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
