@@ -80,7 +80,8 @@ class PlannerConfig:
     development episodes (completion, full) with no feasible action (docs/decision-layer.md)."""
     finger_clearance: bool = True
     """Every grasp (Slide, Pick) is feasible only when its open fingers clear the table and
-    the other objects at the grasp and on the way down to it (open_finger_spheres): the
+    the other objects' seen voxels (completion's left out) at the grasp and on the way down
+    to it (open_finger_spheres; the target's grasps: every voxel of its neighbours): the
     paper's "initial pose of the hand must be free from collisions", with the hand open.
     Off (before 0.5.0): the target's grasps were checked at the grasp only, other grasps only
     with the hand closed. When no candidate passes this and arm_clearance, `plan` tries again
@@ -93,7 +94,7 @@ class PlannerConfig:
     knocked onto a box at the table's edge, was seen and not picked for 12 actions."""
     arm_clearance: bool = True
     """A candidate is feasible only when the arm's links (the hand left out: the reward counts
-    its collisions) touch no other object's voxels at any waypoint of its hand path. Off
+    its collisions) touch no other object's seen voxels at any waypoint of its hand path. Off
     (before 0.5.0): the links were checked against the table, the frame and the other arm
     only. Relaxed with finger_clearance when nothing passes both."""
     safe_return: bool = True
@@ -234,6 +235,7 @@ class ActionPlanner:
         self._obstacles_for: Belief | None = None  # the belief _obstacles was built from
         self._obstacles: dict[int, np.ndarray] = {}
         self._collision: dict[int, np.ndarray] = {}  # _collision_obstacles, same belief
+        self._seen: dict[int, np.ndarray] = {}  # _seen_obstacles_except, same belief
         self._target_zone_for: Belief | None = None  # the belief _target_zone was made from
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
         self._contact_checks = True  # off while `plan` tries again without them
@@ -641,12 +643,12 @@ class ActionPlanner:
         if np.any(start[:, 2] - start[:, 3] < 0.0) or np.any(
                 spheres_hit_voxels(start, obstacles, g.origin, g.resolution)):
             return [], "start hand pose collides"
+        seen = self._seen_obstacles_except(belief, cand.label)
         if (self._fingers_checked() and cand.grasp is not None
-                and fingers_collide(cand.grasp, grasp_opening(cand.grasp), obstacles, g,
+                and fingers_collide(cand.grasp, grasp_opening(cand.grasp), seen, g,
                                     APPROACH_HEIGHT)):
             return [], "the open fingers collide on the way down to the grasp"
-        objects = (self._obstacles_except(belief, cand.label)
-                   if self.config.arm_clearance and self._contact_checks else None)
+        objects = seen if self.config.arm_clearance and self._contact_checks else None
         feasible, whys = [], []
         for arm in self.arms:
             phases, why = arm.solve(cand, objects, g)
@@ -684,6 +686,16 @@ class ActionPlanner:
                                       & ~belief.remembered).astype(np.uint8)
         return self._collision[label]
 
+    def _seen_obstacles_except(self, belief: Belief, label: int) -> np.ndarray:
+        """The open-finger and arm-link checks' obstacles: other objects' voxels the sensor
+        saw (completion's guesses left out: on the development set, checking them too cost
+        the completion agent 1.6 actions an episode, docs/decision-layer.md)."""
+        self._reset_cache(belief)
+        if label not in self._seen:
+            self._seen[label] = (self._obstacles_except(belief, label)
+                                 & ~belief.completed).astype(np.uint8)
+        return self._seen[label]
+
     def _obstacles_except(self, belief: Belief, label: int) -> np.ndarray:
         """reward.obstacles_except, computed once per label and belief."""
         self._reset_cache(belief)
@@ -695,7 +707,7 @@ class ActionPlanner:
         """Forget the obstacle grids of another belief."""
         if self._obstacles_for is not belief:
             self._obstacles_for = belief
-            self._obstacles, self._collision = {}, {}
+            self._obstacles, self._collision, self._seen = {}, {}, {}
 
     def _blockers(self, belief: Belief, prism: Prism, picks: list[Candidate]) -> dict[int, float]:
         """label -> (gripper poses it blocks + target voxels it hides)."""
