@@ -45,6 +45,13 @@ def describe(agent: str, records: dict) -> None:
     stalls = Counter(label for r in rs for label in r.get("stalled_segments", []))
     homes = Counter(s["parameters"].get("home_path") for r in rs for s in r["steps"]
                     if s["parameters"].get("home_path"))
+    relaxed = sum("without the open-finger" in s.get("plan_reason", "") for r in rs
+                  for s in r["steps"])
+    pushed = sum("out of reach: pushed" in s.get("plan_reason", "") for r in rs
+                 for s in r["steps"])
+    if relaxed or pushed:
+        print(f"{'':14s} planned without the contact checks {relaxed} times; out-of-reach "
+              f"target pushed {pushed} times")
     if stalls or homes:
         print(f"{'':14s} stall guard cut short: {dict(stalls)}; ways home: {dict(homes)}")
     if mech:

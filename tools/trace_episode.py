@@ -1,7 +1,7 @@
 """Replay one episode and say, segment by segment, what the simulator's truth did: which
 objects moved (and how far), where the target went, how far the arm lagged its servo targets,
 and what the stall guard cut short. How the lost balls of the development set were traced
-(docs/decision-layer.md, "Execution that cannot fling the ball").
+(docs/decision-layer.md, "Execution that stops when blocked").
 
     python tools/trace_episode.py runs/dev/scenes/dense-8001.toml completion 1
     python tools/trace_episode.py A baseline 1 --off stall_guard avoid_futile_slides
