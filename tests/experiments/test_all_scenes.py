@@ -16,7 +16,8 @@ from tests.conftest import SCENES
 
 STEP_KEYS = {"index", "primitive", "object", "object_is_target", "arm", "reward", "parameters",
              "timing_s", "candidates_scored", "candidates_checked", "object_id", "objects_seen",
-             "memory", "recovered", "target_pick", "target_refused", "mechanisms"}
+             "memory", "recovered", "target_pick", "target_refused", "plan_reason",
+             "mechanisms"}
 QUICK_LIMIT = 2  # actions: enough to check every stage; whole episodes are measured elsewhere
 
 
