@@ -391,9 +391,8 @@ class ActionPlanner:
             occupied = occupied.copy()
             occupied[tuple(voxels.T)] = False
             centres = g.centers(voxels) @ motion[:3, :3].T + motion[:3, 3]
-            moved = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
-            inside = np.all((moved >= 0) & (moved < np.array(g.shape)), axis=1)
-            occupied[tuple(moved[inside].T)] = True
+            moved = g.index_of(centres)
+            occupied[tuple(moved[g.inside(moved)].T)] = True
         hidden = occupied.copy()
         if len(shadows.voxels):
             hidden[tuple(shadows.voxels.T)] = True
@@ -643,12 +642,13 @@ class ActionPlanner:
         if np.any(start[:, 2] - start[:, 3] < 0.0) or np.any(
                 spheres_hit_voxels(start, obstacles, g.origin, g.resolution)):
             return [], "start hand pose collides"
-        seen = self._seen_obstacles_except(belief, cand.label)
-        if (self._fingers_checked() and cand.grasp is not None
-                and fingers_collide(cand.grasp, grasp_opening(cand.grasp), seen, g,
-                                    APPROACH_HEIGHT)):
+        fingers = self._fingers_checked() and cand.grasp is not None
+        links = self.config.arm_clearance and self._contact_checks
+        seen = self._seen_obstacles_except(belief, cand.label) if fingers or links else None
+        if fingers and fingers_collide(cand.grasp, grasp_opening(cand.grasp), seen, g,
+                                       APPROACH_HEIGHT):
             return [], "the open fingers collide on the way down to the grasp"
-        objects = seen if self.config.arm_clearance and self._contact_checks else None
+        objects = seen if links else None
         feasible, whys = [], []
         for arm in self.arms:
             phases, why = arm.solve(cand, objects, g)
