@@ -110,6 +110,8 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "arm_clearance": config.planner.arm_clearance,
            "safe_return": config.planner.safe_return,
            "push_unreachable_target": config.planner.push_unreachable_target,
+           "near_push_start": config.planner.near_push_start,
+           "push_turn_deg": config.planner.push_turn_deg,
            "target_hue_range": [float(v) for v in config.detector.hue_range],
            "target_check": {**vars(config.target_check),
                             "failed_pick_radius": config.failed_pick_radius,

@@ -1,4 +1,5 @@
-"""Each primitive moves an object the commanded way in a one-object scene."""
+"""Each primitive moves an object the commanded way in a one-object scene; a push starts
+near the object and turns only away from the camera."""
 
 from __future__ import annotations
 
@@ -11,8 +12,16 @@ from cluttersearch.mapping.grid import VoxelGrid
 from cluttersearch.mapping.shadows import compute_shadows
 from cluttersearch.perception.segmenters import OracleSegmenter
 from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
-from cluttersearch.planning.primitives import make_pick, make_push, make_slide
-from cluttersearch.planning.prism import object_prism, prism_grasps
+from cluttersearch.planning.primitives import (
+    PUSH_BACKOFF,
+    PUSH_START_CLEARANCE,
+    PUSH_STEP,
+    make_pick,
+    make_push,
+    make_slide,
+    push_candidate,
+)
+from cluttersearch.planning.prism import Prism, object_prism, prism_grasps
 from cluttersearch.world.scene import parse_scene
 from cluttersearch.world.sim import SimReferee, SimWorld
 from tests.conftest import scene_dict
@@ -139,3 +148,49 @@ def test_sleeping_physics_starts_from_the_same_settled_scene_and_rests_still():
     assert np.linalg.norm(sleeping.object_states()[0].position - before) < 1e-4
     with pytest.raises(ValueError, match="physics 'fast'"):
         SimWorld(sleeping.scene, np.random.default_rng(0), physics="fast")
+
+
+def _box_prism(cx: float, cy: float, half_x: float, half_y: float, top: float = 0.1) -> Prism:
+    hull = np.array([[cx - half_x, cy - half_y], [cx + half_x, cy - half_y],
+                     [cx + half_x, cy + half_y], [cx - half_x, cy + half_y]])
+    return Prism(hull, 0.0, top)
+
+
+@pytest.mark.parametrize("half", [0.02, 0.06, 0.25])
+def test_a_near_push_start_ends_where_the_papers_push_ends(half):
+    """The hand comes down PUSH_START_CLEARANCE (up to one step more) behind the hull, on
+    the paper's stroke, ends where it ends and predicts the same displacement; a box wider
+    than PUSH_BACKOFF behind its centroid gets a start outside it."""
+    prism = _box_prism(0.1, 0.0, half, 0.04)
+    angle, steps = 0.0, 17  # along +x: the hull lies `half` behind the centroid
+    paper = push_candidate(3, prism, angle, steps, near_start=False)
+    near = push_candidate(3, prism, angle, steps)
+    np.testing.assert_allclose(near.phases[2].poses[-1][:3, 3], paper.phases[2].poses[-1][:3, 3],
+                               atol=1e-9)
+    assert near.parameters["predicted_displacement_m"] == pytest.approx(
+        paper.parameters["predicted_displacement_m"])
+    gap = (0.1 - half) - near.parameters["start"][0]  # start to the hull, along the push
+    assert PUSH_START_CLEARANCE - 1e-9 <= gap < PUSH_START_CLEARANCE + PUSH_STEP + 1e-9
+    assert paper.parameters["start"][0] == pytest.approx(0.1 - PUSH_BACKOFF)
+    assert near.parameters["stroke_steps"] == len(near.phases[2].poses)
+
+
+def test_sideways_pushes_turn_away_from_the_camera_only():
+    """Turned sideways pushes point 90 - turn_deg to 90 degrees from the viewing ray, pushing
+    along it (the hand starts on the camera's side); turn 0 is exactly sideways."""
+    prism = _box_prism(0.0, 0.0, 0.03, 0.03)
+    camera = np.array([0.85, 0.0])
+    ray = -camera / np.linalg.norm(camera)  # camera to the object
+    rng = np.random.default_rng(0)
+    for turn, lo in ((0.0, 90.0), (45.0, 45.0)):
+        angles = []
+        for _ in range(200):
+            cand = make_push(1, prism, rng, camera, None, "sideways", True, turn)
+            a = np.deg2rad(cand.parameters["direction_deg"])
+            d = np.array([np.cos(a), np.sin(a)])
+            angles.append(np.rad2deg(np.arccos(np.clip(d @ ray, -1, 1))))
+            start = np.asarray(cand.parameters["start"][:2])
+            assert (start - prism.centroid_xy) @ (camera - prism.centroid_xy) >= -1e-9
+        assert min(angles) >= lo - 1e-6 and max(angles) <= 90.0 + 1e-6
+        if turn:
+            assert min(angles) < lo + 5.0  # the whole range is drawn

@@ -103,6 +103,18 @@ class PlannerConfig:
     hidden space when the hand starts inside it); a straight joint-space line only when no
     path is found. Off (before 0.5.0): always the straight line, which swept clutter and the
     hidden ball off the table on development scenes."""
+    push_turn_deg: float = 45.0
+    """A sideways push is turned away from the camera (toward pushing the object along the
+    viewing ray) by an angle drawn uniformly in [0, push_turn_deg] degrees; its hand still
+    starts on the seen side. 0 (before 0.6.0): exactly sideways, the authors'; on development
+    scenes a pitcher wedged between two neighbours hid the ball, both of its sideways pushes
+    started on a neighbour at every step, and `oracle-target` reached the move limit."""
+    near_push_start: bool = True
+    """A push's hand comes down PUSH_START_CLEARANCE behind the object's hull, on the paper's
+    stroke, which it follows to the paper's end (primitives.push_candidate): the same push
+    without the first steps in free space. Off (before 0.6.0): 22.5 cm behind the centroid
+    (PUSH_BACKOFF), where on development scenes both sideways pushes of a pitcher landed on a
+    neighbour or out of reach at every step, and a wide object could not be pushed at all."""
     sensed_prisms: bool = False
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
@@ -516,7 +528,8 @@ class ActionPlanner:
             return None
         heading = float(np.arctan2(to_centre[1], to_centre[0]))
         for turn in REACH_PUSH_TURNS:
-            cand = push_candidate(target, prism, heading + turn, PUSH_STEPS[0])
+            cand = push_candidate(target, prism, heading + turn, PUSH_STEPS[0],
+                                  self.config.near_push_start)
             action, _ = self._try_exact(cand, ctx, belief, occupied_all, current, result,
                                         motion_rng)
             if action is not None:
@@ -556,7 +569,8 @@ class ActionPlanner:
                 prism = prisms[label]
                 if kind == "push":
                     candidates.append(make_push(label, prism, rng, camera_xy,
-                                                selector.last_point, cfg.push_directions))
+                                                selector.last_point, cfg.push_directions,
+                                                cfg.near_push_start, cfg.push_turn_deg))
                     continue
                 grasps = [g for g in prism_grasps(prism, self.max_opening)
                           if not self._is_futile(g)][: cfg.grasps_per_slide]

@@ -22,6 +22,7 @@ PUSH_STEP = 0.015
 PUSH_STEPS = (15, 20)
 PUSH_BACKOFF = 0.225
 PUSH_HAND_HALF_DEPTH = 0.012  # metres from the TCP to the finger face that pushes
+PUSH_START_CLEARANCE = 0.05  # metres from the TCP to the object's hull at a near push start
 PUSH_HEIGHT = (0.04, 0.08)  # TCP height range, metres
 APPROACH_HEIGHT = 0.12  # metres above a start pose, for the collision-free approach
 SLIDE_STEP = 0.015
@@ -82,36 +83,54 @@ any direction in the table plane (before 0.2.0)."""
 
 def make_push(label: int, prism: Prism, rng: np.random.Generator,
               camera_xy: np.ndarray | None = None, shadow_point: np.ndarray | None = None,
-              directions: str = "sideways") -> Candidate:
+              directions: str = "sideways", near_start: bool = True,
+              turn_deg: float = 0.0) -> Candidate:
     """A push of PUSH_STEPS steps drawn uniformly, its direction drawn as `directions` says
-    (PUSH_DIRECTIONS; sideways needs camera_xy (2,) metres, table frame)."""
+    (PUSH_DIRECTIONS; sideways needs camera_xy (2,) metres, table frame): sideways, turned
+    away from the camera by an angle drawn uniformly in [0, turn_deg] degrees (0: exactly
+    sideways, the authors'), so that the hand starts on the object's seen side, never in
+    its shadow; near_start as push_candidate."""
     if directions == "sideways" and camera_xy is not None:
         through = (np.asarray(shadow_point, np.float64)[:2] if shadow_point is not None
                    else prism.centroid_xy)
         ray = through - np.asarray(camera_xy, np.float64)
         side = 1.0 if rng.random() < 0.5 else -1.0
-        angle = float(np.arctan2(ray[1], ray[0]) + side * np.pi / 2)
+        turn = float(np.deg2rad(rng.uniform(0.0, turn_deg))) if turn_deg > 0.0 else 0.0
+        angle = float(np.arctan2(ray[1], ray[0]) + side * (np.pi / 2 - turn))
     else:
         angle = float(rng.uniform(-np.pi, np.pi))
     steps = int(rng.integers(PUSH_STEPS[0], PUSH_STEPS[1] + 1))
-    return push_candidate(label, prism, angle, steps)
+    return push_candidate(label, prism, angle, steps, near_start)
 
 
-def push_candidate(label: int, prism: Prism, angle: float, steps: int) -> Candidate:
-    """A push of the object along `angle` (radians, table frame) for `steps` PUSH_STEP steps."""
+def push_candidate(label: int, prism: Prism, angle: float, steps: int,
+                   near_start: bool = True) -> Candidate:
+    """A push of the object along `angle` (radians, table frame) for `steps` PUSH_STEP steps
+    from PUSH_BACKOFF metres behind its centroid (the paper's push).
+
+    near_start: the hand comes down on the stroke's lattice just PUSH_START_CLEARANCE behind
+    the object's hull instead (the steps before it are left out), so that the push ends where
+    the paper's would and moves the object as far, but its start does not land on a
+    neighbour 22 cm away or out of reach, and a wide object (more than PUSH_BACKOFF behind
+    its centroid) can be pushed at all; the stroke is then longer by the steps added."""
     d = np.array([np.cos(angle), np.sin(angle)])
     c = prism.centroid_xy
-    start_xy = c - PUSH_BACKOFF * d
+    lo, _ = prism.extent_along(d)
+    behind = float(c @ d) - lo
+    skip = 0  # PUSH_STEPs of the paper's stroke left out (negative: added before it)
+    if near_start:
+        skip = int(np.floor((PUSH_BACKOFF - behind - PUSH_START_CLEARANCE) / PUSH_STEP))
+        skip = min(skip, steps - 1)
+    back = PUSH_BACKOFF - skip * PUSH_STEP
+    start_xy = c - back * d
     z = float(np.clip(0.5 * prism.zmax, *PUSH_HEIGHT))
     yaw = angle + np.pi / 2  # fingers side by side across the push
     start = np.array([*start_xy, z])
     above = start + [0, 0, APPROACH_HEIGHT]
-    stroke = [np.array([*(start_xy + d * PUSH_STEP * k), z]) for k in range(1, steps + 1)]
+    stroke = [np.array([*(start_xy + d * PUSH_STEP * k), z]) for k in range(1, steps - skip + 1)]
     end = stroke[-1]
-    lo, _ = prism.extent_along(d)
-    behind = float(c @ d) - lo
-    contact_travel = PUSH_BACKOFF - behind - PUSH_HAND_HALF_DEPTH
-    displacement = max(0.0, steps * PUSH_STEP - contact_travel)
+    contact_travel = back - behind - PUSH_HAND_HALF_DEPTH
+    displacement = max(0.0, (steps - skip) * PUSH_STEP - contact_travel)
     motion = np.eye(4)
     motion[:2, 3] = d * displacement
 
@@ -126,6 +145,7 @@ def push_candidate(label: int, prism: Prism, angle: float, steps: int) -> Candid
     ]
     return Candidate("push", label, motion, phases,
                      {"direction_deg": float(np.rad2deg(angle)), "steps": steps,
+                      "stroke_steps": steps - skip,
                       "step_m": PUSH_STEP, "start": start.round(4).tolist(),
                       "predicted_displacement_m": round(displacement, 4)},
                      tool_pose_down(start, yaw), False, start_xy)
