@@ -16,8 +16,9 @@ import time
 
 import numpy as np
 
-from cluttersearch.robot.kinematics import RobotKinematics, tool_pose_down
+from cluttersearch.robot.kinematics import RobotKinematics
 from cluttersearch.robot.model import dual_iiwa7
+from cluttersearch.robot.poses import tool_pose_down
 
 
 def main() -> None:

@@ -8,8 +8,8 @@ import pytest
 from cluttersearch.perception.metrics import score_segmentation
 from cluttersearch.perception.scenecut import SceneCutSegmenter
 from cluttersearch.perception.segmenters import robot_spheres_function
-from cluttersearch.robot.kinematics import tool_pose_down
 from cluttersearch.robot.model import dual_iiwa7
+from cluttersearch.robot.poses import tool_pose_down
 from cluttersearch.robot.reach import ArmReach
 from cluttersearch.types import Observation
 from cluttersearch.world.scene import parse_scene

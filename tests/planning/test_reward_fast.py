@@ -11,7 +11,7 @@ from cluttersearch.mapping.raycast import splat_into, splat_zbuffer
 from cluttersearch.planning import reward
 from cluttersearch.planning.primitives import Candidate
 from cluttersearch.robot.collision import sets_hitting_voxels, spheres_hit_voxels
-from cluttersearch.robot.kinematics import tool_pose_down
+from cluttersearch.robot.poses import tool_pose_down
 from tests.planning.test_selection_and_reward import two_boxes
 
 
@@ -99,7 +99,7 @@ def test_batched_hand_spheres_equal_one_pose_at_a_time(yaw):
 
 
 def test_batched_tool_poses_equal_one_at_a_time():
-    from cluttersearch.robot.kinematics import tool_poses_down
+    from cluttersearch.robot.poses import tool_poses_down
 
     rng = np.random.default_rng(7)
     positions = rng.uniform(-0.5, 0.5, (40, 3))

@@ -20,8 +20,8 @@ from cluttersearch.planning.planner import (
 )
 from cluttersearch.planning.primitives import APPROACH_HEIGHT, grasp_opening, slide_candidate
 from cluttersearch.planning.prism import Grasp, object_prism
-from cluttersearch.robot.kinematics import tool_pose_down
 from cluttersearch.robot.model import dual_iiwa7
+from cluttersearch.robot.poses import tool_pose_down
 from cluttersearch.types import Action, RewardTerms, TrajectorySegment
 from cluttersearch.world.scene import Workspace
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from cluttersearch.robot.chain import chain_fk, rotation_error
-from cluttersearch.robot.kinematics import RobotKinematics, _rotation_error, tool_pose_down
+from cluttersearch.robot.kinematics import RobotKinematics, _rotation_error
 from cluttersearch.robot.model import dual_iiwa7, single_iiwa7
+from cluttersearch.robot.poses import tool_pose_down
 
 
 @pytest.fixture(scope="module", params=["left", "right", "single"])

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from cluttersearch.robot import iiwa7
-from cluttersearch.robot.kinematics import RobotKinematics, tool_pose_down
+from cluttersearch.robot.kinematics import RobotKinematics
 from cluttersearch.robot.model import single_iiwa7
+from cluttersearch.robot.poses import tool_pose_down
 
 UPRIGHT = single_iiwa7((0.5, 0.0, 0.0)).arms[0]
 

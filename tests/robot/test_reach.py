@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from cluttersearch.cli import main
-from cluttersearch.robot.kinematics import tool_pose_down
 from cluttersearch.robot.model import dual_iiwa7, robot_model, single_iiwa7
+from cluttersearch.robot.poses import tool_pose_down
 from cluttersearch.robot.reach import ArmReach, reach_map
 
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from cluttersearch.robot.kinematics import RobotKinematics, tool_pose_down
+from cluttersearch.robot.kinematics import RobotKinematics
+from cluttersearch.robot.poses import tool_pose_down
 from cluttersearch.types import Action, RewardTerms, TrajectorySegment
 from cluttersearch.world.scene import find_scene, load_scene
 from cluttersearch.world.sim import STALL_LIFT, SimWorld

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..robot.iiwa7 import MAX_OPENING
-from ..robot.kinematics import tool_pose_down, tool_poses_down
+from ..robot.poses import tool_pose_down, tool_poses_down
 from .prism import GRASP_MARGIN, Grasp, Prism
 
 PUSH_STEP = 0.015

@@ -13,13 +13,18 @@ MuJoCo reference kept in the tests (tests/robot/test_chain.py), which it does to
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import mujoco
 import numba
 import numpy as np
 
+if TYPE_CHECKING:
+    import mujoco
+
 
 def _quat_to_mat(quat: np.ndarray) -> np.ndarray:
+    import mujoco
+
     out = np.zeros(9)
     mujoco.mju_quat2Mat(out, np.asarray(quat, np.float64))
     return out.reshape(3, 3)
@@ -46,6 +51,8 @@ class Chain:
     def from_model(cls, model: mujoco.MjModel, site: int, joints: list[int]) -> Chain:
         """From a MuJoCo model: the chain from the world to `site` through the hinge `joints`
         (ids, base to tip), every other body on the way fixed."""
+        import mujoco
+
         bodies = []
         b = int(model.site_bodyid[site])
         while b != 0:

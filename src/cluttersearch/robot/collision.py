@@ -6,15 +6,21 @@ robot's own model (no scene ground truth). Obstacles are a uint8 voxel grid (1 =
 
 from __future__ import annotations
 
-import mujoco
+from typing import TYPE_CHECKING
+
 import numba
 import numpy as np
 
-from .kinematics import RobotKinematics
+if TYPE_CHECKING:
+    import mujoco
+
+    from .kinematics import RobotKinematics
 
 
 def _local_spheres(model: mujoco.MjModel, geom: int) -> np.ndarray:
     """(S, 4) sphere centres (geom frame) and radii covering one geom."""
+    import mujoco
+
     size = model.geom_size[geom]
     kind = model.geom_type[geom]
     if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:

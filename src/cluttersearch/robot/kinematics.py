@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from .chain import Chain, ik_solve
@@ -25,29 +24,10 @@ IK_MAX_STEP = 0.4  # radians, the longest joint step of one iteration
 MAX_WAYPOINT_JUMP = 0.6  # radians in any joint between consecutive Cartesian waypoints
 
 
-def tool_pose_down(position, yaw: float) -> np.ndarray:
-    """(4, 4) world_from_tool with the fingers pointing down and closing along (cos, sin, 0)."""
-    c, s = float(np.cos(yaw)), float(np.sin(yaw))
-    x, y, z = (float(v) for v in position)
-    return np.array([[-s, c, 0.0, x], [c, s, 0.0, y], [0.0, 0.0, -1.0, z],
-                     [0.0, 0.0, 0.0, 1.0]])
-
-
-def tool_poses_down(positions: np.ndarray, yaws: np.ndarray) -> np.ndarray:
-    """(N, 4, 4) `tool_pose_down` of each of (N, 3) positions (metres) and (N,) yaws (rad)."""
-    positions = np.asarray(positions, np.float64)
-    c, s = np.cos(yaws), np.sin(yaws)
-    poses = np.zeros((len(positions), 4, 4))
-    poses[:, 0, 0], poses[:, 1, 0] = -s, c
-    poses[:, 0, 1], poses[:, 1, 1] = c, s
-    poses[:, 2, 2] = -1.0
-    poses[:, :3, 3] = positions
-    poses[:, 3, 3] = 1.0
-    return poses
-
-
 def _rotation_error(current: np.ndarray, target: np.ndarray) -> np.ndarray:
     """(3,) axis-angle error, world frame, rotating `current` onto `target` (both (3, 3))."""
+    import mujoco
+
     delta = target @ current.T
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, delta.ravel())
@@ -77,6 +57,9 @@ class RobotKinematics:
 
     def __init__(self, arm: ArmSpec):
         self.arm = arm
+        import mujoco  # the backend: imported when a robot is built, not with the module
+
+        self._mujoco = mujoco
         self.model = mujoco.MjModel.from_xml_string(arm.kinematics_xml())
         self.data = mujoco.MjData(self.model)
         self._tcp = self.model.site(f"{arm.prefix}tcp").id
@@ -99,8 +82,8 @@ class RobotKinematics:
         self.data.qpos[:] = 0
         self.data.qpos[self._qadr] = q
         self.data.qpos[self._finger_qadr] = finger_opening / 2
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_comPos(self.model, self.data)
+        self._mujoco.mj_kinematics(self.model, self.data)
+        self._mujoco.mj_comPos(self.model, self.data)
 
     def tool_pose(self, q: np.ndarray) -> np.ndarray:
         """(4, 4) world_from_tool at configuration q (7,) radians."""
@@ -138,7 +121,7 @@ class RobotKinematics:
             pos_err, rot_err = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
             if pos_err < IK_POSITION_TOLERANCE and rot_err < IK_ROTATION_TOLERANCE:
                 return IKResult(q, pos_err, rot_err)
-            mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self._tcp)
+            self._mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self._tcp)
             J = np.vstack([self._jacp[:, self._dof], self._jacr[:, self._dof]])
             e = np.concatenate([e_p, 0.5 * e_r])
             JJt = J @ J.T + (IK_DAMPING**2) * np.eye(6)

@@ -21,8 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from .collision import RobotSpheres, spheres_hit_static
-from .kinematics import RobotKinematics, tool_pose_down
+from .kinematics import RobotKinematics
 from .model import ArmSpec, RobotModel
+from .poses import tool_pose_down
 
 TABLE_CLEARANCE = 0.005  # metres between any arm sphere and the table top
 HAND_TABLE_CLEARANCE = 0.0  # the fingers may come down to the table top
