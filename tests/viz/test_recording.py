@@ -58,7 +58,7 @@ def test_the_strip_has_one_panel_per_decision(recorded_episode, tmp_path):
     three = Image.open(save_strip(tmp_path / "three.png", panels(3)))
     twelve = Image.open(save_strip(tmp_path / "twelve.png", panels(12), columns=8))
     assert three.width > 2.5 * one.width and three.height == one.height
-    assert twelve.height > 1.8 * one.height  # rows of `columns` panels
+    assert twelve.height > 1.6 * one.height  # two rows of `columns` panels, one legend
 
 
 def test_a_strip_needs_a_decision(tmp_path):
@@ -88,3 +88,48 @@ def test_view_without_a_display_points_to_summary(recorded_episode, capsys, monk
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["view", str(recorded_episode / "episode.rrd")]) == 1
     assert "--summary" in capsys.readouterr().err
+
+
+def test_top_view_colours_follow_object_ids_not_labels():
+    """The same object keeps its colour when its segment label changes between frames."""
+    import numpy as np
+
+    from cluttersearch.mapping.belief import Belief
+    from cluttersearch.mapping.grid import VoxelGrid
+    from cluttersearch.mapping.shadows import Shadows
+    from cluttersearch.viz.overview import belief_top_view
+
+    grid = VoxelGrid.over_box([0, 0, 0], [0.1, 0.1, 0.05])
+    empty = Shadows(np.zeros((0, 3), np.int64), np.zeros(0, np.int32))
+    views = []
+    for label, other in ((1, 2), (2, 1)):  # frame 2 swaps the two objects' labels
+        belief = Belief(grid)
+        belief.labels[1, 1, 0], belief.labels[8, 8, 0] = label, other
+        views.append(belief_top_view(belief, empty, {label: 5, other: 9}))
+    np.testing.assert_array_equal(views[0], views[1])
+    assert not np.allclose(views[0][1, 1], views[0][8, 8])
+
+
+def test_a_strip_panel_names_the_object_id_and_the_reward():
+    """The caption and the numbers written on the objects are object ids, not labels."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from cluttersearch.mapping.belief import Belief
+    from cluttersearch.mapping.grid import VoxelGrid
+    from cluttersearch.mapping.shadows import Shadows
+    from cluttersearch.types import RewardTerms
+    from cluttersearch.viz.strip import strip_panel
+
+    belief = Belief(VoxelGrid.over_box([0, 0, 0], [0.1, 0.1, 0.05]))
+    belief.labels[2, 3, 0] = 4
+    belief.object_voxels = {4: np.array([[2, 3, 0]])}
+    action = SimpleNamespace(primitive="push", object_label=4,
+                             reward=RewardTerms(0.0, 0.0, 0.0, 0, 1.25))
+    decision = SimpleNamespace(belief=belief, action=action, object_ids={4: 17},
+                               shadows=Shadows(np.zeros((0, 3), np.int64), np.zeros(0, np.int32)))
+    panel = strip_panel(decision, 3)
+    assert panel.caption == "3: push #17\nreward +1.25"
+    assert [oid for _, _, oid in panel.ids] == [17]
+    assert panel.mark == pytest.approx((0.025, 0.035))

@@ -15,6 +15,8 @@ from ..mapping.belief import Belief  # noqa: E402
 from ..mapping.shadows import Shadows  # noqa: E402
 from ..types import Observation, Segmentation  # noqa: E402
 
+TARGET_COLOUR = (0.78, 0.88, 0.3)  # the target in every top view
+
 
 def label_colours(n: int) -> np.ndarray:
     """(n + 1, 3) float RGB, entry 0 black, a fixed palette for the rest."""
@@ -24,9 +26,12 @@ def label_colours(n: int) -> np.ndarray:
     return colours
 
 
-def belief_top_view(belief: Belief, shadows: Shadows) -> np.ndarray:
+def belief_top_view(belief: Belief, shadows: Shadows,
+                    object_ids: dict[int, int] | None = None) -> np.ndarray:
     """(nx, ny, 3) float image (rows = x, columns = y): the top occupied voxel's object colour,
-    grey where objects cast shadows, near-white elsewhere."""
+    grey where objects cast shadows, near-white elsewhere. object_ids: belief label -> the
+    object's id across frames (Decision.object_ids); given, colours follow the ids, so an
+    object keeps its colour from step to step (label_colours' palette does not depend on n)."""
     nx, ny, _ = belief.grid.shape
     image = np.ones((nx, ny, 3)) * 0.97
     shadow_cols = np.zeros((nx, ny), bool)
@@ -37,11 +42,20 @@ def belief_top_view(belief: Belief, shadows: Shadows) -> np.ndarray:
     labels = belief.labels
     top = np.where(labels > 0, np.arange(labels.shape[2])[None, None, :], -1).argmax(axis=2)
     col_label = np.take_along_axis(labels, top[..., None], axis=2)[..., 0]
-    colours = label_colours(int(labels.max()) if labels.size else 0)
     has = col_label > 0
-    image[has] = colours[col_label[has]]
+    if object_ids:
+        lut = np.zeros(int(labels.max()) + 1 if labels.size else 1, np.int64)
+        for label, oid in object_ids.items():
+            if 0 < label < len(lut):
+                lut[label] = oid
+        ids = lut[col_label]
+        colours = label_colours(int(ids.max()) if ids.size else 0)
+        image[has] = colours[ids[has]]
+    else:
+        colours = label_colours(int(labels.max()) if labels.size else 0)
+        image[has] = colours[col_label[has]]
     if belief.target_label:
-        image[col_label == belief.target_label] = (0.78, 0.88, 0.3)
+        image[col_label == belief.target_label] = TARGET_COLOUR
     return image
 
 
