@@ -1,6 +1,7 @@
 """The import layers, as contracts: the belief, perception and planning stages import without
 MuJoCo (the simulator and the robot's MuJoCo model are one backend, loaded when a robot or a
-world is built), so a real robot or another simulator can use them."""
+world is built), so a real robot or another simulator can use them; and no import cycle joins
+the package's units."""
 
 from __future__ import annotations
 
@@ -52,3 +53,49 @@ def test_the_backend_modules_do_need_mujoco():
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          check=True)
     assert "sensing.render" in out.stdout
+
+
+def _imports_between_units() -> dict[str, set[str]]:
+    """Every `cluttersearch` import in the package's source, at module level or inside a
+    function, as a graph between its top-level units (`cluttersearch.agent`, ...)."""
+    import ast
+    from pathlib import Path
+
+    import cluttersearch
+
+    root = Path(cluttersearch.__file__).parent
+    graph: dict[str, set[str]] = {}
+    for path in root.rglob("*.py"):
+        parts = ["cluttersearch", *path.relative_to(root).with_suffix("").parts]
+        package = parts if path.name == "__init__.py" else parts[:-1]
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        unit = ".".join(parts[:2])
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = []
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package[:len(package) - (node.level - 1)]
+                targets.append(".".join(base + ([node.module] if node.module else [])))
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                targets.append(node.module)
+            elif isinstance(node, ast.Import):
+                targets += [alias.name for alias in node.names]
+            for target in targets:
+                other = ".".join(target.split(".")[:2])
+                if target.startswith("cluttersearch.") and other != unit:
+                    graph.setdefault(unit, set()).add(other)
+    return graph
+
+
+def test_no_import_cycle_between_the_packages_units():
+    graph = _imports_between_units()
+    assert "cluttersearch.planning" in graph["cluttersearch.agent"]  # the graph is read
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        for nxt in graph.get(start, ()):
+            if nxt == goal or (nxt not in seen and reaches(nxt, goal, seen | {nxt})):
+                return True
+        return False
+
+    cycles = sorted(u for u in graph if reaches(u, u, {u}))
+    assert not cycles, f"units on an import cycle: {cycles}"

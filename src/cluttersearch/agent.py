@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .mapping.belief import (
+    BELIEF_RESOLUTION,
     Belief,
     SensorModel,
     cast_frame,
@@ -62,7 +63,7 @@ DISTURBED_WIDEN = 0.05  # metres: how far around its sweep an action may have mo
 @dataclass
 class AgentConfig:
     segmenter: str = DEFAULT_SEGMENTER
-    resolution: float = 0.01  # metres, the authors' voxel size
+    resolution: float = BELIEF_RESOLUTION  # metres, the authors' voxel size
     sensor: SensorModel = field(default_factory=SensorModel)
     detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
@@ -118,7 +119,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
                             "failed_pick_yaw": config.failed_pick_yaw},
            "avoid_futile_slides": config.avoid_futile_slides}
     if spec.completion == "network":
-        from .experiments.episode import file_sha256
+        from .digest import file_sha256
 
         out["completion_model"] = str(config.completion_model)
         out["completion_model_sha256"] = file_sha256(config.completion_model)

@@ -74,8 +74,8 @@ def test_an_episode_that_raises_is_a_failure_and_the_campaign_goes_on(tmp_path, 
 
 
 def test_completion_episodes_are_rerun_for_other_weights_threshold_or_rays(tmp_path, monkeypatch):
+    from cluttersearch.digest import file_sha256
     from cluttersearch.experiments import campaign
-    from cluttersearch.experiments.episode import file_sha256
 
     ran = []
 
@@ -335,3 +335,20 @@ def test_two_scene_files_of_one_name_are_refused(tmp_path, capsys):
     copy.write_text((builtin_scene_dir() / "C1.toml").read_text())
     assert main(["experiment", "--scenes", "C1", str(copy), "--out", str(tmp_path / "o")]) == 2
     assert "are both named 'C1'" in capsys.readouterr().err
+
+
+def test_pool_workers_start_with_one_thread_per_library(monkeypatch):
+    """Each worker gets one thread per pool unless the user chose; the environment is as
+    before afterwards."""
+    import os
+
+    from cluttersearch.experiments.campaign import WORKER_THREADS, one_thread_per_worker
+
+    for name in WORKER_THREADS:
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    with one_thread_per_worker():
+        assert os.environ["OMP_NUM_THREADS"] == "3"
+        assert all(os.environ[name] == "1" for name in WORKER_THREADS if name != "OMP_NUM_THREADS")
+    assert os.environ["OMP_NUM_THREADS"] == "3"
+    assert not any(name in os.environ for name in WORKER_THREADS if name != "OMP_NUM_THREADS")

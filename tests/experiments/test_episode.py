@@ -149,7 +149,7 @@ def test_empty_segmentation_is_a_recorded_failure(scene_a, monkeypatch):
 def test_completion_agent_retrieves_the_target_and_records_its_model(scene_a, tmp_path):
     from cluttersearch.agent import AgentConfig
     from cluttersearch.completion import WEIGHTS_DIR
-    from cluttersearch.experiments.episode import file_sha256
+    from cluttersearch.digest import file_sha256
 
     record = run_sim_episode(scene_a, "completion", seed=1, out_dir=tmp_path)
     assert record["success"], record["failure"]

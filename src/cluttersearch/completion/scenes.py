@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..agent import AgentConfig
-from ..mapping.belief import Belief, integrate
+from ..mapping.belief import BELIEF_RESOLUTION, Belief, SensorModel, integrate
 from ..mapping.grid import VoxelGrid
 from ..perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
 from ..world.random_scenes import random_scenes as world_random_scenes
@@ -52,12 +51,12 @@ def scene_dataset(scenes: list[Path | Scene], seeds: int, resolution: int = DEFA
     `unsettled_scenes`)."""
     partial, free, gt, records, skipped = [], [], [], [], 0
     unsettled: list[str] = []
-    agent = AgentConfig()  # the agent's belief resolution and sensor model
+    sensor = SensorModel()  # the agent's default sensor model, at its BELIEF_RESOLUTION
     for ref in scenes:
         scene = ref if isinstance(ref, Scene) else load_scene(ref)
         ws = scene.workspace
         seg = make_segmenter(segmenter, SegmenterContext(ws.lower, ws.upper, scene.robot.build()))
-        grid = VoxelGrid.over_box(ws.lower, ws.upper, agent.resolution)
+        grid = VoxelGrid.over_box(ws.lower, ws.upper, BELIEF_RESOLUTION)
         for seed in range(seeds):
             try:
                 world = SimWorld(scene, np.random.default_rng(seed))
@@ -69,7 +68,7 @@ def scene_dataset(scenes: list[Path | Scene], seeds: int, resolution: int = DEFA
             try:
                 obs = world.observe()
                 segmentation = seg.segment(obs)
-                belief = integrate(Belief(grid, agent.sensor), obs, segmentation)
+                belief = integrate(Belief(grid, sensor), obs, segmentation)
                 inputs = object_inputs(belief, obs, segmentation, resolution, TABLE_Z)
                 if inputs is None:
                     continue

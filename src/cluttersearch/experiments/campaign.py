@@ -15,8 +15,10 @@ on; its file stays unfinished, so the next run tries it again.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
+import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -39,6 +41,30 @@ class EpisodeJob:
     config: Any  # agent.AgentConfig
     expected: dict[str, Any]  # agent.describe(...) of this job: what a reusable record holds
     physics: str = "sleep"  # world.sim.PHYSICS
+
+
+WORKER_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                  "NUMBA_NUM_THREADS", "LP_NUM_THREADS")
+"""Thread pools a worker would otherwise size to the machine's cores: OpenMP, OpenBLAS, MKL,
+numba's parallel kernels and Mesa's llvmpipe renderer (EGL/OSMesa software rendering)."""
+
+
+@contextlib.contextmanager
+def one_thread_per_worker():
+    """While the pool's workers start: each of WORKER_THREADS set to 1 unless the user set it,
+    so that W workers on W cores run W threads, not W times the cores (which made them wait
+    on each other). Restores the environment after."""
+    before = {name: os.environ.get(name) for name in WORKER_THREADS}
+    for name in WORKER_THREADS:
+        os.environ.setdefault(name, "1")
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "physics": "awake",
@@ -273,11 +299,11 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r}: expected one of {BACKENDS}")
     from ..agent import AgentConfig, check_agent_name, describe
+    from ..digest import file_sha256
     from ..mapping.belief import SensorModel
     from ..planning.planner import PlannerConfig
     from ..world.playable import scene_detector
     from ..world.scene import find_scene, load_scene
-    from .episode import file_sha256
 
     out_root = Path(out_root)
     config = agent_config or AgentConfig(
@@ -351,7 +377,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
             report(records[-1])
     else:
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        with one_thread_per_worker(), ProcessPoolExecutor(workers, mp_context=context) as pool:
             futures = {pool.submit(run_job, job): job for job in jobs}
             for future in as_completed(futures):
                 try:

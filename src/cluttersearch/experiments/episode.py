@@ -15,7 +15,6 @@ already done is lost.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import time
 from collections.abc import Callable
@@ -26,6 +25,7 @@ import numpy as np
 
 from .. import __version__
 from ..agent import Agent, AgentConfig, Decision, make_agent
+from ..digest import file_sha256
 from ..types import Referee, StepRecord, World
 from ..world.scene import Scene
 from ..world.sim import SimReferee, SimulationUnstable, SimWorld
@@ -41,12 +41,6 @@ def episode_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     """(world rng, agent rng): independent streams fixed by the trial seed."""
     world, agent = np.random.SeedSequence(seed).spawn(2)
     return np.random.default_rng(world), np.random.default_rng(agent)
-
-
-def file_sha256(path: str | Path) -> str:
-    """Hex SHA-256 of a file (recorded for the scene file and completion model an episode
-    used)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _write(path: Path | None, record: dict[str, Any]) -> None:

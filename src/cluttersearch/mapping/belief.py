@@ -28,6 +28,7 @@ from .raycast import (
 )
 
 RAY_MODES = ("per-point", "per-voxel")
+BELIEF_RESOLUTION = 0.01  # metres: the belief's voxel edge, the authors' voxel size
 
 
 def logit(p: float) -> float:
