@@ -85,10 +85,11 @@ def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkey
 
     obs, belief, shadows = two_boxes()
     # the stubs below return strings for actions: no way home to plan
-    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(safe_return=False))
+    planner = ActionPlanner(dual_iiwa7(), Workspace(),
+                            PlannerConfig(safe_return=False, push_turn_deg=0.0))
     rounds = []
 
-    def one_object_per_round(selector, prisms, rng, camera_xy=None):
+    def one_object_per_round(selector, prisms, rng, camera_xy=None, turn_deg=0.0):
         label = selector.select(rng)
         return [] if label is None else [Candidate("push", label, np.eye(4), [], {},
                                                    np.eye(4), False, np.zeros(2))]
@@ -107,6 +108,34 @@ def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkey
     monkeypatch.setattr(planner, "_best_feasible", lambda *args: None)
     result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
     assert result.action is None and "on objects [1, 2]" in result.reason
+
+
+def test_pushes_are_turned_only_when_no_sideways_candidate_is_feasible(monkeypatch):
+    from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.world.scene import Workspace
+
+    obs, belief, shadows = two_boxes()
+    planner = ActionPlanner(dual_iiwa7(), Workspace(),
+                            PlannerConfig(safe_return=False, push_turn_deg=45.0))
+    passes = []
+
+    def sample(selector, prisms, rng, camera_xy=None, turn_deg=0.0):
+        passes.append(turn_deg)
+        label = selector.select(rng)
+        return [Candidate("push", label, np.eye(4), [], {}, np.eye(4), False, np.zeros(2))]
+
+    monkeypatch.setattr(planner, "_sample_candidates", sample)
+    monkeypatch.setattr(planner, "_best_feasible",
+                        lambda *args: "a turned push" if passes[-1] else None)
+    result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
+    assert passes == [0.0, 45.0] and result.action == "a turned push"
+    assert "turned up to 45 degrees" in result.reason
+
+    passes.clear()
+    monkeypatch.setattr(planner, "_best_feasible", lambda *args: "a sideways push")
+    result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
+    assert passes == [0.0] and "turned" not in result.reason
 
 
 def test_oracle_target_keeps_only_the_shadow_that_holds_the_target():

@@ -104,11 +104,13 @@ class PlannerConfig:
     path is found. Off (before 0.5.0): always the straight line, which swept clutter and the
     hidden ball off the table on development scenes."""
     push_turn_deg: float = 45.0
-    """A sideways push is turned away from the camera (toward pushing the object along the
-    viewing ray) by an angle drawn uniformly in [0, push_turn_deg] degrees; its hand still
-    starts on the seen side. 0 (before 0.6.0): exactly sideways, the authors'; on development
-    scenes a pitcher wedged between two neighbours hid the ball, both of its sideways pushes
-    started on a neighbour at every step, and `oracle-target` reached the move limit."""
+    """When no candidate of a selection round is feasible, the round is drawn again with its
+    sideways pushes turned away from the camera (toward pushing the object along the viewing
+    ray) by an angle drawn uniformly in [0, push_turn_deg] degrees, the hand still starting on
+    the seen side. 0 (before 0.6.0): never; on development scenes a pitcher wedged between two
+    neighbours hid the ball, both of its sideways pushes started on a neighbour at every step,
+    and `oracle-target` reached the move limit. Turned pushes for every candidate lost more
+    balls (they push the object into its own shadow), so they are only the fallback."""
     near_push_start: bool = True
     """A push's hand comes down PUSH_START_CLEARANCE behind the object's hull, on the paper's
     stroke, which it follows to the paper's end (primitives.push_candidate): the same push
@@ -480,35 +482,46 @@ class ActionPlanner:
             result.notes.append(f"target visible but not graspable; blockers {blockers}")
         unseen = set(belief.object_voxels) - set(prisms)  # objects memory alone holds
         excluded: set[int] = set(unseen)
-        for round_index in range(cfg.selection_rounds):
+        turns = (0.0, cfg.push_turn_deg) if cfg.push_turn_deg > 0 else (0.0,)
+        first = True
+        for _ in range(cfg.selection_rounds):
             remaining = {k: w for k, w in (blockers or {}).items() if k not in excluded}
-            selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
-                                      frozenset(excluded))
-            candidates = self._sample_candidates(selector, prisms, rng,
-                                                 observation.camera_position[:2])
-            if target and cfg.spare_target:
-                kept = [c for c in candidates if self._spares(c, belief, target)]
-                if kept and len(kept) < len(candidates):
-                    result.notes.append(f"{len(candidates) - len(kept)} candidates dropped: "
-                                        "they would sweep the visible target")
-                    candidates = kept
-                elif not kept:  # none spares it: moving nothing would end the episode
-                    result.notes.append("no candidate spares the visible target; all kept")
-            if not candidates:
+            tried: set[int] = set()
+            for turn in turns:  # turned pushes only when no sideways candidate is feasible
+                selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
+                                          frozenset(excluded))
+                candidates = self._sample_candidates(selector, prisms, rng,
+                                                     observation.camera_position[:2], turn)
+                if target and cfg.spare_target:
+                    kept = [c for c in candidates if self._spares(c, belief, target)]
+                    if kept and len(kept) < len(candidates):
+                        result.notes.append(f"{len(candidates) - len(kept)} candidates "
+                                            "dropped: they would sweep the visible target")
+                        candidates = kept
+                    elif not kept:  # none spares it: moving nothing would end the episode
+                        result.notes.append("no candidate spares the visible target; all kept")
+                if not candidates:
+                    break
+                result.scored += len(candidates)
+                # the first pass's IK budget counts the target's picks too; later ones get
+                # their own
+                budget = cfg.max_ik_checks + (0 if first else result.checked)
+                first = False
+                action = self._best_feasible(candidates, ctx, belief, occupied_all, current,
+                                             result, budget, motion_rng)
+                if action is not None:
+                    reason = "best feasible candidate"
+                    if turn:
+                        reason += f" (pushes turned up to {turn:g} degrees: no sideways one was)"
+                    if excluded - unseen:
+                        reason += f" (objects {sorted(excluded - unseen)} had none)"
+                    return PlanResult(action, reason, result.scored, result.checked,
+                                      result.notes, result.candidates)
+                tried |= {c.label for c in candidates}
+            if not tried:
                 break
-            result.scored += len(candidates)
-            # the first round's IK budget counts the target's picks too; later ones get their own
-            budget = cfg.max_ik_checks + (result.checked if round_index else 0)
-            action = self._best_feasible(candidates, ctx, belief, occupied_all, current, result,
-                                         budget, motion_rng)
-            if action is not None:
-                reason = "best feasible candidate"
-                if excluded - unseen:
-                    reason += f" (objects {sorted(excluded - unseen)} had none)"
-                return PlanResult(action, reason, result.scored, result.checked, result.notes,
-                                  result.candidates)
-            tried = sorted({c.label for c in candidates})
-            result.notes.append(f"no feasible action on objects {tried}; sampling others")
+            result.notes.append(f"no feasible action on objects {sorted(tried)}; sampling "
+                                "others")
             excluded.update(tried)
         if not excluded - unseen:
             return PlanResult(None, "no movable object to act on")
@@ -551,11 +564,12 @@ class ActionPlanner:
         return not np.any(swept & self._target_zone)
 
     def _sample_candidates(self, selector: ObjectSelector, prisms: dict[int, Prism],
-                           rng: np.random.Generator, camera_xy: np.ndarray | None = None
-                           ) -> list[Candidate]:
+                           rng: np.random.Generator, camera_xy: np.ndarray | None = None,
+                           turn_deg: float = 0.0) -> list[Candidate]:
         """The authors' samples: push_samples pushes and slide_samples slides (each over the
         first grasps_per_slide grasps), plus pick_samples pick-and-place moves when the
-        pick-and-place variant is on, each of an object drawn by the selector."""
+        pick-and-place variant is on, each of an object drawn by the selector; sideways pushes
+        turned as make_push's turn_deg."""
         cfg = self.config
         candidates: list[Candidate] = []
         kinds = [("push", cfg.push_samples), ("slide", cfg.slide_samples)]
@@ -570,7 +584,7 @@ class ActionPlanner:
                 if kind == "push":
                     candidates.append(make_push(label, prism, rng, camera_xy,
                                                 selector.last_point, cfg.push_directions,
-                                                cfg.near_push_start, cfg.push_turn_deg))
+                                                cfg.near_push_start, turn_deg))
                     continue
                 grasps = [g for g in prism_grasps(prism, self.max_opening)
                           if not self._is_futile(g)][: cfg.grasps_per_slide]
