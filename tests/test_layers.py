@@ -1,7 +1,7 @@
 """The import layers, as contracts: the belief, perception and planning stages import without
 MuJoCo (the simulator and the robot's MuJoCo model are one backend, loaded when a robot or a
 world is built), so a real robot or another simulator can use them; and no import cycle joins
-the package's units."""
+the package's units; the run-time never imports the offline tools."""
 
 from __future__ import annotations
 
@@ -13,8 +13,11 @@ import textwrap
 # MuJoCo backend (or offline tools that build simulated scenes) and may need it.
 WITHOUT_MUJOCO = ("perception", "mapping", "memory", "planning", "completion", "robot",
                   "sensing")
-BACKEND = {"sensing.render": "the camera renders with MuJoCo",
-           "completion.scenes": "offline: synthesises training scenes in the simulator"}
+BACKEND = {"sensing.render": "the camera renders with MuJoCo"}
+# The offline package (the completion network's data, training, evaluation, shipping) and
+# the only units that may import it: the command line and `reproduce`, which rebuilds it all.
+OFFLINE = "cluttersearch.training"
+MAY_IMPORT_OFFLINE = {"cluttersearch.cli", "cluttersearch.experiments"}
 
 SCRIPT = textwrap.dedent("""
     import importlib, json, pkgutil, sys
@@ -99,3 +102,11 @@ def test_no_import_cycle_between_the_packages_units():
 
     cycles = sorted(u for u in graph if reaches(u, u, {u}))
     assert not cycles, f"units on an import cycle: {cycles}"
+
+
+def test_the_run_time_never_imports_the_offline_tools():
+    graph = _imports_between_units()
+    assert OFFLINE in graph["cluttersearch.cli"]  # the graph sees the imports that exist
+    users = sorted(u for u, targets in graph.items()
+                   if OFFLINE in targets and u not in MAY_IMPORT_OFFLINE)
+    assert not users, f"run-time units that import {OFFLINE}: {users}"

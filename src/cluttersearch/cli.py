@@ -480,7 +480,7 @@ def cmd_scene_render(path: str, out: Path, seed: int, renderer: str) -> int:
 
 
 def cmd_make_data(args) -> int:
-    from .completion.data import (
+    from .training.data import (
         TEST_YCB,
         TRAIN_YCB,
         SynthesisConfig,
@@ -505,8 +505,8 @@ def cmd_make_data(args) -> int:
 
 
 def cmd_scene_data(args) -> int:
-    from .completion.data import save_dataset
-    from .completion.scenes import random_scenes, scene_dataset
+    from .training.data import save_dataset
+    from .training.scenes import random_scenes, scene_dataset
     from .world.meshes import MeshLoadError
     from .world.scene import SceneError, find_scene
 
@@ -530,14 +530,14 @@ def cmd_scene_data(args) -> int:
 
 def cmd_train(args) -> int:
     try:
-        from .completion.train import TrainConfig, train
+        from .training.train import TrainConfig, train
     except ImportError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     config = TrainConfig(variant=args.variant, steps=args.steps, batch_size=args.batch,
                          checkpoint_every=args.checkpoint_every, seed=args.seed,
                          threads=args.threads)
-    from .completion.data import DatasetError
+    from .training.data import DatasetError
 
     try:
         record = train(args.data, args.out, config, resume=args.resume)
@@ -552,15 +552,15 @@ def cmd_train(args) -> int:
 def cmd_completion_eval(args) -> int:
     import tempfile
 
-    from .completion.data import (
+    from .completion.infer import OnnxCompleter, WeightsMissing, WeightsUnreadable
+    from .training.data import (
         DatasetError,
         SynthesisConfig,
         load_object_meshes,
         make_dataset,
         save_dataset,
     )
-    from .completion.evaluate import box_plot, evaluate_sets
-    from .completion.infer import OnnxCompleter, WeightsMissing, WeightsUnreadable
+    from .training.evaluate import box_plot, evaluate_sets
 
     sets = dict(args.set)
     if args.objects:
@@ -611,7 +611,7 @@ def cmd_completion_eval(args) -> int:
 
 
 def cmd_completion_ship(args) -> int:
-    from .completion.ship import ship
+    from .training.ship import ship
 
     runs = {}
     for item in args.run:

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from cluttersearch.cli import main
-from cluttersearch.completion.data import (
+from cluttersearch.completion.grid import CAMERA_SHIFT, ENLARGE, grid_for_partial
+from cluttersearch.training.data import (
     CLUTTER_FRONT_DEG,
     SynthesisConfig,
     clutter_neighbours,
@@ -16,7 +17,6 @@ from cluttersearch.completion.data import (
     random_rotation,
     synthesize_example,
 )
-from cluttersearch.completion.grid import CAMERA_SHIFT, ENLARGE, grid_for_partial
 from cluttersearch.world.shapes import build_shape
 
 
@@ -168,7 +168,7 @@ def test_make_data_command(tmp_path, box):
 
 
 def test_a_bad_dataset_file_is_a_clear_error(tmp_path, box):
-    from cluttersearch.completion.data import DatasetError, save_dataset
+    from cluttersearch.training.data import DatasetError, save_dataset
 
     with pytest.raises(DatasetError, match="no such dataset file"):
         load_dataset(tmp_path / "nope.npz")
@@ -189,7 +189,7 @@ def test_a_bad_dataset_file_is_a_clear_error(tmp_path, box):
 
 def test_training_on_datasets_of_different_sizes_is_refused(tmp_path, box):
     pytest.importorskip("torch", reason="training needs the [train] extra")
-    from cluttersearch.completion.data import save_dataset
+    from cluttersearch.training.data import save_dataset
 
     paths = []
     for n in (8, 16):

@@ -9,14 +9,14 @@ import pytest
 
 torch = pytest.importorskip("torch", reason="the [train] extra (PyTorch) is not installed")
 
-from cluttersearch.completion.data import SynthesisConfig, make_dataset, save_dataset  # noqa: E402
 from cluttersearch.completion.infer import (  # noqa: E402
     OnnxCompleter,
     WeightsMissing,
     enforce_constraints,
 )
-from cluttersearch.completion.model import CompletionNet, weighted_bce  # noqa: E402
-from cluttersearch.completion.train import TrainConfig, train  # noqa: E402
+from cluttersearch.training.data import SynthesisConfig, make_dataset, save_dataset  # noqa: E402
+from cluttersearch.training.model import CompletionNet, weighted_bce  # noqa: E402
+from cluttersearch.training.train import TrainConfig, train  # noqa: E402
 from cluttersearch.world.shapes import build_shape  # noqa: E402
 
 
@@ -132,7 +132,7 @@ def test_completer_fills_the_belief_within_the_constraints(tiny_run):
 
 def test_shipped_weights_reproduce_their_stored_outputs():
     from cluttersearch.completion import WEIGHTS_DIR
-    from cluttersearch.completion.ship import SHIPPED
+    from cluttersearch.training.ship import SHIPPED
 
     ref_path = WEIGHTS_DIR / "reference.npz"
     ref = np.load(ref_path)
@@ -158,9 +158,9 @@ def test_completion_eval_on_any_meshes(tmp_path):
 
 def test_eval_with_constraints_scores_the_constrained_output(tmp_path):
     from cluttersearch.completion import WEIGHTS_DIR
-    from cluttersearch.completion.data import SynthesisConfig, make_dataset, save_dataset
-    from cluttersearch.completion.evaluate import chamfer, evaluate_sets
     from cluttersearch.completion.infer import THRESHOLD, enforce_constraints
+    from cluttersearch.training.data import SynthesisConfig, make_dataset, save_dataset
+    from cluttersearch.training.evaluate import chamfer, evaluate_sets
 
     mesh = build_shape("box", {"size": (0.05, 0.1, 0.15)}).mesh
     data = make_dataset([("box", mesh)], 3, 0, SynthesisConfig(occlusion="quadrant"), seed=1)
@@ -188,7 +188,7 @@ def test_eval_with_constraints_scores_the_constrained_output(tmp_path):
 
 
 def test_ship_copies_weights_with_card_and_reference(tiny_run, tmp_path):
-    from cluttersearch.completion.ship import ship
+    from cluttersearch.training.ship import ship
 
     root, data_path, _ = tiny_run
     record = json.loads((root / "run" / "history.json").read_text())["record"]
@@ -208,8 +208,8 @@ def test_eval_reports_t_tests_per_set(tmp_path):
     from scipy.stats import ttest_rel
 
     from cluttersearch.completion import WEIGHTS_DIR
-    from cluttersearch.completion.data import SynthesisConfig, make_dataset, save_dataset
-    from cluttersearch.completion.evaluate import evaluate_sets
+    from cluttersearch.training.data import SynthesisConfig, make_dataset, save_dataset
+    from cluttersearch.training.evaluate import evaluate_sets
 
     mesh = build_shape("cylinder", {"radius": 0.03, "height": 0.1}).mesh
     sets = {}
@@ -230,7 +230,7 @@ def test_resume_refuses_a_checkpoint_that_would_run_code(tmp_path, tiny_run):
     file that is not a checkpoint; nothing runs."""
     import pickle
 
-    from cluttersearch.completion.train import CheckpointError
+    from cluttersearch.training.train import CheckpointError
 
     root, path, _ = tiny_run
     run = tmp_path / "run"

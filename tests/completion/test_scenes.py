@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from cluttersearch.cli import main
-from cluttersearch.completion.data import load_dataset
-from cluttersearch.completion.scenes import scene_dataset
+from cluttersearch.training.data import load_dataset
+from cluttersearch.training.scenes import scene_dataset
 from cluttersearch.world.scene import find_scene
 
 
@@ -38,8 +38,8 @@ def test_scene_data_command_writes_an_evaluable_set(tmp_path):
 
 
 def test_random_training_scenes_are_reproducible_and_hold_no_unseen_test_object(tmp_path):
-    from cluttersearch.completion.data import TEST_YCB
-    from cluttersearch.completion.scenes import random_scenes
+    from cluttersearch.training.data import TEST_YCB
+    from cluttersearch.training.scenes import random_scenes
 
     first, again = random_scenes(6, seed=3), random_scenes(6, seed=3)
     assert [s.objects for s in first] == [s.objects for s in again]

@@ -137,9 +137,9 @@ def segmentation(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:
 def completion(plan: ReproducePlan, out: Path, progress) -> dict[str, Any]:
     from ..agent import AgentConfig
     from ..completion import WEIGHTS_DIR
-    from ..completion.data import save_dataset
-    from ..completion.evaluate import evaluate_sets
-    from ..completion.scenes import scene_dataset
+    from ..training.data import save_dataset
+    from ..training.evaluate import evaluate_sets
+    from ..training.scenes import scene_dataset
     from ..world.scene import find_scene
 
     rays = AgentConfig().sensor.rays  # scene_dataset's belief: the inputs depend on its free space

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .grid import ObjectGrid
+from ..completion.grid import ObjectGrid
 
 
 def voxel_centres(grid: np.ndarray, pitch: float) -> np.ndarray:
@@ -80,8 +80,8 @@ def evaluate_sets(models: dict[str, str], sets: dict[str, str],
     than not); constraints: score the networks' outputs after the agent's constraints
     (observed voxels kept, nothing in the free input), else the raw output as the paper does.
     Returns per-example rows, per-method summaries, per-object means, t-tests."""
+    from ..completion.infer import THRESHOLD, OnnxCompleter, enforce_constraints
     from .data import load_dataset
-    from .infer import THRESHOLD, OnnxCompleter, enforce_constraints
 
     threshold = THRESHOLD if threshold is None else threshold
 

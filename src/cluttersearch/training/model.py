@@ -15,7 +15,7 @@ Input and output tensors: (B, 1, n, n, n) float32 in [0, 1].
 
 from __future__ import annotations
 
-from .infer import OCCUPIED_WEIGHT  # torch-free; the output threshold depends on it
+from ..completion.infer import OCCUPIED_WEIGHT  # torch-free; the output threshold depends on it
 
 try:
     import torch

@@ -37,8 +37,8 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
+from ..completion.grid import DEFAULT_RESOLUTION, ObjectGrid, grid_for_partial
 from ..mapping.raycast import carve_rays
-from .grid import DEFAULT_RESOLUTION, ObjectGrid, grid_for_partial
 
 CAMERA_DISTANCE = 0.8  # metres
 CAMERA_ELEVATION_DEG = 40.0

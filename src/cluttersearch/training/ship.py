@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import WEIGHTS_DIR
+from ..completion import WEIGHTS_DIR
+from ..completion.infer import OnnxCompleter
 from .data import load_dataset
-from .infer import OnnxCompleter
 
 SHIPPED = {"a": "a_recgan_unoccluded", "b": "b_recgan_occluded", "c": "c_free_occluded",
            "d": "d_free_clutter", "e": "e_recgan_clutter", "f": "f_free_scenes",

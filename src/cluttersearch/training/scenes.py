@@ -22,15 +22,15 @@ from typing import Any
 
 import numpy as np
 
+from ..completion.completer import object_inputs
+from ..completion.grid import DEFAULT_RESOLUTION
 from ..mapping.belief import BELIEF_RESOLUTION, Belief, SensorModel, integrate
 from ..mapping.grid import VoxelGrid
 from ..perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
 from ..world.random_scenes import random_scenes as world_random_scenes
 from ..world.scene import Scene, SceneError, load_scene
 from ..world.sim import SimWorld
-from .completer import object_inputs
 from .data import SynthesisConfig, solid_grid
-from .grid import DEFAULT_RESOLUTION
 
 MIN_PURITY = 0.5  # of a segment's pixels on its majority object
 TABLE_Z = 0.0  # metres, the table top of the built-in scenes (the completer's default)
