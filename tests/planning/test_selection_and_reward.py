@@ -78,15 +78,19 @@ def test_excluded_objects_are_never_selected():
     assert ObjectSelector(belief, shadows, excluded=frozenset({1, 2})).select(rng) is None
 
 
-def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkeypatch):
+def stubbed_planner(turn_deg: float):
+    """A planner whose stubbed candidates and actions are strings: no way home to plan."""
     from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
     from cluttersearch.robot.model import dual_iiwa7
     from cluttersearch.world.scene import Workspace
 
+    return ActionPlanner(dual_iiwa7(), Workspace(),
+                         PlannerConfig(safe_return=False, push_turn_deg=turn_deg))
+
+
+def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkeypatch):
     obs, belief, shadows = two_boxes()
-    # the stubs below return strings for actions: no way home to plan
-    planner = ActionPlanner(dual_iiwa7(), Workspace(),
-                            PlannerConfig(safe_return=False, push_turn_deg=0.0))
+    planner = stubbed_planner(0.0)
     rounds = []
 
     def one_object_per_round(selector, prisms, rng, camera_xy=None, turn_deg=0.0):
@@ -111,13 +115,8 @@ def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkey
 
 
 def test_pushes_are_turned_only_when_no_sideways_candidate_is_feasible(monkeypatch):
-    from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
-    from cluttersearch.robot.model import dual_iiwa7
-    from cluttersearch.world.scene import Workspace
-
     obs, belief, shadows = two_boxes()
-    planner = ActionPlanner(dual_iiwa7(), Workspace(),
-                            PlannerConfig(safe_return=False, push_turn_deg=45.0))
+    planner = stubbed_planner(45.0)
     passes = []
 
     def sample(selector, prisms, rng, camera_xy=None, turn_deg=0.0):
