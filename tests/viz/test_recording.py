@@ -133,3 +133,20 @@ def test_a_strip_panel_names_the_object_id_and_the_reward():
     assert panel.caption == "3: push #17\nreward +1.25"
     assert [oid for _, _, oid in panel.ids] == [17]
     assert panel.mark == pytest.approx((0.025, 0.035))
+
+
+def test_strip_top_views_have_plus_y_on_the_left_like_scene_render(tmp_path):
+    """`scene render`'s top camera sees +x up and +y to the left (world/builder.py's xyaxes);
+    the strip's belief top views are drawn the same way, not mirrored."""
+    import numpy as np
+
+    from cluttersearch.viz.strip import StripPanel, save_strip
+
+    top = np.ones((40, 60, 3))  # rows = x, columns = y from y0 to y1
+    top[:, 50:] = (1.0, 0.0, 0.0)  # a red band at large +y
+    path = save_strip(tmp_path / "strip.png",
+                      [StripPanel(top, (-0.6, 0.6, -0.4, 0.4), "1: push #1", None)])
+    image = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    red = (image[..., 0] > 200) & (image[..., 1] < 80) & (image[..., 2] < 80)
+    columns = np.nonzero(red.any(axis=0))[0]
+    assert len(columns) and columns.mean() < image.shape[1] / 2

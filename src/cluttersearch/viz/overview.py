@@ -78,7 +78,8 @@ def save_overview(path: str | Path, observation: Observation, segmentation: Segm
     g = belief.grid
     ext = [g.origin[1], g.upper[1], g.origin[0], g.upper[0]]
     axes[1, 1].imshow(belief_top_view(belief, shadows), origin="lower", extent=ext)
-    axes[1, 1].set_xlabel("y (m)")
+    axes[1, 1].invert_xaxis()  # +y to the left: seen from above, as `scene render`'s top view
+    axes[1, 1].set_xlabel("y (m), +y to the left")
     axes[1, 1].set_ylabel("x (m, robot and camera at +x)")
     cast = int(np.count_nonzero(shadows.occluders > 0))
     axes[1, 1].set_title(f"belief top view: objects, object shadows grey ({cast} voxels)")

@@ -19,8 +19,8 @@ from .overview import belief_top_view  # noqa: E402
 
 LEGEND = ("numbers and colours: object ids (episode.json's object_id), the same in every "
           "panel; yellow-green: the target; grey: hidden space (shadows); +: the object acted "
-          "on; top views (y across, x up): the robot and the camera stand beyond the top "
-          "edge")
+          "on; seen from above as `scene render`'s top view (x up, +y to the left): the robot "
+          "and the camera stand beyond the top edge")
 
 
 @dataclass
@@ -78,6 +78,7 @@ def save_strip(path: str | Path, panels: list[StripPanel], title: str = "",
         ax.axis("off")
     for ax, panel in zip(axes.flat, panels, strict=False):
         ax.imshow(panel.top, origin="lower", extent=panel.extent)
+        ax.invert_xaxis()  # +y to the left: seen from above, as `scene render`'s top view
         for x, y, oid in panel.ids:
             ax.text(y, x, str(oid), fontsize=7, ha="center", va="center", color="black")
         if panel.mark is not None:
