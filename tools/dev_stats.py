@@ -49,9 +49,11 @@ def describe(agent: str, records: dict) -> None:
                   for s in r["steps"])
     pushed = sum("out of reach: pushed" in s.get("plan_reason", "") for r in rs
                  for s in r["steps"])
-    if relaxed or pushed:
+    turned = sum("pushes turned" in s.get("plan_reason", "") for r in rs for s in r["steps"])
+    if relaxed or pushed or turned:
         print(f"{'':14s} planned without the contact checks {relaxed} times; out-of-reach "
-              f"target pushed {pushed} times")
+              f"target pushed {pushed} times; turned pushes (no sideways one feasible) "
+              f"{turned} of {sum(len(r['steps']) for r in rs)} steps")
     if stalls or homes:
         print(f"{'':14s} stall guard cut short: {dict(stalls)}; ways home: {dict(homes)}")
     if mech:
