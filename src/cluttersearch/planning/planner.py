@@ -483,13 +483,12 @@ class ActionPlanner:
         unseen = set(belief.object_voxels) - set(prisms)  # objects memory alone holds
         excluded: set[int] = set(unseen)
         turns = (0.0, cfg.push_turn_deg) if cfg.push_turn_deg > 0 else (0.0,)
-        first = True
         for _ in range(cfg.selection_rounds):
             remaining = {k: w for k, w in (blockers or {}).items() if k not in excluded}
+            selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
+                                      frozenset(excluded))
             tried: set[int] = set()
             for turn in turns:  # turned pushes only when no sideways candidate is feasible
-                selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
-                                          frozenset(excluded))
                 candidates = self._sample_candidates(selector, prisms, rng,
                                                      observation.camera_position[:2], turn)
                 if target and cfg.spare_target:
@@ -502,11 +501,10 @@ class ActionPlanner:
                         result.notes.append("no candidate spares the visible target; all kept")
                 if not candidates:
                     break
-                result.scored += len(candidates)
                 # the first pass's IK budget counts the target's picks too; later ones get
                 # their own
-                budget = cfg.max_ik_checks + (0 if first else result.checked)
-                first = False
+                budget = cfg.max_ik_checks + (result.checked if result.scored else 0)
+                result.scored += len(candidates)
                 action = self._best_feasible(candidates, ctx, belief, occupied_all, current,
                                              result, budget, motion_rng)
                 if action is not None:
