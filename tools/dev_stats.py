@@ -60,8 +60,12 @@ def describe(agent: str, records: dict) -> None:
         free = np.mean([m["target_free_share"] for m in mech])
         ghosts = np.mean([m["ghost_voxels"] for m in mech])
         unseen = np.mean([m["shadow_unseen_share"] for m in mech])
+        room = [m["target_room_share"] for m in mech if m.get("target_room_share") is not None]
+        room_text = (f", target inside the room allowed it {np.mean(room):.3f} "
+                     f"(min {np.min(room):.2f}, under 0.5 on {sum(v < 0.5 for v in room)} of "
+                     f"{len(room)} hidden steps)" if room else "")
         print(f"{'':14s} per step: target believed free {free:.3f}, ghost voxels "
-              f"{ghosts:.1f}, shadow blamed on unseen objects {unseen:.3f}")
+              f"{ghosts:.1f}, shadow blamed on unseen objects {unseen:.3f}{room_text}")
 
 
 def paired(a: dict, b: dict, label: str) -> None:

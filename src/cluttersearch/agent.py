@@ -38,6 +38,7 @@ from .mapping.belief import (
 from .mapping.grid import VoxelGrid
 from .mapping.identity import ObjectTracker, TrackerConfig
 from .mapping.shadows import Shadows, compute_shadows
+from .mapping.target_room import in_room, room_radius, target_room
 from .memory import MemoryConfig, VolumetricMemory
 from .memory.volumetric import MemoryUpdate
 from .perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
@@ -79,6 +80,13 @@ class AgentConfig:
     (within failed_pick_yaw) at a ball detected this close to it; once every direction there
     has failed, that detection is not the target until it moves farther."""
     failed_pick_yaw: float = 35.0  # degrees, a closing line and its opposite being one
+    target_room: float = 0.6
+    """Share of the target's radius: shadows count only where the target could be, within
+    its radius of a place on the table where a ball of this share of its radius fits in
+    unobserved, uncompleted space (mapping.target_room); when no place fits, every shadow
+    voxel counts. 0: every shadow voxel counts (before 0.7.0). Not for `oracle-target`,
+    whose shadows are the target's own voxels. Chosen on development scenes
+    (docs/decision-layer.md)."""
     avoid_futile_slides: bool = True
     """A Slide after which the next frame still shows its object where it was (the grasp
     closed on nothing, or the object did not follow) is not repeated: no later Slide grasps
@@ -117,7 +125,8 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "target_check": {**vars(config.target_check),
                             "failed_pick_radius": config.failed_pick_radius,
                             "failed_pick_yaw": config.failed_pick_yaw},
-           "avoid_futile_slides": config.avoid_futile_slides}
+           "avoid_futile_slides": config.avoid_futile_slides,
+           "target_room": config.target_room}
     if spec.completion == "network":
         from .digest import file_sha256
 
@@ -143,6 +152,9 @@ class Perception:
     memory: MemoryUpdate | None
     target: TargetDetection = field(default_factory=TargetDetection)
     target_grasps: list[Grasp] | None = None
+    room: np.ndarray | None = None
+    """(nx, ny, nz) bool: where the target could be (mapping.target_room); None when the
+    agent does not restrict its shadows so."""
 
 
 @dataclass
@@ -161,6 +173,7 @@ class Decision:
     memory: MemoryUpdate | None = None
     target: TargetDetection = field(default_factory=TargetDetection)
     """How the target was detected on this frame (its ball fit, the segments refused)."""
+    room: np.ndarray | None = None  # Perception.room
 
     @property
     def action_object_id(self) -> int:
@@ -236,7 +249,8 @@ class Agent:
         if plan.action is not None and plan.action.is_target and seen.target.fit is not None:
             plan.action.parameters["ball_centre"] = np.round(seen.target.fit.centre, 4).tolist()
         decision = Decision(plan.action, plan, seen.segmentation, seen.belief, seen.shadows,
-                            seen.timing_s, seen.object_ids, seen.memory, seen.target)
+                            seen.timing_s, seen.object_ids, seen.memory, seen.target,
+                            seen.room)
         self.will_execute(plan.action, seen.object_ids, seen.belief)
         return decision
 
@@ -332,11 +346,17 @@ class Agent:
         if self.completer is not None:  # completed voxels are no longer hidden space
             keep = ~belief.completed[tuple(shadows.voxels.T)]
             shadows = Shadows(shadows.voxels[keep], shadows.occluders[keep])
+        room = None
         if self.spec.target_oracle:
             shadows = target_shadows(shadows, belief, observation)
+        elif self.config.target_room > 0 and self.target_shape is not None:
+            room = target_room(belief, room_radius(self.target_shape.radius,
+                                                   self.target_shape.extents),
+                               self.config.target_room)
+            shadows = in_room(shadows, room)
         timing["shadows"] = time.perf_counter() - t
         return Perception(segmentation, belief, shadows, timing, object_ids, memory_update,
-                          detection, target_grasps)
+                          detection, target_grasps, room)
 
     def _note_futile_slide(self, labels: np.ndarray) -> None:
         """A Slide after which this frame still shows its object where it was (at least

@@ -9,6 +9,10 @@ them `mechanisms` (docs/episode-format.md):
   object's true shape (remembered voxels of objects that moved);
 - `shadow_unseen_share`: the share of the selectable shadow (above MIN_SHADOW_Z) blamed on
   objects this frame's segmentation does not show;
+- `target_room_share`: the share of the true target's voxels inside the room the agent
+  allows the target, on steps whose frame shows no target (mapping.target_room; None
+  when the agent does not restrict its shadows so, or the target was detected): below 1,
+  the agent has ruled out part of where the target is;
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
@@ -65,15 +69,20 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
         for term, w in zip(TERMS, weights, strict=False):  # older weights: no sweep
             values = [w * getattr(s.reward, term) for s in scored]
             spread[term] = round(float(max(values) - min(values)), 4)
+    room = getattr(decision, "room", None)
+    hidden = not getattr(getattr(decision, "target", None), "label", 0)
+    in_room = (round(float(np.mean(room[tuple(index.T)])), 4)
+               if room is not None and len(index) and hidden else None)
     return {"target_free_share": round(target_free, 4), "ghost_voxels": ghosts,
-            "shadow_unseen_share": round(unseen, 4), "reward_spread": spread}
+            "shadow_unseen_share": round(unseen, 4), "target_room_share": in_room,
+            "reward_spread": spread}
 
 
 def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Totals over a campaign's records (module docstring)."""
     picks = lifted = at_other = 0
     sums: dict[str, list[float]] = {"target_free_share": [], "ghost_voxels": [],
-                                    "shadow_unseen_share": []}
+                                    "shadow_unseen_share": [], "target_room_share": []}
     spreads: dict[str, list[float]] = {t: [] for t in TERMS}
     for record in records:
         for step in record.get("steps", []) or []:
@@ -85,7 +94,8 @@ def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
             m = step.get("mechanisms")
             if m:
                 for key in sums:
-                    sums[key].append(float(m[key]))
+                    if m.get(key) is not None:
+                        sums[key].append(float(m[key]))
                 for term, value in (m.get("reward_spread") or {}).items():
                     spreads[term].append(float(value))
     mean = {k: (round(float(np.mean(v)), 4) if v else None) for k, v in sums.items()}
