@@ -64,6 +64,7 @@ DISTURBED_WIDEN = 0.05  # metres: how far around its sweep an action may have mo
 @dataclass
 class AgentConfig:
     segmenter: str = DEFAULT_SEGMENTER
+    """"scenecut" (class-agnostic, the default) or "oracle" (the simulator's labels)."""
     resolution: float = BELIEF_RESOLUTION  # metres, the authors' voxel size
     sensor: SensorModel = field(default_factory=SensorModel)
     detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
@@ -137,6 +138,9 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
         out["completion_from_truth"] = True
     if spec.memory:
         out["memory"] = config.memory.as_dict()
+    from .config import resolved
+
+    out["config"] = resolved(config)  # every setting, resolved (config.py)
     return out
 
 

@@ -38,22 +38,46 @@ def _format_step(step) -> str:
             + (" | not lifted: let go, arm home" if step.recovered else ""))
 
 
-def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, renderer: str,
-         depth_noise: str | None, overview: bool, completion_model: str | None = None,
-         completion_threshold: float | None = None, pick_place: bool = False,
-         sensed_prisms: bool = False, record_path: Path | None = None,
-         rays: str = "per-point", save_belief: Path | None = None) -> int:
-    from .agent import AgentConfig, AgentNotAvailable, check_agent_name
-    from .completion.infer import WeightsMissing, WeightsUnreadable
-    from .experiments.episode import run_sim_episode
+def _agent_config(args, file_settings: dict | None = None, where: str = ""):
+    """The AgentConfig the command's flags, an experiment file's [agent] table and --set
+    make, in that order (later wins); ConfigError for a bad key or value."""
+    from .agent import AgentConfig
+    from .config import parse_assignments, with_settings
     from .mapping.belief import SensorModel
     from .planning.planner import PlannerConfig
+
+    planner = {"pick_place_non_targets": getattr(args, "pick_place", False),
+               "sensed_prisms": getattr(args, "sensed_prisms", False),
+               "spare_target": getattr(args, "spare_target", False)}
+    if getattr(args, "sweep_weight", None) is not None:
+        planner["sweep_weight"] = args.sweep_weight
+    config = AgentConfig(segmenter=getattr(args, "segmenter", "scenecut"),
+                         completion_model=getattr(args, "completion_model", None),
+                         completion_threshold=getattr(args, "completion_threshold", None),
+                         sensor=SensorModel(rays=getattr(args, "rays", "per-point")),
+                         planner=PlannerConfig(**planner))
+    if file_settings:
+        config = with_settings(config, file_settings, where)
+    return with_settings(config, parse_assignments(getattr(args, "settings", None) or []),
+                         "--set")
+
+
+def _run(args, overview: bool, record_path: Path | None = None,
+         save_belief: Path | None = None) -> int:
+    """One episode of args.agent on args.scene (the `demo` and `run` commands)."""
+    from .agent import AgentNotAvailable, check_agent_name
+    from .completion.infer import WeightsMissing, WeightsUnreadable
+    from .config import ConfigError
+    from .experiments.episode import run_sim_episode
     from .world.meshes import MeshLoadError
     from .world.scene import SceneError, check_meshes, find_scene, load_scene
 
+    scene_path, agent, seed, out = args.scene, args.agent, args.seed, args.out
+    segmenter, renderer, depth_noise = args.segmenter, args.renderer, args.depth_noise
     try:
         spec = check_agent_name(agent)
-    except AgentNotAvailable as exc:
+        config = _agent_config(args)
+    except (AgentNotAvailable, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     try:
@@ -64,11 +88,6 @@ def _run(scene_path: str, agent: str, seed: int, out: Path, segmenter: str, rend
     except (SceneError, MeshLoadError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    config = AgentConfig(segmenter=segmenter, completion_model=completion_model,
-                         completion_threshold=completion_threshold,
-                         sensor=SensorModel(rays=rays),
-                         planner=PlannerConfig(pick_place_non_targets=pick_place,
-                                               sensed_prisms=sensed_prisms))
     truth = " (a reference: uses the simulator's truth)" if spec.uses_simulator_truth else ""
     print(f"scene {scene.name} ({len(scene.objects)} objects + target, move limit "
           f"{scene.max_actions}), robot {scene.robot.model}, agent {agent}{truth}, segmenter "
@@ -195,33 +214,66 @@ def cmd_view(path: Path, summary: bool) -> int:
 
 
 def cmd_experiment(args) -> int:
-    from .agent import AgentNotAvailable, check_agent_name
+    from .agent import AgentConfig, AgentNotAvailable, check_agent_name
+    from .arguments import out_dir
     from .completion.infer import WeightsUnreadable
+    from .config import ConfigError, read_experiment
     from .experiments.campaign import CampaignError, markdown, run_campaign
     from .world.scene import SceneError
 
     try:
-        for agent in args.agents:
+        file = (read_experiment(args.config, AgentConfig) if args.config is not None
+                else None)
+        campaign = dict(file.campaign) if file is not None else {}
+        defaults = {"agents": ["baseline"], "scenes": ["A", "B", "D1", "D2", "D3"], "seeds": 5,
+                    "workers": DEFAULT_WORKERS, "out": None}
+        for key, default in defaults.items():  # the command line wins
+            given = getattr(args, key)
+            if given is not None:
+                campaign[key] = given
+            campaign.setdefault(key, default)
+        if campaign["out"] is None:
+            raise ConfigError("experiment: --out DIR is required (or [campaign] out in "
+                              "--config FILE)")
+        try:
+            out = out_dir(str(campaign["out"]))
+        except argparse.ArgumentTypeError as exc:
+            raise ConfigError(f"{args.config or 'experiment'}: out: {exc}") from None
+        config = _agent_config(args, file.agent if file else None, f"{args.config}: [agent]")
+        for agent in campaign["agents"]:
             check_agent_name(agent)
-        summary = run_campaign(args.agents, args.scenes, list(range(args.seeds)), args.out,
-                               args.segmenter, args.completion_model, args.workers,
-                               completion_threshold=args.completion_threshold,
-                               pick_place=args.pick_place, sensed_prisms=args.sensed_prisms,
-                               backend=args.backend, address=args.address, rays=args.rays,
-                               sweep_weight=args.sweep_weight,
-                               spare_target=args.spare_target)
+        summary = run_campaign(campaign["agents"], campaign["scenes"],
+                               list(range(campaign["seeds"])), out,
+                               workers=campaign["workers"], backend=args.backend,
+                               address=args.address, agent_config=config)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable,
-            ImportError, CampaignError) as exc:
+            ImportError, CampaignError, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(markdown(summary), end="")
-    print(f"wrote {args.out / 'summary.json'} and {args.out / 'summary.md'}")
+    print(f"wrote {out / 'summary.json'} and {out / 'summary.md'}")
+    return 0
+
+
+def cmd_config(as_json: bool) -> int:
+    """Every agent setting with its type, default and help."""
+    from .agent import AgentConfig
+    from .config import describe_settings, resolved, settings
+
+    if as_json:
+        import json
+
+        docs = {s.key: {"type": s.type_name, "help": s.doc} for s in settings(AgentConfig)}
+        print(json.dumps({"defaults": resolved(AgentConfig()), "settings": docs}, indent=2))
+        return 0
+    print(describe_settings(AgentConfig), end="")
     return 0
 
 
 def cmd_paper(args) -> int:
     from .agent import AgentNotAvailable, check_agent_name
     from .completion.infer import WeightsUnreadable
+    from .config import ConfigError
     from .experiments import paper
     from .experiments.campaign import CampaignError
     from .world.scene import SceneError
@@ -229,16 +281,16 @@ def cmd_paper(args) -> int:
     agents = tuple(args.agents or paper.AGENTS)
     scenes = tuple(args.scenes or paper.SCENES)
     try:
+        config = _agent_config(args)
         for agent in agents:
             check_agent_name(agent)
         if args.report_only:
             report = paper.write_paper_report(args.out, agents, scenes, tuple(range(args.seeds)))
         else:
             report = paper.run_paper_experiment(args.out, args.seeds, args.workers, agents,
-                                                scenes, sensed_prisms=args.sensed_prisms,
-                                                rays=args.rays)
+                                                scenes, agent_config=config)
     except (SceneError, AgentNotAvailable, FileNotFoundError, WeightsUnreadable,
-            CampaignError) as exc:
+            CampaignError, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print((args.out / "table1.md").read_text(), end="")
@@ -261,7 +313,10 @@ def cmd_benchmark(args) -> int:
         print(f"error: unknown benchmark {args.name!r} (known: "
               f"{', '.join(benchmark.BENCHMARKS)})", file=sys.stderr)
         return 2
+    from .config import ConfigError
+
     try:
+        config = _agent_config(args)
         for agent in args.agents:
             check_agent_name(agent)
         if args.report_only:
@@ -269,9 +324,9 @@ def cmd_benchmark(args) -> int:
                                                       args.out, args.agents)
         else:
             report = benchmark.run_benchmark(args.name, args.agents, args.out, args.workers,
-                                             args.backend, args.address)
+                                             args.backend, args.address, agent_config=config)
     except (SceneError, AgentNotAvailable, WeightsUnreadable, GenerationFailed,
-            CampaignError) as exc:
+            CampaignError, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(benchmark.report_markdown(report), end="")
@@ -648,12 +703,15 @@ RAYS_HELP = ("per-point (default): the belief casts every depth pixel's ray (exa
 EXAMPLES: dict[tuple[str, ...], tuple[str, ...]] = {
     ("demo",): ("cluttersearch demo", "cluttersearch demo --scene A --agent full"),
     ("run",): ("cluttersearch run --scene D1 --agent full --seed 3 --out runs/d1-full",
-               "cluttersearch run --scene my_scene.toml --record runs/mine.rrd --out runs/mine"),
+               "cluttersearch run --scene my_scene.toml --record runs/mine.rrd --out runs/mine",
+               "cluttersearch run --scene D1 --set target_room=0 --out runs/d1-all-shadows"),
     ("view",): ("cluttersearch view runs/mine.rrd", "cluttersearch view --summary runs/mine.rrd"),
     ("experiment",): (
         "cluttersearch experiment --scenes A D1 --agents baseline full --seeds 10 --out runs/e",
         "cluttersearch experiment --scenes runs/dev/scenes/*.toml --agents completion "
-        "--seeds 2 --out runs/dev/c"),
+        "--seeds 2 --out runs/dev/c",
+        "cluttersearch experiment --config exp.toml --set planner.push_turn_deg=30 --out runs/t"),
+    ("config",): ("cluttersearch config", "cluttersearch config --json"),
     ("paper",): ("cluttersearch paper --out runs/paper",
                  "cluttersearch paper --report-only --out runs/paper"),
     ("benchmark",): ("cluttersearch benchmark --name random-v2-quick --out runs/quick",
@@ -696,6 +754,10 @@ def _add_examples(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()) -
                 _add_examples(child, (*path, name))
 
 
+SET_HELP = ("set any agent setting, dotted as `cluttersearch config` lists them (repeat for "
+            "more): --set target_room=0.8 --set planner.push_turn_deg=30")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cluttersearch", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -723,6 +785,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--sensed-prisms", action="store_true",
                        help=SENSED_PRISMS_HELP)
         p.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
+        p.add_argument("--set", dest="settings", action="append", default=[],
+                       metavar="KEY=VALUE", help=SET_HELP)
 
     demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
     episode_args(demo, "D1")
@@ -740,24 +804,31 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--record", type=out_file, default=None, metavar="FILE.rrd",
                      help="write a 3D recording of every step for the rerun viewer (needs "
                      "[viz])")
+    cfg = sub.add_parser("config", help="every agent setting: its type, default and help "
+                         "(what --set and an experiment file's [agent] table take)")
+    cfg.add_argument("--json", action="store_true", help="the defaults and help as JSON")
     view = sub.add_parser("view", help="open a recording (run --record) in the rerun viewer")
     view.add_argument("recording", type=Path)
     view.add_argument("--summary", action="store_true",
                       help="print its steps and entities instead of opening the viewer")
     exp = sub.add_parser("experiment", help="agents x scenes x seeds, resumable, with a "
                          "summary table")
-    exp.add_argument("--agents", nargs="+", default=["baseline"],
+    exp.add_argument("--config", type=Path, default=None, metavar="FILE.toml",
+                     help="an experiment file: [campaign] agents, scenes, seeds, workers, out "
+                     "and [agent] settings (docs/configuration.md); the options below "
+                     "override it")
+    exp.add_argument("--agents", nargs="+", default=None,
                      help=f"{AGENT_HELP}; default: baseline")
-    exp.add_argument("--scenes", nargs="+", default=["A", "B", "D1", "D2", "D3"],
-                     help="scene files or built-in names")
-    exp.add_argument("--seeds", type=count, default=5, help="trial seeds 0..N-1")
+    exp.add_argument("--scenes", nargs="+", default=None,
+                     help="scene files or built-in names; default: A B D1 D2 D3")
+    exp.add_argument("--seeds", type=count, default=None, help="trial seeds 0..N-1; default 5")
     exp.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     exp.add_argument("--completion-model", default=None,
                      help="ONNX weights for --agents completion (default: the shipped model)")
     exp.add_argument("--completion-threshold", type=open_unit, default=None,
                      help="on the network output for --agents completion (default 0.85: "
                      "occupied when more likely than not; higher completes less)")
-    exp.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
+    exp.add_argument("--workers", type=count, default=None, help=WORKERS_HELP)
     exp.add_argument("--pick-place", action="store_true",
                      help="the variant that also moves clutter by pick-and-place")
     exp.add_argument("--sensed-prisms", action="store_true",
@@ -776,8 +847,11 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--address", default=None,
                      help="with --backend ray: join this Ray cluster (default: start Ray here "
                      "with --workers CPUs)")
-    exp.add_argument("--out", type=out_dir, required=True,
-                     help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md}")
+    exp.add_argument("--set", dest="settings", action="append", default=[],
+                     metavar="KEY=VALUE", help=SET_HELP)
+    exp.add_argument("--out", type=out_dir, default=None,
+                     help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md} "
+                     "(required unless the experiment file names it)")
     paper = sub.add_parser("paper", help="the paper's experiment: every agent (references "
                            "included) on the eight scenes; table 1, figure 7, H3-H6")
     paper.add_argument("--seeds", type=count, default=10, help="trial seeds 0..N-1 (paper: 10)")
@@ -785,6 +859,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"{AGENT_HELP}; default: every one")
     paper.add_argument("--scenes", nargs="+", default=None, help="default: the eight scenes")
     paper.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
+    paper.add_argument("--set", dest="settings", action="append", default=[],
+                       metavar="KEY=VALUE", help=SET_HELP)
     paper.add_argument("--sensed-prisms", action="store_true",
                        help=SENSED_PRISMS_HELP)
     paper.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
@@ -804,6 +880,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                        "full"],
                        help=f"{AGENT_HELP}; default: baseline memory completion full")
     bench.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
+    bench.add_argument("--set", dest="settings", action="append", default=[],
+                       metavar="KEY=VALUE", help=SET_HELP)
     bench.add_argument("--backend", default="local", choices=("local", "ray"))
     bench.add_argument("--address", default=None, help="a running Ray cluster to join")
     bench.add_argument("--report-only", action="store_true",
@@ -963,19 +1041,14 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     if args.command == "demo":
-        return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
-                    args.depth_noise, overview=True, completion_model=args.completion_model,
-                    completion_threshold=args.completion_threshold, pick_place=args.pick_place,
-                    sensed_prisms=args.sensed_prisms, rays=args.rays)
+        return _run(args, overview=True)
     if args.command == "run":
-        return _run(args.scene, args.agent, args.seed, args.out, args.segmenter, args.renderer,
-                    args.depth_noise, overview=args.overview,
-                    completion_model=args.completion_model,
-                    completion_threshold=args.completion_threshold, pick_place=args.pick_place,
-                    sensed_prisms=args.sensed_prisms, record_path=args.record, rays=args.rays,
+        return _run(args, overview=args.overview, record_path=args.record,
                     save_belief=args.save_belief)
     if args.command == "view":
         return cmd_view(args.recording, args.summary)
+    if args.command == "config":
+        return cmd_config(args.json)
     if args.command == "robot":
         return cmd_robot_reach(args.scene, args.out, args.json, args.step)
     if args.command == "target":

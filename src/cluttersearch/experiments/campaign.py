@@ -109,6 +109,8 @@ def _finished(path: Path, job: EpisodeJob, progress=print) -> dict[str, Any] | N
     for key, value in job.expected.items():
         if key == "scene_sha256" and key not in record:
             continue  # written before scene hashes were recorded: reused on trust (counted)
+        if key == "config" and key not in record:
+            continue  # written before 0.7.0: compared on the described keys above it
         if _recorded(record, key) != value:
             return None  # another scene file, agent, segmenter, variant, or weights
     return record

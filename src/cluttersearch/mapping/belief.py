@@ -39,11 +39,11 @@ def logit(p: float) -> float:
 class SensorModel:
     """OctoMap-style sensor model; OctoMap's values (hit 0.95, miss 0.05, threshold 0.5)."""
 
-    hit: float = 0.95
-    miss: float = 0.05
-    occupancy_threshold: float = 0.5
-    clamp_min: float = 0.1192
-    clamp_max: float = 0.971
+    hit: float = 0.95  # probability that a voxel a ray ends in is occupied
+    miss: float = 0.05  # probability that a voxel a ray passes through is occupied
+    occupancy_threshold: float = 0.5  # occupied above this probability
+    clamp_min: float = 0.1192  # probabilities are clamped to [clamp_min, clamp_max]
+    clamp_max: float = 0.971  # (OctoMap's clamping: the belief stays changeable)
     rays: str = "per-point"
     """"per-point" (the default): every valid pixel's ray (raycast.carve_projective, the same
     voxels as the voxel walk raycast.carve_rays); "per-voxel": one measured ray per distinct

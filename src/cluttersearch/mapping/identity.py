@@ -28,7 +28,7 @@ _NEIGHBOURS = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), -1).
 class TrackerConfig:
     min_overlap: float = 0.2  # share of the smaller voxel set
     max_jump_m: float = 0.06  # centroid distance for the second pass
-    max_size_ratio: float = 3.0
+    max_size_ratio: float = 3.0  # largest voxel-count ratio of one object in two frames
 
 
 @dataclass

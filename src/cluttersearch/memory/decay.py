@@ -25,8 +25,8 @@ from ..mapping.belief import Belief, logit
 class DecayConfig:
     """The decay rates and removal rule (the authors' values; module docstring)."""
 
-    alpha_visible: float = 0.1
-    alpha_hidden: float = 0.8
+    alpha_visible: float = 0.1  # decay rate per frame of remembered voxels the frame sees through
+    alpha_hidden: float = 0.8  # decay rate per frame of remembered voxels the frame cannot see
     target_fraction: float = 0.8  # decay target = target_fraction x occupancy threshold
     removal_band: float = 0.2  # removed once |V - target| < removal_band
 

@@ -38,7 +38,7 @@ class MemoryConfig:
     """positive: move held objects with the hand; decay: the authors' decay rates; the two
     switches below are this project's, off the paper's text (defaults: as measured)."""
 
-    positive: bool = True
+    positive: bool = True  # a held object's voxels move with the hand (positive memory)
     decay: DecayConfig = field(default_factory=DecayConfig)
     forget_disturbed: bool = True
     """Remembered free space in the columns the last action disturbed (memory.disturbed:

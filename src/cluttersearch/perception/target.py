@@ -32,10 +32,10 @@ def rgb_to_hsv(rgb: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ColorTargetDetector:
-    hue_range: tuple[float, float] = (58.0, 95.0)
-    min_saturation: float = 0.40
-    min_value: float = 0.30
-    tau_target: float = 0.5
+    hue_range: tuple[float, float] = (58.0, 95.0)  # degrees, the target's hue band
+    min_saturation: float = 0.40  # a target pixel's least HSV saturation, 0-1
+    min_value: float = 0.30  # a target pixel's least HSV value, 0-1
+    tau_target: float = 0.5  # share of a segment's pixels in the band to call it target-coloured
 
     def pixel_mask(self, rgb: np.ndarray) -> np.ndarray:
         """(H, W, 3) uint8 -> (H, W) bool target-coloured pixels."""

@@ -55,7 +55,7 @@ class TargetShape:
 class SphereCheck:
     """Tolerances of the ball test (chosen on development scenes: docs/target.md)."""
 
-    min_points: int = 40
+    min_points: int = 40  # target-coloured points a detection needs for the ball test
     max_rms: float = 0.004  # metres, residual of the fixed-radius fit
     radius_tolerance: float = 0.10  # share of the radius, for the free fit
     min_span_for_radius: float = 1.2  # the free fit counts when the points span this x radius

@@ -53,14 +53,16 @@ from .selection import ObjectSelector
 
 @dataclass
 class PlannerConfig:
-    push_samples: int = 25
-    slide_samples: int = 25
+    push_samples: int = 25  # Push candidates drawn per selection round
+    slide_samples: int = 25  # Slide candidates drawn per selection round
     pick_place_non_targets: bool = False  # the opt-in variant: also pick-and-place clutter
     pick_samples: int = 5  # pick-and-place samples per step when that variant is on
-    tau_greedy: float = 0.9
+    tau_greedy: float = 0.9  # the paper's tau: chance of the object with the most shadow
     weights: tuple[float, float, float, float] = reward.WEIGHTS
-    max_ik_checks: int = 40
-    grasps_per_slide: int = 3
+    """The paper's w: information (per voxel), dispersion, direction, collision (per
+    colliding waypoint)."""
+    max_ik_checks: int = 40  # candidates whose feasibility (IK, RRT) is checked per step, at most
+    grasps_per_slide: int = 3  # grasp points tried per sampled Slide
     motion: RRTConfig = field(default_factory=RRTConfig)  # approach paths (RRT-Connect)
     selection_rounds: int = 3  # when no candidate is feasible, resample without those objects
     push_directions: str = "sideways"

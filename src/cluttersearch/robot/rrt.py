@@ -29,7 +29,7 @@ class RRTConfig:
     range_rad: float = 0.6  # longest tree edge (OMPL's default for the iiwa: 2.8)
     check_step_rad: float = 0.05  # spacing of validity checks along an edge (OMPL's: 0.14)
     max_samples: int = 2000  # random samples before giving up
-    shortcut_attempts: int = 60
+    shortcut_attempts: int = 60  # random shortcuts tried on a found path
 
 
 def edge_states(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
