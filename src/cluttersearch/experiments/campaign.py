@@ -74,6 +74,7 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "arm_clearance": False, "safe_return": False,
                               "push_unreachable_target": False, "avoid_futile_slides": False,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
+                              "free_speed_fraction": 0.5,
                               "memory": {"remember_target": True, "release_seen": False,
                                          "objects_from_frame": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
@@ -306,6 +307,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
     from ..planning.planner import PlannerConfig
     from ..world.playable import scene_detector
     from ..world.scene import find_scene, load_scene
+    from ..world.sim import FREE_SPEED_FRACTION
 
     out_root = Path(out_root)
     config = agent_config or AgentConfig(
@@ -336,6 +338,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                 job = EpisodeJob(agent, scene_ref, scene_name, seed, path.parent, config,
                                  {**expected[agent], "scene_sha256": scene_sha,
                                   "physics": physics, "stall_guard": True,
+                                  "free_speed_fraction": FREE_SPEED_FRACTION,
                                   "target_hue_range": hue}, physics)
                 done = _finished(path, job, progress)
                 if done is not None:

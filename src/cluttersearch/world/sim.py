@@ -37,7 +37,12 @@ SETTLE_MAX_S = 3.0
 SETTLE_SPEED = 0.005  # m/s and rad/s below which objects count as at rest
 AFTER_ACTION_SETTLE_S = 1.5
 RUNAWAY_SPEED = 50.0  # m/s or rad/s in any joint: the simulation is unstable
-SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path
+SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path near objects
+FREE_SPACE_SEGMENTS = ("approach-path", "approach", "return-home")
+"""The segments an arm moves in free space: the planned approach from home to above the
+object, and the way home after the retreat."""
+FREE_SPEED_FRACTION = 0.5
+"""Of the joint speed limits, on FREE_SPACE_SEGMENTS (episode.json: `free_speed_fraction`)."""
 MIN_SEGMENT_S = 0.02
 STALL_RAD = 0.1
 """Radians between an arm's servo target and its joints at which it counts as blocked (the
@@ -399,7 +404,9 @@ class SimWorld:
         current = self.data.ctrl[idx.act].copy()
         if self.stall_guard:  # from where the arm is: no lag left over from the last segment
             current = self.data.qpos[idx.qadr].copy()
-        limits = self.robot.arm(arm).speed_limits * SPEED_FRACTION
+        fraction = (FREE_SPEED_FRACTION if segment.label in FREE_SPACE_SEGMENTS
+                    else SPEED_FRACTION)
+        limits = self.robot.arm(arm).speed_limits * fraction
         act = idx.act  # a slice when the arm's servos are consecutive actuators (a faster write)
         if np.all(np.diff(act) == 1):
             act = slice(int(act[0]), int(act[-1]) + 1)
