@@ -34,7 +34,14 @@ recorded messages (tests/experiments/test_ros2_boundary.py). Run an episode with
     agent = make_agent("baseline", Workspace(), robot, None, shape)
     with world:
         record = run_episode(world, agent, OperatorReferee(), episode_rngs(0)[1],
-                             max_actions=30, record={"scene": "lab"})
+                             max_actions=30, record={"scene": "lab"},
+                             on_decision=BeliefPublisher(world.transport, config))
+
+`BeliefPublisher` publishes every decision's belief as `sensor_msgs/PointCloud2` in the
+world frame: `belief_topic` (occupied voxels, fields object_id and kind: 0 seen, 1 completed,
+2 remembered) and `shadows_topic` (hidden voxels, field occluder_id). In RViz add a
+PointCloud2 display per topic, fixed frame `world_frame`, colour by the field "kind" or
+"object_id" (Channel Name) and style Boxes of size 0.01 m: the voxels as the agent sees them.
 
 Nothing here is imported by cluttersearch itself; it needs only numpy besides cluttersearch,
 and rclpy, tf2_ros, sensor_msgs, control_msgs and trajectory_msgs where it talks to ROS.
@@ -77,6 +84,8 @@ class Ros2Config:
     settle_s: float = 0.5
     """Wait after an action before the next frame (objects come to rest)."""
     frame_timeout_s: float = 5.0
+    belief_topic: str = "/cluttersearch/belief"
+    shadows_topic: str = "/cluttersearch/shadows"
 
 
 @dataclass
@@ -110,6 +119,10 @@ class Transport(Protocol):
 
     def command_gripper(self, arm: str, opening_m: float) -> None:
         """Set the gripper opening (metres between the fingers); block until done."""
+        ...
+
+    def publish_cloud(self, topic: str, cloud) -> None:
+        """Publish a cluttersearch.mapping.export.Cloud as sensor_msgs/PointCloud2."""
         ...
 
     def close(self) -> None: ...
@@ -239,6 +252,24 @@ class Ros2World:
         self.close()
 
 
+class BeliefPublisher:
+    """An `on_decision` callback for run_episode: publishes each decision's belief and
+    shadows (mapping.export.belief_clouds, ids as in episode.json) as PointCloud2 in the
+    world frame."""
+
+    def __init__(self, transport: Transport, config: Ros2Config):
+        self.transport, self.config = transport, config
+
+    def __call__(self, decision, observation) -> None:
+        from cluttersearch.mapping.export import belief_clouds, point_cloud2
+
+        clouds = belief_clouds(decision.belief, decision.shadows, decision.object_ids)
+        topics = {"belief": self.config.belief_topic, "shadows": self.config.shadows_topic}
+        for name, (points, fields) in clouds.items():
+            self.transport.publish_cloud(topics[name],
+                                         point_cloud2(points, fields, self.config.world_frame))
+
+
 class OperatorReferee:
     """Success and failure asked of the person at the robot after every action (a real robot
     has no simulator to judge; replace this with a tracker or the gripper's width if you have
@@ -289,6 +320,7 @@ class RclpyTransport:
         self._grippers = {arm: ActionClient(node, GripperCommand, name)
                           for arm, name in config.gripper_actions.items()}
         self._FollowJointTrajectory, self._GripperCommand = FollowJointTrajectory, GripperCommand
+        self._publishers: dict[str, Any] = {}
         self._executor = MultiThreadedExecutor()
         self._executor.add_node(node)
         self._spin = threading.Thread(target=self._executor.spin, daemon=True)
@@ -361,6 +393,22 @@ class RclpyTransport:
             point.time_from_start = DurationMsg(sec=int(t), nanosec=int((t % 1.0) * 1e9))
             goal.trajectory.points.append(point)
         self._run_goal(self._arms[arm], goal, f"{arm} arm trajectory")
+
+    def publish_cloud(self, topic, cloud) -> None:
+        from sensor_msgs.msg import PointCloud2, PointField
+
+        if topic not in self._publishers:
+            self._publishers[topic] = self.node.create_publisher(PointCloud2, topic, 1)
+        msg = PointCloud2()
+        msg.header.frame_id = cloud.frame_id
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.height, msg.width = cloud.height, cloud.width
+        msg.fields = [PointField(name=f.name, offset=f.offset, datatype=f.datatype,
+                                 count=f.count) for f in cloud.fields]
+        msg.is_bigendian, msg.is_dense = cloud.is_bigendian, cloud.is_dense
+        msg.point_step, msg.row_step = cloud.point_step, cloud.row_step
+        msg.data = cloud.data
+        self._publishers[topic].publish(msg)
 
     def command_gripper(self, arm, opening_m) -> None:
         goal = self._GripperCommand.Goal()

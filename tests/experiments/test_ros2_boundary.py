@@ -63,7 +63,7 @@ class RecordedTransport:
 
     def __init__(self, frames):
         self.frames, self.served = frames, 0
-        self.trajectories, self.gripper = [], []
+        self.trajectories, self.gripper, self.clouds = [], [], []
         self.closed = False
 
     def next_frame(self):
@@ -79,6 +79,9 @@ class RecordedTransport:
 
     def command_gripper(self, arm, opening_m):
         self.gripper.append((arm, opening_m))
+
+    def publish_cloud(self, topic, cloud):
+        self.clouds.append((topic, cloud))
 
     def close(self):
         self.closed = True
@@ -118,10 +121,34 @@ def test_the_loop_replays_a_simulated_episode_through_the_ros2_boundary(simulate
     from cluttersearch.world.sim import scene_target_shape
 
     agent = make_agent("baseline", scene.workspace, robot, None, scene_target_shape(scene))
+    decisions = []
+    publish = ros2.BeliefPublisher(transport, config)
+
+    def on_decision(decision, observation):
+        decisions.append(decision)
+        publish(decision, observation)
+
     with ros2.Ros2World(transport, config, robot) as world:
         record = run_episode(world, agent, ReplayReferee(transport, sim_record["actions"]),
-                             episode_rngs(0)[1], scene.max_actions, {"scene": "replay"})
+                             episode_rngs(0)[1], scene.max_actions, {"scene": "replay"},
+                             on_decision=on_decision)
     assert transport.closed and record["success"]
+    # each decision's belief and shadows went out as PointCloud2 in the world frame
+    from cluttersearch.mapping.export import belief_clouds, read_point_cloud2
+
+    assert [t for t, _ in transport.clouds] == [config.belief_topic, config.shadows_topic] * len(
+        decisions)
+    for decision, k in zip(decisions, range(0, len(transport.clouds), 2), strict=True):
+        expected = belief_clouds(decision.belief, decision.shadows, decision.object_ids)
+        for (_, cloud), name in zip(transport.clouds[k:k + 2], ("belief", "shadows"),
+                                    strict=True):
+            assert cloud.frame_id == config.world_frame
+            assert cloud.row_step == cloud.point_step * cloud.width
+            points, fields = read_point_cloud2(cloud)
+            want_points, want_fields = expected[name]
+            assert np.allclose(points, want_points, atol=1e-6) and len(points) > 0
+            for key, values in want_fields.items():
+                assert np.array_equal(fields[key], values), key
     assert record["actions"] == sim_record["actions"]
     for replayed, simulated_step in zip(record["steps"], sim_record["steps"], strict=True):
         for key in ("primitive", "object", "arm", "parameters", "reward"):

@@ -56,3 +56,31 @@ def test_run_save_belief_writes_every_step(tmp_path):
     plys = sorted(p.name for p in (tmp_path / "belief").glob("*-belief.ply"))
     assert len(plys) == steps and plys[0] == "step000-belief.ply"
     assert (tmp_path / "belief" / "step000-shadows.ply").exists()
+
+
+def test_point_cloud2_lays_out_points_as_ros_does():
+    import struct
+
+    from cluttersearch.mapping.export import (
+        POINTFIELD_FLOAT32,
+        POINTFIELD_INT32,
+        point_cloud2,
+        read_point_cloud2,
+    )
+
+    points = np.array([[0.1, -0.2, 0.05], [0.3, 0.25, 0.0]])
+    ids, kinds = np.array([4, 9]), np.array([0, 2])
+    cloud = point_cloud2(points, {"object_id": ids, "kind": kinds}, "table")
+    assert (cloud.frame_id, cloud.height, cloud.width, cloud.point_step) == ("table", 1, 2, 20)
+    assert [(f.name, f.offset, f.datatype) for f in cloud.fields] == [
+        ("x", 0, POINTFIELD_FLOAT32), ("y", 4, POINTFIELD_FLOAT32), ("z", 8, POINTFIELD_FLOAT32),
+        ("object_id", 12, POINTFIELD_INT32), ("kind", 16, POINTFIELD_INT32)]
+    # byte for byte what struct packs, little-endian: three float32 then two int32 per point
+    expected = b"".join(struct.pack("<fffii", *p, int(i), int(k))
+                        for p, i, k in zip(points, ids, kinds, strict=True))
+    assert cloud.data == expected and cloud.row_step == 40 and not cloud.is_bigendian
+    back, fields = read_point_cloud2(cloud)
+    assert np.allclose(back, points, atol=1e-7)
+    assert fields["object_id"].tolist() == [4, 9] and fields["kind"].tolist() == [0, 2]
+    empty = point_cloud2(np.zeros((0, 3)), {"kind": np.zeros(0)}, "table")
+    assert empty.width == 0 and empty.data == b""

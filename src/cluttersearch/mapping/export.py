@@ -10,10 +10,15 @@
   `bench` extra: pip install 'cluttersearch[bench]'); octovis, ROS's octomap_server and
   pyoctomap read it back. Unknown voxels are simply absent, as in OctoMap.
 - `save_belief`: both for one step into a folder (`run --save-belief DIR`).
+- `point_cloud2`: a cloud laid out as ROS's `sensor_msgs/PointCloud2` (x, y, z float32,
+  each field int32, little-endian, one row), as the plain values of the message's fields, so
+  that a ROS 2 node publishes it without conversion (examples/ros2/ros2_world.py) and RViz
+  shows it; `read_point_cloud2` reads one back.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -110,3 +115,66 @@ def save_belief(folder: str | Path, step: int, belief: Belief, shadows: Shadows 
     if octomap:
         written.append(write_octomap(folder / f"step{step:03d}-belief.bt", belief))
     return written
+
+
+POINTFIELD_FLOAT32 = 7  # sensor_msgs/PointField datatypes
+POINTFIELD_INT32 = 5
+
+
+@dataclass(frozen=True)
+class CloudField:
+    """One sensor_msgs/PointField: name, byte offset in a point, datatype, count."""
+
+    name: str
+    offset: int
+    datatype: int
+    count: int = 1
+
+
+@dataclass(frozen=True)
+class Cloud:
+    """The values of a sensor_msgs/PointCloud2 (header.frame_id as frame_id; height 1)."""
+
+    frame_id: str
+    width: int
+    fields: tuple[CloudField, ...]
+    point_step: int
+    data: bytes
+    height: int = 1
+    is_bigendian: bool = False
+    is_dense: bool = True
+
+    @property
+    def row_step(self) -> int:
+        return self.point_step * self.width
+
+
+def point_cloud2(points: np.ndarray, fields: dict[str, np.ndarray], frame_id: str) -> Cloud:
+    """(N, 3) points (metres, in frame_id) and (N,) int fields -> a PointCloud2's values."""
+    points = np.asarray(points, np.float64).reshape(-1, 3)
+    names = ["x", "y", "z", *fields]
+    dtype = np.dtype({"names": names,
+                      "formats": ["<f4"] * 3 + ["<i4"] * len(fields)})
+    table = np.zeros(len(points), dtype)
+    for axis, name in enumerate("xyz"):
+        table[name] = points[:, axis]
+    for name, values in fields.items():
+        table[name] = np.asarray(values, np.int64).reshape(-1)
+    layout = tuple(CloudField(n, dtype.fields[n][1],
+                              POINTFIELD_FLOAT32 if i < 3 else POINTFIELD_INT32)
+                   for i, n in enumerate(names))
+    return Cloud(frame_id, len(points), layout, dtype.itemsize, table.tobytes())
+
+
+def read_point_cloud2(cloud) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(points (N, 3) float64, {field: (N,) int64}) of a Cloud, or of a sensor_msgs/
+    PointCloud2 with float32 x, y, z and int32 fields (little-endian)."""
+    kinds = {POINTFIELD_FLOAT32: "<f4", POINTFIELD_INT32: "<i4"}
+    dtype = np.dtype({"names": [f.name for f in cloud.fields],
+                      "formats": [kinds[f.datatype] for f in cloud.fields],
+                      "offsets": [f.offset for f in cloud.fields],
+                      "itemsize": cloud.point_step})
+    table = np.frombuffer(bytes(cloud.data), dtype, count=cloud.width * cloud.height)
+    points = np.stack([table[a].astype(np.float64) for a in "xyz"], axis=1)
+    return points, {f.name: table[f.name].astype(np.int64) for f in cloud.fields
+                    if f.name not in ("x", "y", "z")}
