@@ -28,7 +28,7 @@ from ..agent import Agent, AgentConfig, Decision, make_agent
 from ..digest import file_sha256
 from ..types import Referee, StepRecord, World
 from ..world.scene import Scene
-from ..world.sim import FREE_SPEED_FRACTION, SimReferee, SimulationUnstable, SimWorld
+from ..world.sim import SimReferee, SimulationUnstable, SimWorld
 from .mechanisms import step_counters
 from .records import dumps
 
@@ -216,7 +216,7 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
             "scene_sha256": file_sha256(scene.path) if scene.path else None,
             **agent.describe(), "seed": seed, "robot": world.robot.name,
             "renderer": world.renderer.name, "physics": physics,
-            "stall_guard": world.stall_guard, "free_speed_fraction": FREE_SPEED_FRACTION,
+            "stall_guard": world.stall_guard, "free_speed_fraction": world.free_speed_fraction,
             "version": __version__,
             "steps": [],
         }

@@ -217,6 +217,7 @@ class SimWorld:
         self.scene = scene
         self.physics = physics
         self.stall_guard = stall_guard
+        self.free_speed_fraction = FREE_SPEED_FRACTION  # of the speed limits, in free space
         self.stalls: list[str] = []  # the labels of the segments the stall guard cut short
         self._kinematics: dict = {}  # arm name -> robot.kinematics.RobotKinematics, on a stall
         self.rng = rng
@@ -404,7 +405,7 @@ class SimWorld:
         current = self.data.ctrl[idx.act].copy()
         if self.stall_guard:  # from where the arm is: no lag left over from the last segment
             current = self.data.qpos[idx.qadr].copy()
-        fraction = (FREE_SPEED_FRACTION if segment.label in FREE_SPACE_SEGMENTS
+        fraction = (self.free_speed_fraction if segment.label in FREE_SPACE_SEGMENTS
                     else SPEED_FRACTION)
         limits = self.robot.arm(arm).speed_limits * fraction
         act = idx.act  # a slice when the arm's servos are consecutive actuators (a faster write)
