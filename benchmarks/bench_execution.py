@@ -1,6 +1,7 @@
 """Simulated execution of an action: MuJoCo's sleeping bodies against the awake reference.
 
     python benchmarks/bench_execution.py [--scene D1] [--seeds 0 1 2] [--agent baseline]
+    python benchmarks/bench_execution.py --free-speed 1.0 --against 0.5
 
 Each seed's episode runs twice in this process, with `physics="sleep"` (the default) and
 `physics="awake"` (every body simulated at every step, the physics before 0.2.0); the report
@@ -10,6 +11,11 @@ MuJoCo's cost per step in the settled scene. The two physics give different (equ
 trajectories, so the episodes differ after the first contact; whether successes and actions
 differ is measured on a development campaign (docs/benchmarks.md), not here.
 Absolute times are this machine's; the ratio is the figure.
+
+With --free-speed F the two runs of each seed differ instead in the arm's speed in free space
+(world.sim.FREE_SPEED_FRACTION: the approach and the way home, as a share of the joint speed
+limits): F against the reference --against (default 0.5, the speed before 0.7.0), both with
+sleeping physics.
 """
 
 from __future__ import annotations
@@ -41,9 +47,14 @@ def main() -> None:
     parser.add_argument("--scene", default="D1")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--agent", default="baseline")
+    parser.add_argument("--free-speed", type=float, default=None, metavar="F")
+    parser.add_argument("--against", type=float, default=0.5, metavar="F")
     args = parser.parse_args()
     scene = load_scene(find_scene(args.scene))
     run_sim_episode(scene, args.agent, seed=99, max_actions=1)  # warm-up: numba, caches
+    if args.free_speed is not None:
+        compare_free_speed(scene, args)
+        return
     execute: dict[str, list[float]] = {"awake": [], "sleep": []}
     for seed in args.seeds:
         for physics in execute:
@@ -59,6 +70,30 @@ def main() -> None:
           f" s; awake / sleep = {med['awake'] / med['sleep']:.1f}x")
     print(f"  mj_step, settled scene: awake {cost['awake'] * 1e3:.3f} ms, sleep "
           f"{cost['sleep'] * 1e3:.3f} ms; {cost['awake'] / cost['sleep']:.1f}x")
+
+
+def compare_free_speed(scene, args) -> None:
+    from cluttersearch.world import sim
+
+    runs = {"new": args.free_speed, "reference": args.against}
+    execute: dict[str, list[float]] = {k: [] for k in runs}
+    sim_s: dict[str, float] = {k: 0.0 for k in runs}
+    for seed in args.seeds:
+        for name, fraction in runs.items():
+            sim.FREE_SPEED_FRACTION = fraction
+            record = run_sim_episode(scene, args.agent, seed=seed)
+            execute[name] += [s["timing_s"]["execute"] for s in record["steps"]]
+            sim_s[name] += record["sim_time_s"]
+            print(f"free speed {fraction:.2f} seed {seed}: success={record['success']} "
+                  f"actions={record['actions']} sim {record['sim_time_s']:.1f} s")
+    med = {k: float(np.median(v)) for k, v in execute.items()}
+    print(f"\nscene {scene.name}, agent {args.agent}, seeds {args.seeds} (actions: "
+          f"{len(execute['new'])} at {args.free_speed}, {len(execute['reference'])} at "
+          f"{args.against})")
+    print(f"  execute per action, median: {args.free_speed} {med['new']:.3f} s, "
+          f"{args.against} {med['reference']:.3f} s; ratio {med['reference'] / med['new']:.2f}x")
+    print(f"  simulated seconds per action: {sim_s['new'] / max(1, len(execute['new'])):.2f} "
+          f"against {sim_s['reference'] / max(1, len(execute['reference'])):.2f}")
 
 
 if __name__ == "__main__":
