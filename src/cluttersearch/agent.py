@@ -122,6 +122,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "push_unreachable_target": config.planner.push_unreachable_target,
            "near_push_start": config.planner.near_push_start,
            "push_turn_deg": config.planner.push_turn_deg,
+           "information_share": config.planner.information_share,
            "target_hue_range": [float(v) for v in config.detector.hue_range],
            "target_check": {**vars(config.target_check),
                             "failed_pick_radius": config.failed_pick_radius,

@@ -74,7 +74,7 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "arm_clearance": False, "safe_return": False,
                               "push_unreachable_target": False, "avoid_futile_slides": False,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
-                              "free_speed_fraction": 0.5,
+                              "free_speed_fraction": 0.5, "information_share": 0.0,
                               "memory": {"remember_target": True, "release_seen": False,
                                          "objects_from_frame": False}}
 """Description keys (and keys inside a described dict) added after records were written: a

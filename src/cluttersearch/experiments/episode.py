@@ -75,7 +75,7 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
                 break
             decision = agent.act(observation, rng)
             last_decision = decision
-            mechanisms = step_counters(decision, observation, _weights(agent))
+            mechanisms = step_counters(decision, observation, _weights(agent, decision))
             if on_decision is not None:
                 on_decision(decision, observation)
             if decision.action is None:
@@ -136,13 +136,17 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
     return record
 
 
-def _weights(agent) -> tuple[float, ...]:
-    """The agent's reward weights, the paper's four and the sweep term's (any object with
-    `act` may stand in for an Agent)."""
+def _weights(agent, decision=None) -> tuple[float, ...]:
+    """The reward weights the agent scored this decision's candidates with, the paper's four
+    and the sweep term's (any object with `act` may stand in for an Agent)."""
     from ..planning.reward import WEIGHTS
 
     planner = getattr(getattr(agent, "config", None), "planner", None)
-    return (*getattr(planner, "weights", WEIGHTS), getattr(planner, "sweep_weight", 0.0))
+    weights = tuple(getattr(planner, "weights", WEIGHTS))
+    share = getattr(planner, "information_share", 0.0)
+    if share > 0 and decision is not None:
+        weights = (share / max(1, len(decision.shadows.voxels)), *weights[1:])
+    return (*weights, getattr(planner, "sweep_weight", 0.0))
 
 
 def _aimed_at_target(action, referee: Referee) -> bool | None:

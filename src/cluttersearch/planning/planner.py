@@ -119,6 +119,14 @@ class PlannerConfig:
     without the first steps in free space. Off (before 0.6.0): 22.5 cm behind the centroid
     (PUSH_BACKOFF), where on development scenes both sideways pushes of a pitcher landed on a
     neighbour or out of reach at every step, and a wide object could not be pushed at all."""
+    information_share: float = 0.0
+    """When above 0, the information term weighs the share of this step's shadow voxels
+    (those the planner counts) a candidate reveals, by this much: weights[0] becomes
+    information_share / (shadow voxels), so revealing all of them is worth information_share
+    whatever their number. 0 (the paper's): weights[0] per voxel. With shadows counted only
+    where the target fits (AgentConfig.target_room) there are fewer of them, and per voxel
+    the term's spread over a step's candidates fell below the direction term's on
+    development scenes (docs/decision-layer.md)."""
     sensed_prisms: bool = False
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
@@ -703,8 +711,16 @@ class ActionPlanner:
         cfg = self.config
         swept = reward.sweep(ctx, cand) if cfg.sweep_weight else 0
         return reward.combine(reward.information(ctx, cand), reward.dispersion(ctx, cand),
-                              reward.direction(ctx, cand), collisions, cfg.weights, swept,
-                              cfg.sweep_weight)
+                              reward.direction(ctx, cand), collisions,
+                              self.weights(len(ctx.shadows.voxels)), swept, cfg.sweep_weight)
+
+    def weights(self, shadow_voxels: int) -> tuple[float, ...]:
+        """The reward's four weights on a step with this many shadow voxels
+        (PlannerConfig.information_share)."""
+        cfg = self.config
+        if cfg.information_share > 0:
+            return (cfg.information_share / max(1, shadow_voxels), *cfg.weights[1:])
+        return tuple(cfg.weights)
 
     def _collision_obstacles(self, belief: Belief, label: int) -> np.ndarray:
         """The collision term's obstacles: other objects' voxels this frame confirms."""
