@@ -184,3 +184,24 @@ def test_sensed_prisms_plan_grasps_on_what_the_camera_saw():
         return hi - lo
 
     assert depth_along_x(only_seen) < depth_along_x(whole) - 0.05
+
+
+def test_information_share_weighs_the_share_of_the_shadow_revealed():
+    from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.world.scene import Workspace
+
+    paper = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
+    assert paper.weights(500) == reward.WEIGHTS
+    share = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(information_share=10.0))
+    assert share.weights(500) == (0.02, *reward.WEIGHTS[1:])
+    assert share.weights(0)[0] == 10.0  # no shadow: nothing to reveal, no division by zero
+    # the same candidate on the same step: its total differs only in the information term
+    obs, belief, shadows = two_boxes()
+    ctx = reward.build_context(belief, shadows, obs)
+    cand = moved(1, 0.0, 0.25)
+    a = paper._score(cand, ctx, belief, None, None)
+    b = share._score(cand, ctx, belief, None, None)
+    assert a.information == b.information > 0
+    revealed = a.information / len(shadows.voxels)
+    assert b.total - a.total == pytest.approx(10.0 * revealed - a.information / 2000.0)
