@@ -120,11 +120,11 @@ workers = 1
 out = "{out.as_posix()}"
 
 [agent]
-target_room = 0.0
+target_room = 0.6
 """)
     assert main(["experiment", "--config", str(path)]) == 0
     record = json.loads((out / "baseline" / "C1" / "seed0" / "episode.json").read_text())
-    assert record["target_room"] == 0.0 and record["config"]["target_room"] == 0.0
+    assert record["target_room"] == 0.6 and record["config"]["target_room"] == 0.6
     assert record["config"]["planner"]["push_turn_deg"] == 45.0
     capsys.readouterr()
     # the command line overrides the file, and another setting is not reused

@@ -81,13 +81,15 @@ class AgentConfig:
     (within failed_pick_yaw) at a ball detected this close to it; once every direction there
     has failed, that detection is not the target until it moves farther."""
     failed_pick_yaw: float = 35.0  # degrees, a closing line and its opposite being one
-    target_room: float = 0.6
-    """Share of the target's radius: shadows count only where the target could be, within
-    its radius of a place on the table where a ball of this share of its radius fits in
-    unobserved, uncompleted space (mapping.target_room); when no place fits, every shadow
-    voxel counts. 0: every shadow voxel counts (before 0.7.0). Not for `oracle-target`,
-    whose shadows are the target's own voxels. Chosen on development scenes
-    (docs/decision-layer.md)."""
+    target_room: float = 0.0
+    """Share of the target's radius; when above 0, shadows count only where the target could
+    be: within its radius of a place on the table where a ball of this share of its radius
+    fits in unobserved, uncompleted space (mapping.target_room); when no place fits, every
+    shadow voxel counts. Not for `oracle-target`, whose shadows are the target's own voxels.
+    0 (the default): every shadow voxel counts. Measured at 0.6 on development scenes
+    (docs/decision-layer.md): completion, full and oracle-shape then need fewer actions than
+    the baseline, but mostly because the baseline and memory need more (memory +0.95
+    actions, p = 0.03, against the default), so it is off."""
     avoid_futile_slides: bool = True
     """A Slide after which the next frame still shows its object where it was (the grasp
     closed on nothing, or the object did not follow) is not repeated: no later Slide grasps

@@ -704,7 +704,7 @@ EXAMPLES: dict[tuple[str, ...], tuple[str, ...]] = {
     ("demo",): ("cluttersearch demo", "cluttersearch demo --scene A --agent full"),
     ("run",): ("cluttersearch run --scene D1 --agent full --seed 3 --out runs/d1-full",
                "cluttersearch run --scene my_scene.toml --record runs/mine.rrd --out runs/mine",
-               "cluttersearch run --scene D1 --set target_room=0 --out runs/d1-all-shadows"),
+               "cluttersearch run --scene D1 --set target_room=0.6 --out runs/d1-room"),
     ("view",): ("cluttersearch view runs/mine.rrd", "cluttersearch view --summary runs/mine.rrd"),
     ("experiment",): (
         "cluttersearch experiment --scenes A D1 --agents baseline full --seeds 10 --out runs/e",
