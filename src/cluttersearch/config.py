@@ -344,7 +344,7 @@ def resolved(config: Any) -> dict[str, Any]:
     tree = plain(config)
     model = tree.get("completion_model")
     if model and Path(model).parent.resolve() == Path(WEIGHTS_DIR).resolve():
-        tree["completion_model"] = f"shipped:{Path(model).name}"
+        tree["completion_model"] = f"shipped:{Path(model).name}"  # as agent.model_name
     return tree
 
 

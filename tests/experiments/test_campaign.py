@@ -352,3 +352,27 @@ def test_pool_workers_start_with_one_thread_per_library(monkeypatch):
         assert all(os.environ[name] == "1" for name in WORKER_THREADS if name != "OMP_NUM_THREADS")
     assert os.environ["OMP_NUM_THREADS"] == "3"
     assert not any(name in os.environ for name in WORKER_THREADS if name != "OMP_NUM_THREADS")
+
+
+def test_a_record_is_reused_wherever_the_checkout_lay_and_only_for_the_same_weights(tmp_path):
+    from cluttersearch.agent import AgentConfig, check_agent_name, describe
+    from cluttersearch.experiments.campaign import EpisodeJob, _finished
+
+    config = AgentConfig()
+    expected = describe(check_agent_name("completion"), config)
+    assert expected["completion_model"] == "shipped:c_free_occluded.onnx"
+    job = EpisodeJob("completion", "C1", "C1", 0, tmp_path, config, expected)
+    path = tmp_path / "episode.json"
+
+    def write(**changes):
+        record = {**expected, "scene": "C1", "seed": 0, "success": False, "actions": 0,
+                  "failure": "move limit reached (0 actions)", "steps": [],
+                  "wall_time_s": 1.0, **changes}
+        path.write_text(json.dumps(record))
+
+    # a record made in another checkout (before 0.7.0 records named the model by its path)
+    write(completion_model="/elsewhere/src/cluttersearch/completion/weights/"
+                           "c_free_occluded.onnx")
+    assert _finished(path, job) is not None
+    write(completion_model_sha256="0" * 64)  # other weights: run again
+    assert _finished(path, job) is None

@@ -154,7 +154,7 @@ def test_completion_agent_retrieves_the_target_and_records_its_model(scene_a, tm
     record = run_sim_episode(scene_a, "completion", seed=1, out_dir=tmp_path)
     assert record["success"], record["failure"]
     default = WEIGHTS_DIR / "c_free_occluded.onnx"
-    assert record["completion_model"] == str(default)
+    assert record["completion_model"] == "shipped:c_free_occluded.onnx"  # not the checkout
     assert record["completion_model_sha256"] == file_sha256(default)
     assert record["completion_threshold"] == pytest.approx(0.85)
     assert all("complete" in step["timing_s"] for step in record["steps"])
@@ -162,7 +162,8 @@ def test_completion_agent_retrieves_the_target_and_records_its_model(scene_a, tm
     record = run_sim_episode(scene_a, "completion", seed=0, max_actions=1,
                              config=AgentConfig(completion_model=other,
                                                 completion_threshold=0.9))
-    assert record["completion_model"] == other and record["completion_threshold"] == 0.9
+    assert record["completion_model"] == "shipped:b_recgan_occluded.onnx"
+    assert record["completion_threshold"] == 0.9
     assert main(["run", "--scene", "A", "--agent", "completion", "--completion-model",
                  str(tmp_path / "none.onnx"), "--out", str(tmp_path / "x")]) == 2
 

@@ -112,6 +112,9 @@ def _finished(path: Path, job: EpisodeJob, progress=print) -> dict[str, Any] | N
             continue  # written before scene hashes were recorded: reused on trust (counted)
         if key == "config" and key not in record:
             continue  # written before 0.7.0: compared on the described keys above it
+        if key == "completion_model":
+            continue  # a model is the same model wherever its file lies: compared by
+            # completion_model_sha256 (records before 0.7.0 name it by its path)
         if _recorded(record, key) != value:
             return None  # another scene file, agent, segmenter, variant, or weights
     return record
