@@ -1,0 +1,195 @@
+"""`demo`, `run` and `view`: one episode, its pictures and recordings."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+
+def _format_step(step) -> str:
+    r = step.reward
+    t = step.timing_s
+    times = " ".join(f"{k}={v:.2f}s" for k, v in t.items())
+    target = " (target)" if step.object_is_target else ""
+    obj = step.object_id or step.object  # the identity episode.json's object_id holds
+    return (f"action {step.index:2d}: {step.primitive:5s} object {obj}{target} "
+            f"({step.arm} arm) | reward "
+            f"{r['total']:+.3f} = info {r['information']:.0f}, disp {r['dispersion']:.3f}, "
+            f"dir {r['direction']:+.3f}, coll {r['collision']:.0f} | {times}"
+            + (" | not lifted: let go, arm home" if step.recovered else ""))
+
+
+def _agent_config(args, file_settings: dict | None = None, where: str = ""):
+    """The AgentConfig the command's flags, an experiment file's [agent] table and --set
+    make, in that order (later wins); ConfigError for a bad key or value."""
+    from ..agent import AgentConfig
+    from ..config import parse_assignments, with_settings
+    from ..mapping.belief import SensorModel
+    from ..planning.planner import PlannerConfig
+
+    planner = {"pick_place_non_targets": getattr(args, "pick_place", False),
+               "sensed_prisms": getattr(args, "sensed_prisms", False),
+               "spare_target": getattr(args, "spare_target", False)}
+    if getattr(args, "sweep_weight", None) is not None:
+        planner["sweep_weight"] = args.sweep_weight
+    config = AgentConfig(segmenter=getattr(args, "segmenter", "scenecut"),
+                         completion_model=getattr(args, "completion_model", None),
+                         completion_threshold=getattr(args, "completion_threshold", None),
+                         sensor=SensorModel(rays=getattr(args, "rays", "per-point")),
+                         planner=PlannerConfig(**planner))
+    if file_settings:
+        config = with_settings(config, file_settings, where)
+    return with_settings(config, parse_assignments(getattr(args, "settings", None) or []),
+                         "--set")
+
+
+def _run(args, overview: bool, record_path: Path | None = None,
+         save_belief: Path | None = None) -> int:
+    """One episode of args.agent on args.scene (the `demo` and `run` commands)."""
+    from ..agent import AgentNotAvailable, check_agent_name
+    from ..completion.infer import WeightsMissing, WeightsUnreadable
+    from ..config import ConfigError
+    from ..experiments.episode import run_sim_episode
+    from ..world.meshes import MeshLoadError
+    from ..world.scene import SceneError, check_meshes, find_scene, load_scene
+
+    scene_path, agent, seed, out = args.scene, args.agent, args.seed, args.out
+    segmenter, renderer, depth_noise = args.segmenter, args.renderer, args.depth_noise
+    try:
+        spec = check_agent_name(agent)
+        config = _agent_config(args)
+    except (AgentNotAvailable, ConfigError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        scene = load_scene(find_scene(scene_path))
+        problems = check_meshes(scene)
+        if problems:
+            raise SceneError(problems)
+    except (SceneError, MeshLoadError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    truth = " (a reference: uses the simulator's truth)" if spec.uses_simulator_truth else ""
+    print(f"scene {scene.name} ({len(scene.objects)} objects + target, move limit "
+          f"{scene.max_actions}), robot {scene.robot.model}, agent {agent}{truth}, segmenter "
+          f"{segmenter}, seed {seed}")
+    snapshots = {}
+    panels = []
+    recording = None
+    if record_path is not None:
+        from ..viz.recording import EpisodeRecording, MissingExtra
+
+        try:
+            recording = EpisodeRecording(record_path, scene.robot.build())
+        except MissingExtra as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+
+    if overview:
+        from ..viz.strip import strip_panel
+    octomap = False
+    if save_belief is not None:
+        from ..mapping import export
+
+        try:
+            import pyoctomap  # noqa: F401
+            octomap = True
+        except ImportError:
+            print("note: no pyoctomap, so no .bt files (pip install 'cluttersearch[bench]'); "
+                  "writing PLY only", file=sys.stderr)
+
+    def keep(decision, observation):
+        if save_belief is not None:
+            export.save_belief(save_belief, len(snapshots.get("steps", [])), decision.belief,
+                               decision.shadows, decision.object_ids, octomap)
+            snapshots.setdefault("steps", []).append(1)
+        snapshots["first"] = snapshots.get("first") or (decision, observation)
+        if overview:
+            panels.append(strip_panel(decision, len(panels) + 1))
+        if recording is not None:
+            recording.decision(decision, observation)
+
+    try:
+        record = run_sim_episode(scene, agent, seed, out, config, renderer, depth_noise,
+                                 on_step=lambda s: print(_format_step(s), flush=True),
+                                 on_decision=keep)
+    except (SceneError, MeshLoadError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except (WeightsMissing, WeightsUnreadable) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if recording is not None:
+            recording.close()
+    result = "SUCCESS" if record["success"] else f"FAILURE ({record['failure']})"
+    print(f"result: {result} after {record['actions']} actions "
+          f"(wall {record['wall_time_s']:.1f} s, simulated {record['sim_time_s']:.1f} s)")
+    print(f"wrote {out / 'episode.json'}")
+    if save_belief is not None:
+        kinds = "PLY and OctoMap .bt" if octomap else "PLY"
+        print(f"wrote {len(snapshots.get('steps', []))} steps' beliefs ({kinds}) in {save_belief}")
+    if overview and "first" in snapshots:
+        from ..viz.overview import save_overview
+
+        decision, observation = snapshots["first"]
+        path = save_overview(out / "overview.png", observation, decision.segmentation,
+                             decision.belief, decision.shadows,
+                             f"scene {scene.name}, first observation (segmenter "
+                             f"{decision.segmentation.source})")
+        print(f"wrote {path}")
+    if overview and panels:
+        from ..viz.strip import save_strip
+
+        result = "success" if record["success"] else f"failure: {record['failure']}"
+        path = save_strip(out / "strip.png", panels, f"{scene.name}, agent {agent}, seed "
+                          f"{seed}: {result} after {record['actions']} actions")
+        print(f"wrote {path}")
+    if recording is not None:
+        print(f"wrote {record_path} ({recording.steps} steps; open it with "
+              f"`cluttersearch view {record_path}`)")
+    return 0
+
+
+def cmd_view(path: Path, summary: bool) -> int:
+    """Open a recording in the rerun viewer, or (--summary) print what it holds."""
+    from ..viz.recording import ENTITIES, MissingExtra, recording_steps, truncation
+
+    if not path.is_file():
+        print(f"error: {path}: no such recording", file=sys.stderr)
+        return 1
+    try:
+        steps = recording_steps(path)
+    except MissingExtra as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # rerun's reader: not an .rrd, or damaged
+        print(f"error: {path}: not a readable rerun recording ({exc})", file=sys.stderr)
+        return 1
+    problem = truncation(steps)
+    if summary:
+        count = max((len(v) for k, v in steps.items() if k in ENTITIES), default=0)
+        print(f"{path}: {count} steps, {len(steps)} entities")
+        for entity, at in steps.items():
+            print(f"  {entity}: {len(at)} steps")
+        if problem:
+            print(f"error: {path}: {problem}", file=sys.stderr)
+            return 1
+        return 0
+    if problem:
+        print(f"warning: {path}: {problem}", file=sys.stderr)
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        print(f"error: no display for the rerun viewer (DISPLAY is not set); `cluttersearch "
+              f"view {path} --summary` prints what the recording holds, and `rerun {path}` "
+              "opens it on a machine with a screen", file=sys.stderr)
+        return 1
+    import subprocess
+
+    try:
+        return subprocess.call([sys.executable, "-m", "rerun", str(path)])
+    except OSError as exc:
+        print(f"error: could not start the rerun viewer ({exc}); `rerun {path}` opens it "
+              "where a display is available", file=sys.stderr)
+        return 1
