@@ -252,10 +252,10 @@ class Agent:
 
     def _held_motion(self, action: Action) -> np.ndarray | None:
         from .memory.positive import held_motion
-        from .robot.kinematics import RobotKinematics
+        from .robot.kinematics import kinematics_for
 
         if action.arm not in self._kinematics:
-            self._kinematics[action.arm] = RobotKinematics(self.robot.arm(action.arm))
+            self._kinematics[action.arm] = kinematics_for(self.robot.arm(action.arm))
         return held_motion(action, self._kinematics[action.arm])
 
     def act(self, observation: Observation, rng: np.random.Generator) -> Decision:

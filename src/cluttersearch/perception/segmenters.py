@@ -61,9 +61,9 @@ def robot_spheres_function(robot) -> Callable[[dict[str, np.ndarray]], np.ndarra
     frame, metres, with its fingers both closed and fully open (the joint state does not say
     how far they are open). An arm missing from the joint state is taken at its parked pose."""
     from ..robot.collision import RobotSpheres
-    from ..robot.kinematics import RobotKinematics
+    from ..robot.kinematics import kinematics_for
 
-    arms = [(arm, RobotSpheres(RobotKinematics(arm))) for arm in robot.arms]
+    arms = [(arm, RobotSpheres(kinematics_for(arm))) for arm in robot.arms]
 
     def spheres(joint_positions: dict[str, np.ndarray]) -> np.ndarray:
         out = []

@@ -151,3 +151,20 @@ class RobotKinematics:
             path.append(result.q)
             q = result.q
         return np.array(path), ""
+
+
+KINEMATICS_MEMO_SIZE = 16  # arms whose kinematic models are kept per process
+_kinematics_memo: dict[str, RobotKinematics] = {}
+
+
+def kinematics_for(arm: ArmSpec) -> RobotKinematics:
+    """The arm's RobotKinematics, built once per process and arm model (keyed by the arm's
+    kinematic MJCF, which holds its mount): the planner's reach, the agent, the segmenter's
+    robot mask, the simulator's stall recovery and the recordings share one. Every call
+    sets the configuration it reads, so sharing is safe within a thread."""
+    key = arm.kinematics_xml()
+    if key not in _kinematics_memo:
+        if len(_kinematics_memo) >= KINEMATICS_MEMO_SIZE:
+            _kinematics_memo.pop(next(iter(_kinematics_memo)))
+        _kinematics_memo[key] = RobotKinematics(arm)
+    return _kinematics_memo[key]

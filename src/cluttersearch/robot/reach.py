@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .collision import RobotSpheres, spheres_hit_static
-from .kinematics import RobotKinematics
+from .kinematics import kinematics_for
 from .model import ArmSpec, RobotModel
 from .poses import tool_pose_down
 
@@ -59,9 +59,9 @@ class ArmReach:
 
     def __init__(self, robot: RobotModel, arm: ArmSpec, with_seeds: bool = True):
         self.arm = arm
-        self.kin = RobotKinematics(arm)
+        self.kin = kinematics_for(arm)
         self.spheres = RobotSpheres(self.kin)
-        others = [RobotSpheres(RobotKinematics(a)).at(a.parked_q) for a in robot.arms
+        others = [RobotSpheres(kinematics_for(a)).at(a.parked_q) for a in robot.arms
                   if a.name != arm.name]
         self.static_spheres = np.vstack(others) if others else np.zeros((0, 4))
         self.static_boxes = robot.frame_boxes

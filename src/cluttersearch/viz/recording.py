@@ -66,13 +66,13 @@ class EpisodeRecording:
 
     def __init__(self, path: str | Path, robot, application_id: str = "cluttersearch"):
         rr = self._rr = _rerun()
-        from ..robot.kinematics import RobotKinematics
+        from ..robot.kinematics import kinematics_for
 
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._rec = rr.RecordingStream(application_id)
         self._rec.save(str(self.path))
-        self._kinematics = {arm.name: RobotKinematics(arm) for arm in robot.arms}
+        self._kinematics = {arm.name: kinematics_for(arm) for arm in robot.arms}
         self.steps = 0
         self._rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 

@@ -460,10 +460,10 @@ class SimWorld:
     def _lift_from_here(self, arm: str) -> TrajectorySegment:
         """A "retreat" lifting the hand STALL_LIFT metres straight up from where it is now,
         in 3 cm steps (as far as IK reaches)."""
-        from ..robot.kinematics import RobotKinematics
+        from ..robot.kinematics import kinematics_for
 
         if arm not in self._kinematics:
-            self._kinematics[arm] = RobotKinematics(self.robot.arm(arm))
+            self._kinematics[arm] = kinematics_for(self.robot.arm(arm))
         kin = self._kinematics[arm]
         q = self.joint_positions()[arm].copy()
         pose = kin.tool_pose(q)
