@@ -4,7 +4,8 @@ alter behaviour is checked against a campaign's records.
 
     python tools/same_steps.py runs/paper6 baseline:D1:0 full:C1:3 memory:B:1
 
-Each AGENT:SCENE:SEED names ROOT/AGENT/SCENE/seedSEED/episode.json; the exit status is the
+Each AGENT:SCENE:SEED names ROOT/AGENT/SCENE/seedSEED/episode.json (SCENE a built-in name or
+a scene file whose name is SCENE); the exit status is the
 number of episodes that differ. Simulation is deterministic on one machine; records made on
 another machine may differ in the last bits of MuJoCo's arithmetic and then diverge.
 """
@@ -32,8 +33,7 @@ def main() -> int:
         agent, scene, seed = spec.split(":")
         path = args.root / agent / scene / f"seed{seed}" / "episode.json"
         old = json.loads(path.read_text())
-        new = run_sim_episode(load_scene(find_scene(old.get("scene_file") or scene)), agent,
-                              int(seed))
+        new = run_sim_episode(load_scene(find_scene(scene)), agent, int(seed))
         same = ((old["success"], old["actions"]) == (new["success"], new["actions"])
                 and all(a[k] == b[k] for a, b in zip(old["steps"], new["steps"], strict=False)
                         for k in KEYS))
