@@ -26,7 +26,12 @@ def test_a_hopeless_scene_is_refused_with_each_reason(tmp_path, capsys):
     assert "cannot be played: no objects besides the target" in err
     assert "outside the target detector's hue band" in err
     assert "the target is visible in the first frame" in err
-    assert main(["scene", "check", "--no-simulate", str(path)]) == 0
+    capsys.readouterr()
+    # without simulation, what needs none is still checked (no objects, the colour) ...
+    assert main(["scene", "check", "--no-simulate", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "no objects besides the target" in err and "hue band" in err
+    assert "visible in the first frame" not in err  # ... and what needs a simulation is not
 
 
 def test_a_target_out_of_reach_is_found(tmp_path):

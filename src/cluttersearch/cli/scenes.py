@@ -11,7 +11,7 @@ def cmd_scene_check(paths: list[str], simulate: bool = True) -> int:
     """Validate each file, load every mesh it names, warn when the parked robot hides part of
     the table from the camera, and (simulate) check in simulation that the scene can be
     played (world.playable). Exit 1 when any file has a problem."""
-    from ..world.playable import playability
+    from ..world.playable import playability, static_playability
     from ..world.scene import SceneError, check_meshes, load_scene
     from ..world.sim import scene_robot_hidden_share
 
@@ -27,7 +27,7 @@ def cmd_scene_check(paths: list[str], simulate: bool = True) -> int:
             for problem in exc.problems:
                 print(problem, file=sys.stderr)
             continue
-        problems = playability(scene) if simulate else []
+        problems = playability(scene) if simulate else static_playability(scene)
         if problems:
             bad += 1
             for problem in problems:

@@ -41,18 +41,25 @@ def target_colour_detected(scene: Scene, detector=None) -> bool:
     return bool(detector.pixel_mask(pixels).all())
 
 
-def playability(scene: Scene, check_target_grasp: bool = True, world=None) -> list[str]:
-    """Each reason the scene cannot be played (module docstring); [] when it can. world: a
-    SimWorld already built for the scene (else one is built and closed here)."""
-    from ..robot.reach import ArmReach, reachable_from_above
-    from .sim import SimulationUnstable, SimWorld
-
+def static_playability(scene: Scene) -> list[str]:
+    """The reasons a scene cannot be played that need no simulation: no objects, a target
+    colour the detector never finds."""
     problems = []
     if not scene.objects:
         problems.append("no objects besides the target: the move limit (3 per object) is 0")
     if not target_colour_detected(scene):
         problems.append(f"the target's colour {list(scene.target.color)} is outside the "
                         "target detector's hue band: the colour test would never find it")
+    return problems
+
+
+def playability(scene: Scene, check_target_grasp: bool = True, world=None) -> list[str]:
+    """Each reason the scene cannot be played (module docstring); [] when it can. world: a
+    SimWorld already built for the scene (else one is built and closed here)."""
+    from ..robot.reach import ArmReach, reachable_from_above
+    from .sim import SimulationUnstable, SimWorld
+
+    problems = static_playability(scene)
     own = world is None
     if own:
         try:
