@@ -108,19 +108,6 @@ class AgentConfig:
             self.completion_threshold = THRESHOLD
 
 
-def model_name(path) -> str:
-    """How records name a completion model: "shipped:FILE" for one of the package's weights
-    (so that a record does not depend on where the checkout lies), else its path."""
-    from pathlib import Path
-
-    from .completion import WEIGHTS_DIR
-
-    path = Path(path)
-    if path.parent.resolve() == Path(WEIGHTS_DIR).resolve():
-        return f"shipped:{path.name}"
-    return str(path)
-
-
 def describe(spec: AgentSpec, config: AgentConfig) -> dict:
     """What an episode record says about the agent (and what a campaign's reuse check
     compares): its stages and the settings that change its behaviour."""
@@ -145,6 +132,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "avoid_futile_slides": config.avoid_futile_slides,
            "target_room": config.target_room}
     if spec.completion == "network":
+        from .completion import model_name
         from .digest import file_sha256
 
         out["completion_model"] = model_name(config.completion_model)

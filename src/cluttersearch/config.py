@@ -331,7 +331,7 @@ def read_experiment(path: Path, root: type) -> ExperimentFile:
 def resolved(config: Any) -> dict[str, Any]:
     """The whole AgentConfig as a JSON-ready nested dict (what a record keeps); the shipped
     completion model by its file name, so that records do not depend on the checkout."""
-    from .completion import WEIGHTS_DIR
+    from .completion import model_name
 
     def plain(value: Any) -> Any:
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
@@ -342,9 +342,8 @@ def resolved(config: Any) -> dict[str, Any]:
         return value
 
     tree = plain(config)
-    model = tree.get("completion_model")
-    if model and Path(model).parent.resolve() == Path(WEIGHTS_DIR).resolve():
-        tree["completion_model"] = f"shipped:{Path(model).name}"  # as agent.model_name
+    if tree.get("completion_model"):
+        tree["completion_model"] = model_name(tree["completion_model"])
     return tree
 
 

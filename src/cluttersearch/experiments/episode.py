@@ -143,9 +143,9 @@ def _weights(agent, decision=None) -> tuple[float, ...]:
 
     planner = getattr(getattr(agent, "config", None), "planner", None)
     weights = tuple(getattr(planner, "weights", WEIGHTS))
-    share = getattr(planner, "information_share", 0.0)
-    if share > 0 and decision is not None:
-        weights = (share / max(1, len(decision.shadows.voxels)), *weights[1:])
+    step_weights = getattr(getattr(agent, "planner", None), "weights", None)
+    if callable(step_weights) and decision is not None:  # planning.planner.ActionPlanner
+        weights = step_weights(len(decision.shadows.voxels))
     return (*weights, getattr(planner, "sweep_weight", 0.0))
 
 
