@@ -88,3 +88,32 @@ def test_memory_forgets_disturbed_free_space_the_frame_does_not_see_again():
         assert belief.free[10, 50, 2]  # not disturbed, unseen: remembered free
         assert bool(belief.free[30, 35, 2]) is (not forget)  # disturbed and unseen: forgotten
         assert (memory.last.forgotten_free == 10 * 20 * 5) is forget
+
+
+def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
+    from types import SimpleNamespace
+
+    from cluttersearch.experiments.mechanisms import step_counters
+    from cluttersearch.mapping.shadows import Shadows
+
+    belief = Belief(GRID, SensorModel())
+    ball = GRID.centers(np.array([[30, 30, z] for z in range(4, 8)]))  # 4 voxels, 4-8 cm up
+    belief.completed[30, 30, 4:6] = True  # completion claims the lower half of the ball
+    belief.labels[30, 30, 4:6] = 1
+    # the upper half unknown, in the shadow of object 1 (above MIN_SHADOW_Z = 5 cm)
+    shadows = Shadows(np.array([[30, 30, 6], [30, 30, 7], [10, 10, 7], [30, 30, 4]]),
+                      np.array([1, 1, 1, 0], np.int32))
+    decision = SimpleNamespace(belief=belief, shadows=shadows,
+                               segmentation=SimpleNamespace(segment_ids=[1]),
+                               plan=SimpleNamespace(candidates=[]),
+                               target=SimpleNamespace(label=0))
+    truth = {1: GRID.centers(np.array([[30, 30, 4], [30, 30, 5]]))}
+    observation = SimpleNamespace(ground_truth_target_points=ball,
+                                  ground_truth_object_points=truth)
+    m = step_counters(decision, observation, ())
+    assert m["target_shadow_share"] == 0.5
+    assert m["target_completed_share"] == 0.5
+    assert m["shadow_unseen_share"] == 0.0
+    decision.target = SimpleNamespace(label=3)  # the frame shows the target: not counted
+    m = step_counters(decision, observation, ())
+    assert m["target_shadow_share"] is None and m["target_completed_share"] is None

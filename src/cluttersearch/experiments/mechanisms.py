@@ -13,6 +13,12 @@ them `mechanisms` (docs/episode-format.md):
   allows the target, on steps whose frame shows no target (mapping.target_room; None
   when the agent does not restrict its shadows so, or the target was detected): below 1,
   the agent has ruled out part of where the target is;
+- `target_shadow_share`: the share of the true target's voxels inside the selectable shadow
+  (unknown, above MIN_SHADOW_Z, blamed on an object), on steps whose frame shows no target
+  (None otherwise): where the planner can look for it at all;
+- `target_completed_share`: the share of the true target's voxels that shape completion marks
+  occupied (as part of another object), on the same steps: completion's overreach into the
+  ball's place, which takes it out of the shadow;
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
@@ -55,7 +61,9 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
     target_free = float(np.mean(free[tuple(index.T)])) if len(index) else 0.0
     near = ndimage.binary_dilation(_truth_mask(grid, truth_objects), iterations=1)
     ghosts = int(np.count_nonzero((belief.labels > 0) & ~near))
+    hidden = not getattr(getattr(decision, "target", None), "label", 0)
     unseen = 0.0
+    selectable = np.zeros(0, bool)
     if len(shadows.voxels):
         z = grid.centers(shadows.voxels)[:, 2]
         selectable = (z >= MIN_SHADOW_Z) & (shadows.occluders > 0)
@@ -69,12 +77,19 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
         for term, w in zip(TERMS, weights, strict=False):  # older weights: no sweep
             values = [w * getattr(s.reward, term) for s in scored]
             spread[term] = round(float(max(values) - min(values)), 4)
+    in_shadow = completed = None
+    if hidden and len(index):
+        shadow_mask = np.zeros(grid.shape, bool)
+        chosen = shadows.voxels[selectable] if len(selectable) else shadows.voxels[:0]
+        shadow_mask[tuple(chosen.T)] = True
+        in_shadow = round(float(np.mean(shadow_mask[tuple(index.T)])), 4)
+        completed = round(float(np.mean(belief.completed[tuple(index.T)])), 4)
     room = getattr(decision, "room", None)
-    hidden = not getattr(getattr(decision, "target", None), "label", 0)
     in_room = (round(float(np.mean(room[tuple(index.T)])), 4)
                if room is not None and len(index) and hidden else None)
     return {"target_free_share": round(target_free, 4), "ghost_voxels": ghosts,
             "shadow_unseen_share": round(unseen, 4), "target_room_share": in_room,
+            "target_shadow_share": in_shadow, "target_completed_share": completed,
             "reward_spread": spread}
 
 
@@ -82,7 +97,8 @@ def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Totals over a campaign's records (module docstring)."""
     picks = lifted = at_other = 0
     sums: dict[str, list[float]] = {"target_free_share": [], "ghost_voxels": [],
-                                    "shadow_unseen_share": [], "target_room_share": []}
+                                    "shadow_unseen_share": [], "target_room_share": [],
+                                    "target_shadow_share": [], "target_completed_share": []}
     spreads: dict[str, list[float]] = {t: [] for t in TERMS}
     for record in records:
         for step in record.get("steps", []) or []:
