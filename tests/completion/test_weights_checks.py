@@ -91,3 +91,9 @@ def test_every_shipped_model_passes_its_checks():
         network = OnnxCompleter(path)
         assert network.resolution in infer.RESOLUTIONS
         assert np.isfinite(network._probe()).all()
+
+
+def test_a_folder_or_device_is_no_model(tmp_path):
+    for path in (tmp_path, "/dev/null"):
+        with pytest.raises(WeightsUnreadable, match="not a regular file"):
+            OnnxCompleter(path)

@@ -90,3 +90,28 @@ def test_a_scene_name_that_could_leave_the_output_folder_is_refused(name):
 def test_generated_and_builtin_names_are_valid_names():
     for name in ("D1", "C1", "dense-8000", "random-v2.sparse-0001", "a_b"):
         assert parse_scene({**scene_dict(), "name": name}).name == name
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda tmp: tmp, "cannot read file"),  # a folder
+    (lambda tmp: tmp / "absent.toml", "cannot read file"),
+    (lambda tmp: _fifo(tmp), "not a regular file"),  # would block or read without end
+    (lambda tmp: _big(tmp), "more than a scene file's"),
+])
+def test_a_scene_path_that_is_no_scene_file_is_refused_before_reading(tmp_path, make, words):
+    with pytest.raises(SceneError, match=words):
+        load_scene(make(tmp_path))
+
+
+def _fifo(tmp):
+    import os
+
+    path = tmp / "pipe.toml"
+    os.mkfifo(path)
+    return path
+
+
+def _big(tmp):
+    path = tmp / "big.toml"
+    path.write_text("# " + "x" * 2_000_000 + "\n")
+    return path

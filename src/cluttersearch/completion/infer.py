@@ -62,6 +62,9 @@ class OnnxCompleter:
         if not path.exists():
             raise WeightsMissing(f"{path}: no completion model there (train one with "
                                  "`cluttersearch completion train`, or use a shipped one)")
+        if not path.is_file():
+            raise WeightsUnreadable(f"{path}: not a regular file; a completion model is an "
+                                    ".onnx file")
         try:
             import onnxruntime as ort
         except ImportError as exc:
