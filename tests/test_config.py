@@ -133,3 +133,26 @@ target_room = 0.6
     assert "0 episodes already done, 1 to run" in capsys.readouterr().out
     record = json.loads((out / "baseline" / "C1" / "seed0" / "episode.json").read_text())
     assert record["config"]["planner"]["push_turn_deg"] == 30.0
+
+
+def test_each_setting_option_is_its_set_key_and_overrides_the_file():
+    from cluttersearch.cli import build_parser
+    from cluttersearch.cli.episode import _agent_config
+    from cluttersearch.cli.parser import SHORTCUTS
+    from cluttersearch.config import settings
+
+    keys = {s.key: s for s in settings(AgentConfig)}
+    assert all(cut.key in keys for cut in SHORTCUTS)
+    parse = build_parser().parse_args
+    for command in (["run", "--scene", "A", "--out", "o"], ["experiment"], ["paper"],
+                    ["benchmark", "--out", "o"], ["demo"]):
+        assert _agent_config(parse(command)) == AgentConfig()  # none given: the defaults
+        args = parse([*command, "--completion-threshold", "0.6", "--rays", "per-voxel",
+                      "--sensed-prisms"])
+        config = _agent_config(args, {"completion_threshold": 0.9, "segmenter": "oracle"},
+                               "exp.toml: [agent]")
+        assert config.completion_threshold == 0.6 and config.sensor.rays == "per-voxel"
+        assert config.planner.sensed_prisms and config.segmenter == "oracle"
+        args = parse([*command, "--completion-threshold", "0.6", "--set",
+                      "completion_threshold=0.7"])
+        assert _agent_config(args).completion_threshold == 0.7  # --set last

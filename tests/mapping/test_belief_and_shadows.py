@@ -90,7 +90,8 @@ def test_ray_modes_per_point_is_every_pixel_and_per_voxel_never_adds_free_space(
     assert SensorModel().rays == "per-point" == RAY_MODES[0]
     assert np.array_equal(integrate(Belief(grid), obs, seg).free, exact.free)
     from cluttersearch.cli import build_parser
-    assert build_parser().parse_args(["paper"]).rays == "per-point"
+    from cluttersearch.cli.episode import _agent_config
+    assert _agent_config(build_parser().parse_args(["paper"])).sensor.rays == "per-point"
     with pytest.raises(ValueError, match="SensorModel.rays"):
         SensorModel(rays="every")
     with pytest.raises(ValueError, match="rays"):

@@ -21,25 +21,17 @@ def _format_step(step) -> str:
 
 
 def _agent_config(args, file_settings: dict | None = None, where: str = ""):
-    """The AgentConfig the command's flags, an experiment file's [agent] table and --set
-    make, in that order (later wins); ConfigError for a bad key or value."""
+    """The AgentConfig an experiment file's [agent] table, the command's setting options
+    (parser.SHORTCUTS) and --set make, in that order (later wins); ConfigError for a bad key
+    or value."""
     from ..agent import AgentConfig
     from ..config import parse_assignments, with_settings
-    from ..mapping.belief import SensorModel
-    from ..planning.planner import PlannerConfig
+    from .parser import shortcut_settings
 
-    planner = {"pick_place_non_targets": getattr(args, "pick_place", False),
-               "sensed_prisms": getattr(args, "sensed_prisms", False),
-               "spare_target": getattr(args, "spare_target", False)}
-    if getattr(args, "sweep_weight", None) is not None:
-        planner["sweep_weight"] = args.sweep_weight
-    config = AgentConfig(segmenter=getattr(args, "segmenter", "scenecut"),
-                         completion_model=getattr(args, "completion_model", None),
-                         completion_threshold=getattr(args, "completion_threshold", None),
-                         sensor=SensorModel(rays=getattr(args, "rays", "per-point")),
-                         planner=PlannerConfig(**planner))
+    config = AgentConfig()
     if file_settings:
         config = with_settings(config, file_settings, where)
+    config = with_settings(config, shortcut_settings(args), "command line")
     return with_settings(config, parse_assignments(getattr(args, "settings", None) or []),
                          "--set")
 
@@ -55,7 +47,7 @@ def _run(args, overview: bool, record_path: Path | None = None,
     from ..world.scene import SceneError, check_meshes, find_scene, load_scene
 
     scene_path, agent, seed, out = args.scene, args.agent, args.seed, args.out
-    segmenter, renderer, depth_noise = args.segmenter, args.renderer, args.depth_noise
+    renderer, depth_noise = args.renderer, args.depth_noise
     try:
         spec = check_agent_name(agent)
         config = _agent_config(args)
@@ -73,7 +65,7 @@ def _run(args, overview: bool, record_path: Path | None = None,
     truth = " (a reference: uses the simulator's truth)" if spec.uses_simulator_truth else ""
     print(f"scene {scene.name} ({len(scene.objects)} objects + target, move limit "
           f"{scene.max_actions}), robot {scene.robot.model}, agent {agent}{truth}, segmenter "
-          f"{segmenter}, seed {seed}")
+          f"{config.segmenter}, seed {seed}")
     snapshots = {}
     panels = []
     recording = None

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import os
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ..arguments import (
     at_least,
@@ -20,19 +22,70 @@ from ..registry import AGENTS
 
 AGENT_HELP = (f"agents: {', '.join(AGENTS)} (oracle-shape and oracle-target are references "
               "that use the simulator's truth)")
-SENSED_PRISMS_HELP = ("plan grasps and push contacts on each object's sensed voxels only "
-                      "(completed voxels still count as obstacles and known space)")
 BENCHMARK_NAMES = ("random-v1", "random-v1-quick", "random-v2", "random-v2-quick",
                    "lookalike-v1")  # experiments.benchmark.BENCHMARKS (a test checks)
 DEFAULT_WORKERS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
     os.cpu_count() or 1)
 WORKERS_HELP = (f"episodes run in parallel, each in its own process (default: this machine's "
                 f"{DEFAULT_WORKERS} cores)")
+SET_HELP = ("set any agent setting, dotted as `cluttersearch config` lists them (repeat for "
+            "more): --set target_room=0.8 --set planner.push_turn_deg=30")
 RAY_MODES = ("per-point", "per-voxel")  # mapping.belief.RAY_MODES, without importing numba
-RAYS_HELP = ("per-point (default): the belief casts every depth pixel's ray (exact); "
-             "per-voxel: one measured ray per distinct end voxel (5x faster integration, "
-             "0.4 %% fewer free voxels; fewer successes on the paper's scenes, not on random-v1: "
-             "docs/benchmarks.md)")
+
+
+@dataclass(frozen=True)
+class Shortcut:
+    """An option that sets one agent setting (the same as `--set KEY=VALUE`; absent, the
+    setting keeps its default or the experiment file's value)."""
+
+    flag: str
+    key: str
+    help: str
+    kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+SHORTCUTS = (
+    Shortcut("--segmenter", "segmenter", "scenecut (class-agnostic) or oracle (the simulator's "
+             "segments)", {"choices": ("scenecut", "oracle")}),
+    Shortcut("--completion-model", "completion_model", "ONNX weights for the completion and "
+             "full agents (none: the shipped free-space model)", {"metavar": "FILE.onnx"}),
+    Shortcut("--completion-threshold", "completion_threshold", "on the network output: a "
+             "voxel is completed occupied above it (higher completes less)",
+             {"type": open_unit, "metavar": "P"}),
+    Shortcut("--pick-place", "planner.pick_place_non_targets", "the variant that also moves "
+             "clutter by pick-and-place (otherwise only by Push and Slide, as in the paper)"),
+    Shortcut("--sensed-prisms", "planner.sensed_prisms", "plan grasps and push contacts on each "
+             "object's sensed voxels only (completed voxels still count as obstacles and known "
+             "space)"),
+    Shortcut("--rays", "sensor.rays", "per-point: the belief casts every depth pixel's ray "
+             "(exact); per-voxel: one measured ray per distinct end voxel (5x faster "
+             "integration, 0.4 %% fewer free voxels: docs/benchmarks.md)",
+             {"choices": RAY_MODES}),
+    Shortcut("--sweep-weight", "planner.sweep_weight", "the reward's weight per hidden voxel a "
+             "candidate drags its object or the hand through (0 leaves the term out)",
+             {"type": finite, "metavar": "W"}),
+    Shortcut("--spare-target", "planner.spare_target", "when the target is visible but not "
+             "graspable, never push or slide another object through its place"),
+)
+"""The options that set agent settings directly, on every command that takes --set."""
+SHORTCUT_DEST = "setting:"
+
+
+def _add_settings(p: argparse.ArgumentParser) -> None:
+    """--set and every shortcut (their values reach `cli.episode._agent_config`)."""
+    for cut in SHORTCUTS:
+        kwargs = cut.kwargs or {"action": "store_const", "const": True}
+        p.add_argument(cut.flag, dest=SHORTCUT_DEST + cut.key, default=None,
+                       help=f"{cut.help}; sets {cut.key}", **kwargs)
+    p.add_argument("--set", dest="settings", action="append", default=[],
+                   metavar="KEY=VALUE", help=SET_HELP)
+
+
+def shortcut_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The dotted settings the shortcut options given on the command line set."""
+    return {key[len(SHORTCUT_DEST):]: value for key, value in vars(args).items()
+            if key.startswith(SHORTCUT_DEST) and value is not None}
+
 
 
 EXAMPLES: dict[tuple[str, ...], tuple[str, ...]] = {
@@ -89,10 +142,6 @@ def _add_examples(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()) -
                 _add_examples(child, (*path, name))
 
 
-SET_HELP = ("set any agent setting, dotted as `cluttersearch config` lists them (repeat for "
-            "more): --set target_room=0.8 --set planner.push_turn_deg=30")
-
-
 DESCRIPTION = ("Find and retrieve a target object hidden in tabletop clutter (Price, Jin, "
                "Berenson, ISRR 2019): demo, run, view, config, experiment, paper, benchmark, "
                "reproduce, compare, scene, robot, target, segment, completion.")
@@ -102,37 +151,36 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cluttersearch", description=DESCRIPTION)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_episode_commands(sub)
+    _add_experiment(sub)
+    _add_paper_and_benchmark(sub)
+    _add_reproduce_and_compare(sub)
+    _add_scene_commands(sub)
+    _add_tool_commands(sub)
+    _add_completion_commands(sub)
+    _add_examples(parser)
+    return parser
 
-    def episode_args(p, scene_default=None):
-        p.add_argument("--scene", default=scene_default, required=scene_default is None,
-                       help="scene file or built-in scene name (A, B, C1-C3, D1-D3)")
-        p.add_argument("--agent", default="baseline", help=AGENT_HELP)
-        p.add_argument("--seed", type=nonnegative, default=0,
-                       help="trial seed (jitter, noise, planner)")
-        p.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"),
-                       help="scenecut (class-agnostic, default) or oracle (ground truth)")
-        p.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
-        p.add_argument("--depth-noise", default=None, choices=("kinect", "none"),
-                       help="override the scene's depth noise model")
-        p.add_argument("--completion-model", default=None,
-                       help="ONNX weights for --agent completion or full (default: the shipped "
-                       "free-space model, c_free_occluded.onnx)")
-        p.add_argument("--completion-threshold", type=open_unit, default=None,
-                       help="on the network output for --agent completion (default 0.85)")
-        p.add_argument("--pick-place", action="store_true",
-                       help="the variant that also moves clutter by pick-and-place (off: "
-                       "clutter moves only by Push and Slide, as in the paper)")
-        p.add_argument("--sensed-prisms", action="store_true",
-                       help=SENSED_PRISMS_HELP)
-        p.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
-        p.add_argument("--set", dest="settings", action="append", default=[],
-                       metavar="KEY=VALUE", help=SET_HELP)
 
+def _episode_args(p: argparse.ArgumentParser, scene_default: str | None = None) -> None:
+    p.add_argument("--scene", default=scene_default, required=scene_default is None,
+                   help="scene file or built-in scene name (A, B, C1-C3, D1-D3)")
+    p.add_argument("--agent", default="baseline", help=AGENT_HELP)
+    p.add_argument("--seed", type=nonnegative, default=0,
+                   help="trial seed (jitter, noise, planner)")
+    p.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
+    p.add_argument("--depth-noise", default=None, choices=("kinect", "none"),
+                   help="override the scene's depth noise model")
+    _add_settings(p)
+
+
+def _add_episode_commands(sub) -> None:
+    """demo, run, config, view."""
     demo = sub.add_parser("demo", help="run the baseline agent on scene D1 with seed 0")
-    episode_args(demo, "D1")
+    _episode_args(demo, "D1")
     demo.add_argument("--out", type=out_dir, default=Path("runs/demo"))
     run = sub.add_parser("run", help="run one episode and write DIR/episode.json")
-    episode_args(run)
+    _episode_args(run)
     run.add_argument("--out", type=out_dir, required=True, metavar="DIR",
                      help="writes DIR/episode.json")
     run.add_argument("--overview", action="store_true",
@@ -151,6 +199,10 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("recording", type=Path)
     view.add_argument("--summary", action="store_true",
                       help="print its steps and entities instead of opening the viewer")
+
+
+def _add_experiment(sub) -> None:
+    """experiment (an experiment file, or the options)."""
     exp = sub.add_parser("experiment", help="agents x scenes x seeds, resumable, with a "
                          "summary table")
     exp.add_argument("--config", type=Path, default=None, metavar="FILE.toml",
@@ -162,36 +214,21 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--scenes", nargs="+", default=None,
                      help="scene files or built-in names; default: A B D1 D2 D3")
     exp.add_argument("--seeds", type=count, default=None, help="trial seeds 0..N-1; default 5")
-    exp.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
-    exp.add_argument("--completion-model", default=None,
-                     help="ONNX weights for --agents completion (default: the shipped model)")
-    exp.add_argument("--completion-threshold", type=open_unit, default=None,
-                     help="on the network output for --agents completion (default 0.85: "
-                     "occupied when more likely than not; higher completes less)")
     exp.add_argument("--workers", type=count, default=None, help=WORKERS_HELP)
-    exp.add_argument("--pick-place", action="store_true",
-                     help="the variant that also moves clutter by pick-and-place")
-    exp.add_argument("--sensed-prisms", action="store_true",
-                     help=SENSED_PRISMS_HELP)
-    exp.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
-    exp.add_argument("--sweep-weight", type=finite, default=None, metavar="W",
-                     help="the reward's weight per hidden voxel a candidate drags its object "
-                     "or the hand through (PlannerConfig.sweep_weight; 0 leaves the term "
-                     "out; default: the planner's)")
-    exp.add_argument("--spare-target", action="store_true",
-                     help="when the target is visible but not graspable, never push or slide "
-                     "another object through its place (PlannerConfig.spare_target)")
     exp.add_argument("--backend", choices=("local", "ray"), default="local",
                      help="local: a process pool of --workers (default); ray: every episode a "
                      "Ray task (pip install 'cluttersearch[distributed]')")
     exp.add_argument("--address", default=None,
                      help="with --backend ray: join this Ray cluster (default: start Ray here "
                      "with --workers CPUs)")
-    exp.add_argument("--set", dest="settings", action="append", default=[],
-                     metavar="KEY=VALUE", help=SET_HELP)
+    _add_settings(exp)
     exp.add_argument("--out", type=out_dir, default=None,
                      help="OUT/AGENT/SCENE/seedN/episode.json and OUT/summary.{json,md} "
                      "(required unless the experiment file names it)")
+
+
+def _add_paper_and_benchmark(sub) -> None:
+    """paper (table 1) and benchmark (random scenes)."""
     paper = sub.add_parser("paper", help="the paper's experiment: every agent (references "
                            "included) on the eight scenes; table 1, figure 7, H3-H6")
     paper.add_argument("--seeds", type=count, default=10, help="trial seeds 0..N-1 (paper: 10)")
@@ -199,11 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"{AGENT_HELP}; default: every one")
     paper.add_argument("--scenes", nargs="+", default=None, help="default: the eight scenes")
     paper.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
-    paper.add_argument("--set", dest="settings", action="append", default=[],
-                       metavar="KEY=VALUE", help=SET_HELP)
-    paper.add_argument("--sensed-prisms", action="store_true",
-                       help=SENSED_PRISMS_HELP)
-    paper.add_argument("--rays", choices=RAY_MODES, default="per-point", help=RAYS_HELP)
+    _add_settings(paper)
     paper.add_argument("--report-only", action="store_true",
                        help="run nothing: write the report from the episodes already there")
     paper.add_argument("--out", type=out_dir, default=Path("runs/paper"),
@@ -220,8 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                        "full"],
                        help=f"{AGENT_HELP}; default: baseline memory completion full")
     bench.add_argument("--workers", type=count, default=DEFAULT_WORKERS, help=WORKERS_HELP)
-    bench.add_argument("--set", dest="settings", action="append", default=[],
-                       metavar="KEY=VALUE", help=SET_HELP)
+    _add_settings(bench)
     bench.add_argument("--backend", default="local", choices=("local", "ray"))
     bench.add_argument("--address", default=None, help="a running Ray cluster to join")
     bench.add_argument("--report-only", action="store_true",
@@ -229,6 +261,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", type=out_dir, required=True,
                        help="OUT/scenes/*.toml, OUT/episodes/AGENT/SCENE/seed0, "
                        "OUT/benchmark.md, OUT/benchmark.json")
+
+
+def _add_reproduce_and_compare(sub) -> None:
+    """reproduce (every published figure) and compare (finished episodes)."""
     rep = sub.add_parser("reproduce", help="run (or read back) every campaign and evaluation "
                          "behind the published figures; write docs/results.md")
     rep.add_argument("--quick", action="store_true",
@@ -249,6 +285,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--reference", default=None, help="label to test against (default: "
                       "the first)")
     cmp_.add_argument("--json", type=out_file, default=None, help="also write every figure here")
+
+
+def _add_scene_commands(sub) -> None:
+    """scene check, generate, render."""
     scene = sub.add_parser("scene", help="scene files: check, generate, render")
     scene_sub = scene.add_subparsers(dest="scene_command", required=True)
     check = scene_sub.add_parser("check", help="validate scene files and check in simulation "
@@ -276,6 +316,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the picture to write (.png added when FILE has no suffix)")
     render.add_argument("--seed", type=nonnegative, default=0)
     render.add_argument("--renderer", default="auto", choices=("auto", "opengl", "raycast"))
+
+
+def _add_tool_commands(sub) -> None:
+    """robot reach, target hue, segment eval."""
     robot = sub.add_parser("robot", help="the robot model: reach")
     robot_sub = robot.add_subparsers(dest="robot_command", required=True)
     reach = robot_sub.add_parser("reach", help="where the robot's hands reach, pointing down")
@@ -303,6 +347,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", type=out_file, default=None,
                     help="write per-frame and overall figures")
     ev.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
+
+
+def _add_completion_commands(sub) -> None:
+    """completion make-data, train, eval, scene-data, ship."""
     completion = sub.add_parser("completion",
                                 help="shape completion: make-data, train, eval, ship")
     completion_sub = completion.add_subparsers(dest="completion_command", required=True)
@@ -372,5 +420,3 @@ def build_parser() -> argparse.ArgumentParser:
                     "d=DIR (free, occluded + clutter), e=DIR (recgan, occluded + clutter)")
     sh.add_argument("--reference", type=Path, required=True,
                     help="dataset whose first examples become the reference inputs")
-    _add_examples(parser)
-    return parser
