@@ -6,8 +6,10 @@ import json
 
 import pytest
 
+from cluttersearch.agent import AgentConfig
 from cluttersearch.cli import main
 from cluttersearch.experiments.campaign import markdown, summarize
+from cluttersearch.mapping.belief import SensorModel
 
 
 def _record(agent, scene, seed, success, actions, failure=None):
@@ -98,18 +100,20 @@ def test_completion_episodes_are_rerun_for_other_weights_threshold_or_rays(tmp_p
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, **quiet)
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, **quiet)
     assert len(ran) == 1  # same weights and threshold: read back
-    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_threshold=0.95,
-                          **quiet)
+    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path,
+                          AgentConfig(completion_threshold=0.95), **quiet)
     assert len(ran) == 2 and ran[-1][1] == 0.95
     from cluttersearch.completion import WEIGHTS_DIR
 
     other = tmp_path / "other.onnx"  # other (real) weights: the campaign loads them first
     other.write_bytes((WEIGHTS_DIR / "d_free_clutter.onnx").read_bytes())
-    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_model=str(other),
-                          completion_threshold=0.95, **quiet)
+    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path,
+                          AgentConfig(completion_model=str(other), completion_threshold=0.95),
+                          **quiet)
     assert len(ran) == 3 and ran[-1][0] == str(other)
-    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, completion_model=str(other),
-                          completion_threshold=0.95, rays="per-voxel", **quiet)
+    campaign.run_campaign(["completion"], ["C1"], [0], tmp_path,
+                          AgentConfig(completion_model=str(other), completion_threshold=0.95,
+                                      sensor=SensorModel(rays="per-voxel")), **quiet)
     assert len(ran) == 4  # the other ray mode: another belief, run again
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["completion_threshold"] == 0.95

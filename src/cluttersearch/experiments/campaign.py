@@ -286,68 +286,20 @@ def check_scene_names(refs: list[str], scenes: list) -> None:
 
 
 def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path,
-              segmenter: str = "scenecut", completion_model: str | None = None,
-              workers: int = 1, progress=print, completion_threshold: float | None = None,
-              pick_place: bool = False, sensed_prisms: bool = False, backend: str = "local",
-              address: str | None = None, rays: str = "per-point",
-              physics: str = "sleep", agent_config=None,
-              sweep_weight: float | None = None, spare_target: bool = False
-              ) -> dict[str, Any]:
+                 agent_config=None, workers: int = 1, progress=print, backend: str = "local",
+                 address: str | None = None, physics: str = "sleep") -> dict[str, Any]:
     """Run (or reuse) every episode of the grid; write and return the summary.
-    pick_place: the variant that also moves clutter by pick-and-place. backend: "local" (a
-    process pool of `workers`) or "ray" (every episode a Ray task; `address` joins a running
-    Ray cluster, else Ray starts here with `workers` CPUs). physics: world.sim.PHYSICS.
-    sweep_weight: PlannerConfig.sweep_weight (None: its default); spare_target:
-    PlannerConfig.spare_target. agent_config: an
-    `agent.AgentConfig` to run instead of the one the other arguments make (segmenter,
-    completion model and threshold, pick_place, sensed_prisms, rays, sweep_weight are then
-    its own); the records' descriptions and the reuse check follow it."""
+    agent_config: the `agent.AgentConfig` every agent runs with (None: the defaults); the
+    records' descriptions and the reuse check follow it. backend: "local" (a process pool of
+    `workers`) or "ray" (every episode a Ray task; `address` joins a running Ray cluster,
+    else Ray starts here with `workers` CPUs). physics: world.sim.PHYSICS."""
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r}: expected one of {BACKENDS}")
-    from ..agent import AgentConfig, check_agent_name, describe
-    from ..digest import file_sha256
-    from ..mapping.belief import SensorModel
-    from ..planning.planner import PlannerConfig
-    from ..world.playable import scene_detector
-    from ..world.scene import find_scene, load_scene
-    from ..world.sim import FREE_SPEED_FRACTION
+    from ..agent import AgentConfig
 
     out_root = Path(out_root)
-    config = agent_config or AgentConfig(
-        segmenter=segmenter, completion_model=completion_model,
-        completion_threshold=completion_threshold, sensor=SensorModel(rays=rays),
-        planner=PlannerConfig(pick_place_non_targets=pick_place, sensed_prisms=sensed_prisms,
-                              spare_target=spare_target,
-                              **({} if sweep_weight is None else {"sweep_weight": sweep_weight})))
-    model, threshold = config.completion_model, config.completion_threshold
-    specs = [check_agent_name(agent) for agent in agents]
-    if any(spec.completion == "network" for spec in specs):  # a bad weights file fails here
-        from ..completion.infer import OnnxCompleter
-
-        OnnxCompleter(model)
-    expected = {spec.name: describe(spec, config) for spec in specs}
-    check_distinct(agents, "agent")
-    check_distinct(seeds, "seed")
-    loaded = [load_scene(find_scene(ref)) for ref in scenes]  # fails early on a bad scene
-    check_scene_names(scenes, loaded)
-    jobs, records = [], []
-    for scene_ref, scene in zip(scenes, loaded, strict=True):
-        scene_name = scene.name
-        scene_sha = file_sha256(scene.path) if scene.path else None
-        hue = [float(v) for v in scene_detector(scene, config.detector).hue_range]
-        for agent in agents:
-            for seed in seeds:
-                path = episode_path(out_root, agent, scene_name, seed)
-                job = EpisodeJob(agent, scene_ref, scene_name, seed, path.parent, config,
-                                 {**expected[agent], "scene_sha256": scene_sha,
-                                  "physics": physics, "stall_guard": True,
-                                  "free_speed_fraction": FREE_SPEED_FRACTION,
-                                  "target_hue_range": hue}, physics)
-                done = _finished(path, job, progress)
-                if done is not None:
-                    records.append(done)
-                else:
-                    jobs.append(job)
+    config = agent_config or AgentConfig()
+    jobs, records = _jobs(agents, scenes, seeds, out_root, config, physics, progress)
     progress(f"{len(records)} episodes already done, {len(jobs)} to run")
     unhashed = sum("scene_sha256" not in record for record in records)
     if unhashed:
@@ -361,16 +313,70 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                  f"{record['actions']} actions, {record['wall_time_s']:.0f} s "
                  f"[{tally.add(record)}]")
 
-    def crashed(job: EpisodeJob, exc: BaseException) -> dict[str, Any]:
-        """An episode that raised: counted as a failure, and run again next time."""
-        log.exception("%s %s seed %d raised", job.agent, job.scene_name, job.seed)
-        return {"agent": job.agent, "scene": job.scene_name, "seed": job.seed,
-                "success": False, "actions": 0, "wall_time_s": 0.0,
-                "failure": f"crashed: {type(exc).__name__}: {exc}"}
+    ran, unfinished = _execute(jobs, backend, workers, address, report)
+    records += ran
+    if unfinished:
+        progress(f"{len(unfinished)} episodes did not finish (a worker died); they are not "
+                 "counted: run the same command again to finish them")
+    return _write_summary(out_root, records, agents, seeds, config, physics)
 
+
+def _jobs(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path, config,
+          physics: str, progress) -> tuple[list[EpisodeJob], list[dict[str, Any]]]:
+    """The grid's episodes still to run, and the finished records reused; every check (agents,
+    weights, seeds, scene files and names) before any episode runs."""
+    from ..agent import check_agent_name, describe
+    from ..digest import file_sha256
+    from ..world.playable import scene_detector
+    from ..world.scene import find_scene, load_scene
+    from ..world.sim import FREE_SPEED_FRACTION
+
+    specs = [check_agent_name(agent) for agent in agents]
+    if any(spec.completion == "network" for spec in specs):  # a bad weights file fails here
+        from ..completion.infer import OnnxCompleter
+
+        OnnxCompleter(config.completion_model)
+    expected = {spec.name: describe(spec, config) for spec in specs}
+    check_distinct(agents, "agent")
+    check_distinct(seeds, "seed")
+    loaded = [load_scene(find_scene(ref)) for ref in scenes]  # fails early on a bad scene
+    check_scene_names(scenes, loaded)
+    jobs, records = [], []
+    for scene_ref, scene in zip(scenes, loaded, strict=True):
+        scene_sha = file_sha256(scene.path) if scene.path else None
+        hue = [float(v) for v in scene_detector(scene, config.detector).hue_range]
+        for agent in agents:
+            for seed in seeds:
+                path = episode_path(out_root, agent, scene.name, seed)
+                job = EpisodeJob(agent, scene_ref, scene.name, seed, path.parent, config,
+                                 {**expected[agent], "scene_sha256": scene_sha,
+                                  "physics": physics, "stall_guard": True,
+                                  "free_speed_fraction": FREE_SPEED_FRACTION,
+                                  "target_hue_range": hue}, physics)
+                done = _finished(path, job, progress)
+                if done is not None:
+                    records.append(done)
+                else:
+                    jobs.append(job)
+    return jobs, records
+
+
+def _crashed(job: EpisodeJob, exc: BaseException) -> dict[str, Any]:
+    """An episode that raised: counted as a failure, and run again next time."""
+    log.exception("%s %s seed %d raised", job.agent, job.scene_name, job.seed)
+    return {"agent": job.agent, "scene": job.scene_name, "seed": job.seed,
+            "success": False, "actions": 0, "wall_time_s": 0.0,
+            "failure": f"crashed: {type(exc).__name__}: {exc}"}
+
+
+def _execute(jobs: list[EpisodeJob], backend: str, workers: int, address: str | None,
+             report) -> tuple[list[dict[str, Any]], list[EpisodeJob]]:
+    """Run the jobs on the backend, reporting each record as it comes; returns the records
+    and the jobs whose worker died (not counted)."""
+    records: list[dict[str, Any]] = []
     unfinished: list[EpisodeJob] = []
     if backend == "ray":
-        for job, record in _run_on_ray(jobs, workers, address, crashed):
+        for job, record in _run_on_ray(jobs, workers, address, _crashed):
             if record is None:
                 unfinished.append(job)
                 continue
@@ -381,7 +387,7 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
             try:
                 records.append(run_job(job))
             except Exception as exc:  # one broken episode must not end the campaign
-                records.append(crashed(job, exc))
+                records.append(_crashed(job, exc))
             report(records[-1])
     else:
         context = multiprocessing.get_context("spawn")
@@ -394,20 +400,26 @@ def run_campaign(agents: list[str], scenes: list[str], seeds: list[int], out_roo
                     unfinished.append(futures[future])
                     continue
                 except Exception as exc:
-                    records.append(crashed(futures[future], exc))
+                    records.append(_crashed(futures[future], exc))
                 report(records[-1])
-    if unfinished:
-        progress(f"{len(unfinished)} episodes did not finish (a worker died); they are not "
-                 "counted: run the same command again to finish them")
-    summary = summarize(records)
+    return records, unfinished
+
+
+def _write_summary(out_root: Path, records: list[dict[str, Any]], agents: list[str],
+                   seeds: list[int], config, physics: str) -> dict[str, Any]:
+    """OUT/summary.json and OUT/summary.md (with the mechanism counters); returns the
+    summary."""
     from .mechanisms import summarize_mechanisms
 
+    summary = summarize(records)
     mechanisms = {agent: summarize_mechanisms(_full_records(records, agent))
                   for agent in dict.fromkeys(agents)}
     out_root.mkdir(parents=True, exist_ok=True)
     _write_atomic(out_root / "summary.json", dumps(
-        {"segmenter": segmenter, "seeds": seeds, "completion_model": model,
-         "completion_threshold": threshold, "pick_place_non_targets": pick_place,
+        {"segmenter": config.segmenter, "seeds": seeds,
+         "completion_model": config.completion_model,
+         "completion_threshold": config.completion_threshold,
+         "pick_place_non_targets": config.planner.pick_place_non_targets,
          "physics": physics, "summary": summary,
          "mechanisms (evaluation only, simulator truth)": mechanisms}, indent=1))
     _write_atomic(out_root / "summary.md", markdown(summary) + mechanisms_markdown(mechanisms))
