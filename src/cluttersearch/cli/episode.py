@@ -36,76 +36,129 @@ def _agent_config(args, file_settings: dict | None = None, where: str = ""):
                          "--set")
 
 
-def _run(args, overview: bool, record_path: Path | None = None,
-         save_belief: Path | None = None) -> int:
-    """One episode of args.agent on args.scene (the `demo` and `run` commands)."""
+class _Extras:
+    """What `run` writes beside episode.json, collected step by step: each step's belief
+    (--save-belief), the overview and strip pictures (--overview), the rerun recording
+    (--record)."""
+
+    def __init__(self, overview: bool, record_path: Path | None, save_belief: Path | None,
+                 robot) -> None:
+        self.overview, self.record_path, self.save_belief = overview, record_path, save_belief
+        self.first = None
+        self.panels: list = []
+        self.beliefs = 0
+        self.recording = None
+        self.octomap = False
+        if record_path is not None:
+            from ..viz.recording import EpisodeRecording
+
+            self.recording = EpisodeRecording(record_path, robot)  # MissingExtra without rerun
+        if save_belief is not None:
+            try:
+                import pyoctomap  # noqa: F401
+                self.octomap = True
+            except ImportError:
+                print("note: no pyoctomap, so no .bt files (pip install "
+                      "'cluttersearch[bench]'); writing PLY only", file=sys.stderr)
+
+    def keep(self, decision, observation) -> None:
+        """The agent's on_decision hook."""
+        if self.save_belief is not None:
+            from ..mapping import export
+
+            export.save_belief(self.save_belief, self.beliefs, decision.belief,
+                               decision.shadows, decision.object_ids, self.octomap)
+            self.beliefs += 1
+        self.first = self.first or (decision, observation)
+        if self.overview:
+            from ..viz.strip import strip_panel
+
+            self.panels.append(strip_panel(decision, len(self.panels) + 1))
+        if self.recording is not None:
+            self.recording.decision(decision, observation)
+
+    def close(self) -> None:
+        if self.recording is not None:
+            self.recording.close()
+
+    def write(self, record: dict, scene, agent: str, seed: int, out: Path) -> None:
+        """The pictures, and a line naming each file written."""
+        if self.save_belief is not None:
+            kinds = "PLY and OctoMap .bt" if self.octomap else "PLY"
+            print(f"wrote {self.beliefs} steps' beliefs ({kinds}) in {self.save_belief}")
+        if self.overview and self.first is not None:
+            from ..viz.overview import save_overview
+
+            decision, observation = self.first
+            path = save_overview(out / "overview.png", observation, decision.segmentation,
+                                 decision.belief, decision.shadows,
+                                 f"scene {scene.name}, first observation (segmenter "
+                                 f"{decision.segmentation.source})")
+            print(f"wrote {path}")
+        if self.overview and self.panels:
+            from ..viz.strip import save_strip
+
+            result = "success" if record["success"] else f"failure: {record['failure']}"
+            path = save_strip(out / "strip.png", self.panels, f"{scene.name}, agent {agent}, "
+                              f"seed {seed}: {result} after {record['actions']} actions")
+            print(f"wrote {path}")
+        if self.recording is not None:
+            print(f"wrote {self.record_path} ({self.recording.steps} steps; open it with "
+                  f"`cluttersearch view {self.record_path}`)")
+
+
+def _checked_inputs(args):
+    """(agent spec, AgentConfig, scene), or the exit status after a one-line error."""
     from ..agent import AgentNotAvailable, check_agent_name
-    from ..completion.infer import WeightsMissing, WeightsUnreadable
     from ..config import ConfigError
-    from ..experiments.episode import run_sim_episode
     from ..world.meshes import MeshLoadError
     from ..world.scene import SceneError, check_meshes, find_scene, load_scene
 
-    scene_path, agent, seed, out = args.scene, args.agent, args.seed, args.out
-    renderer, depth_noise = args.renderer, args.depth_noise
     try:
-        spec = check_agent_name(agent)
+        spec = check_agent_name(args.agent)
         config = _agent_config(args)
     except (AgentNotAvailable, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     try:
-        scene = load_scene(find_scene(scene_path))
+        scene = load_scene(find_scene(args.scene))
         problems = check_meshes(scene)
         if problems:
             raise SceneError(problems)
     except (SceneError, MeshLoadError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    return spec, config, scene
+
+
+def _run(args, overview: bool, record_path: Path | None = None,
+         save_belief: Path | None = None) -> int:
+    """One episode of args.agent on args.scene (the `demo` and `run` commands)."""
+    from ..completion.infer import WeightsMissing, WeightsUnreadable
+    from ..experiments.episode import run_sim_episode
+    from ..world.meshes import MeshLoadError
+    from ..world.scene import SceneError
+
+    checked = _checked_inputs(args)
+    if isinstance(checked, int):
+        return checked
+    spec, config, scene = checked
+    agent, seed, out = args.agent, args.seed, args.out
     truth = " (a reference: uses the simulator's truth)" if spec.uses_simulator_truth else ""
     print(f"scene {scene.name} ({len(scene.objects)} objects + target, move limit "
           f"{scene.max_actions}), robot {scene.robot.model}, agent {agent}{truth}, segmenter "
           f"{config.segmenter}, seed {seed}")
-    snapshots = {}
-    panels = []
-    recording = None
-    if record_path is not None:
-        from ..viz.recording import EpisodeRecording, MissingExtra
-
-        try:
-            recording = EpisodeRecording(record_path, scene.robot.build())
-        except MissingExtra as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-
-    if overview:
-        from ..viz.strip import strip_panel
-    octomap = False
-    if save_belief is not None:
-        from ..mapping import export
-
-        try:
-            import pyoctomap  # noqa: F401
-            octomap = True
-        except ImportError:
-            print("note: no pyoctomap, so no .bt files (pip install 'cluttersearch[bench]'); "
-                  "writing PLY only", file=sys.stderr)
-
-    def keep(decision, observation):
-        if save_belief is not None:
-            export.save_belief(save_belief, len(snapshots.get("steps", [])), decision.belief,
-                               decision.shadows, decision.object_ids, octomap)
-            snapshots.setdefault("steps", []).append(1)
-        snapshots["first"] = snapshots.get("first") or (decision, observation)
-        if overview:
-            panels.append(strip_panel(decision, len(panels) + 1))
-        if recording is not None:
-            recording.decision(decision, observation)
-
     try:
-        record = run_sim_episode(scene, agent, seed, out, config, renderer, depth_noise,
+        extras = _Extras(overview, record_path, save_belief,
+                         scene.robot.build() if record_path is not None else None)
+    except ImportError as exc:  # viz.recording.MissingExtra: --record without rerun
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        record = run_sim_episode(scene, agent, seed, out, config, args.renderer,
+                                 args.depth_noise,
                                  on_step=lambda s: print(_format_step(s), flush=True),
-                                 on_decision=keep)
+                                 on_decision=extras.keep)
     except (SceneError, MeshLoadError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -113,34 +166,12 @@ def _run(args, overview: bool, record_path: Path | None = None,
         print(f"error: {exc}", file=sys.stderr)
         return 2
     finally:
-        if recording is not None:
-            recording.close()
+        extras.close()
     result = "SUCCESS" if record["success"] else f"FAILURE ({record['failure']})"
     print(f"result: {result} after {record['actions']} actions "
           f"(wall {record['wall_time_s']:.1f} s, simulated {record['sim_time_s']:.1f} s)")
     print(f"wrote {out / 'episode.json'}")
-    if save_belief is not None:
-        kinds = "PLY and OctoMap .bt" if octomap else "PLY"
-        print(f"wrote {len(snapshots.get('steps', []))} steps' beliefs ({kinds}) in {save_belief}")
-    if overview and "first" in snapshots:
-        from ..viz.overview import save_overview
-
-        decision, observation = snapshots["first"]
-        path = save_overview(out / "overview.png", observation, decision.segmentation,
-                             decision.belief, decision.shadows,
-                             f"scene {scene.name}, first observation (segmenter "
-                             f"{decision.segmentation.source})")
-        print(f"wrote {path}")
-    if overview and panels:
-        from ..viz.strip import save_strip
-
-        result = "success" if record["success"] else f"failure: {record['failure']}"
-        path = save_strip(out / "strip.png", panels, f"{scene.name}, agent {agent}, seed "
-                          f"{seed}: {result} after {record['actions']} actions")
-        print(f"wrote {path}")
-    if recording is not None:
-        print(f"wrote {record_path} ({recording.steps} steps; open it with "
-              f"`cluttersearch view {record_path}`)")
+    extras.write(record, scene, agent, seed, out)
     return 0
 
 
