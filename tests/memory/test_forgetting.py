@@ -101,9 +101,10 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     belief.completed[30, 30, 4:6] = True  # completion claims the lower half of the ball
     belief.labels[30, 30, 4:6] = 1
     # the upper half unknown, in the shadow of object 1 (above MIN_SHADOW_Z = 5 cm)
-    shadows = Shadows(np.array([[30, 30, 6], [30, 30, 7], [10, 10, 7], [30, 30, 4]]),
-                      np.array([1, 1, 1, 0], np.int32))
-    decision = SimpleNamespace(belief=belief, shadows=shadows,
+    shadows = Shadows(np.array([[30, 30, 6], [30, 30, 7], [10, 10, 7], [10, 11, 7], [30, 30, 4]]),
+                      np.array([1, 1, 2, 2, 0], np.int32))
+    decision = SimpleNamespace(belief=belief, shadows=shadows, action=SimpleNamespace(
+                               object_label=2),
                                segmentation=SimpleNamespace(segment_ids=[1]),
                                plan=SimpleNamespace(candidates=[]),
                                target=SimpleNamespace(label=0))
@@ -113,7 +114,10 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     m = step_counters(decision, observation, ())
     assert m["target_shadow_share"] == 0.5
     assert m["target_completed_share"] == 0.5
-    assert m["shadow_unseen_share"] == 0.0
+    assert m["shadow_unseen_share"] == 0.5  # object 2 is not among this frame's segments
+    assert m["target_occluder_share"] == 0.5  # object 1 hides the ball: half the shadow
+    assert m["acted_on_target_occluder"] is False  # the action moves object 2
     decision.target = SimpleNamespace(label=3)  # the frame shows the target: not counted
     m = step_counters(decision, observation, ())
     assert m["target_shadow_share"] is None and m["target_completed_share"] is None
+    assert m["target_occluder_share"] is None and m["acted_on_target_occluder"] is None

@@ -19,6 +19,11 @@ them `mechanisms` (docs/episode-format.md):
 - `target_completed_share`: the share of the true target's voxels that shape completion marks
   occupied (as part of another object), on the same steps: completion's overreach into the
   ball's place, which takes it out of the shadow;
+- `target_occluder_share`: on the same steps, the share of the selectable shadow blamed on
+  the object that hides most of the target (the one whose shadow holds most of its shadowed
+  voxels; 0 when none does), and `acted_on_target_occluder`: whether the step's action moves
+  that object (None without an action or such an object): how strongly the shadows point at
+  the right object, and whether the planner followed;
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
@@ -77,19 +82,28 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
         for term, w in zip(TERMS, weights, strict=False):  # older weights: no sweep
             values = [w * getattr(s.reward, term) for s in scored]
             spread[term] = round(float(max(values) - min(values)), 4)
-    in_shadow = completed = None
+    in_shadow = completed = occluder_share = acted = None
     if hidden and len(index):
-        shadow_mask = np.zeros(grid.shape, bool)
-        chosen = shadows.voxels[selectable] if len(selectable) else shadows.voxels[:0]
-        shadow_mask[tuple(chosen.T)] = True
-        in_shadow = round(float(np.mean(shadow_mask[tuple(index.T)])), 4)
+        blamed_on = np.zeros(grid.shape, np.int32)  # selectable shadow voxel -> its occluder
+        if np.any(selectable):
+            blamed_on[tuple(shadows.voxels[selectable].T)] = shadows.occluders[selectable]
+        over_target = blamed_on[tuple(index.T)]
+        in_shadow = round(float(np.mean(over_target > 0)), 4)
         completed = round(float(np.mean(belief.completed[tuple(index.T)])), 4)
+        occluder_share = 0.0
+        if np.any(over_target > 0):
+            labels, counts = np.unique(over_target[over_target > 0], return_counts=True)
+            occluder = int(labels[np.argmax(counts)])
+            occluder_share = round(float(np.mean(shadows.occluders[selectable] == occluder)), 4)
+            action = getattr(decision, "action", None)
+            acted = None if action is None else bool(action.object_label == occluder)
     room = getattr(decision, "room", None)
     in_room = (round(float(np.mean(room[tuple(index.T)])), 4)
                if room is not None and len(index) and hidden else None)
     return {"target_free_share": round(target_free, 4), "ghost_voxels": ghosts,
             "shadow_unseen_share": round(unseen, 4), "target_room_share": in_room,
             "target_shadow_share": in_shadow, "target_completed_share": completed,
+            "target_occluder_share": occluder_share, "acted_on_target_occluder": acted,
             "reward_spread": spread}
 
 
@@ -98,7 +112,9 @@ def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
     picks = lifted = at_other = 0
     sums: dict[str, list[float]] = {"target_free_share": [], "ghost_voxels": [],
                                     "shadow_unseen_share": [], "target_room_share": [],
-                                    "target_shadow_share": [], "target_completed_share": []}
+                                    "target_shadow_share": [], "target_completed_share": [],
+                                    "target_occluder_share": [],
+                                    "acted_on_target_occluder": []}
     spreads: dict[str, list[float]] = {t: [] for t in TERMS}
     for record in records:
         for step in record.get("steps", []) or []:
