@@ -327,52 +327,14 @@ def _parse_object(check: _Checker, table: Any, prefix: str, index: int, scene_di
             known = ", ".join(SHAPE_KEYS)
             check.error(prefix + "shape", f"unknown shape {shape!r} (known shapes: {known})")
             return None
-        keys = SHAPE_KEYS[shape]
-        allowed |= set(keys)
-        for key, kind in keys.items():
-            default = SHAPE_DEFAULTS.get(shape, {}).get(key)
-            if kind == "length":
-                params[key] = check.number(table, key, prefix, positive=True, hi=MAX_SIZE,
-                                           lo=0.0, required=default is None)
-            elif kind == "vec3":
-                params[key] = check.vector(table, key, prefix, (3,), positive=True, required=True,
-                                           limit=MAX_SIZE)
-            elif kind == "vec2":
-                params[key] = check.vector(table, key, prefix, (2,), positive=True, required=True,
-                                           limit=MAX_SIZE)
-            elif kind == "bool":
-                value = table.get(key, default)
-                if not isinstance(value, bool):
-                    check.error(prefix + key, f"expected true or false, got {value!r}")
-                params[key] = bool(value)
-        _check_shape_params(check, shape, params, prefix)
+        allowed |= set(SHAPE_KEYS[shape])
+        params = _shape_params(check, table, shape, prefix)
     else:
         allowed |= MESH_ONLY_KEYS
-        if not isinstance(mesh, str) or not mesh:
-            check.error(prefix + "mesh", f"expected a string, got {_short(mesh)}")
+        source = _mesh_source(check, table, mesh, scene_dir, prefix)
+        if source is None:
             return None
-        if len(mesh) > MESH_NAME_LIMIT or "\x00" in mesh:
-            check.error(prefix + "mesh", f"expected a mesh name or path of at most "
-                        f"{MESH_NAME_LIMIT} characters, got {_short(mesh)}")
-            return None
-        if mesh.startswith("ycb:"):
-            if not YCB_NAME.fullmatch(mesh[4:]):
-                check.error(prefix + "mesh", "expected a YCB catalogue name such as "
-                            f"\"ycb:054_softball\", got {_short(mesh)}")
-                return None
-        else:
-            mesh_path = _mesh_path(check, mesh, scene_dir, prefix)
-            if mesh_path is None:
-                return None
-        if "scale" in table:
-            value = table["scale"]
-            if _finite_number(value) or isinstance(value, float):
-                factor = check.number(table, "scale", prefix, positive=True, lo=0.0,
-                                      hi=MAX_SCALE)
-                scale = None if factor is None else (factor,) * 3
-            else:
-                scale = check.vector(table, "scale", prefix, (3,), positive=True,
-                                     limit=MAX_SCALE)
+        mesh_path, scale = source
     if is_target:
         allowed.add("hue_range")
     hue_range = check.range_pair(table, "hue_range", prefix, None, 360.0)
@@ -404,6 +366,62 @@ def _parse_object(check: _Checker, table: Any, prefix: str, index: int, scene_di
         is_target=is_target,
         hue_range=hue_range if is_target else None,
     )
+
+
+def _shape_params(check: _Checker, table: dict[str, Any], shape: str, prefix: str
+                  ) -> dict[str, Any]:
+    """A catalogue shape's parameters (SHAPE_KEYS[shape]), each checked."""
+    params: dict[str, Any] = {}
+    for key, kind in SHAPE_KEYS[shape].items():
+        default = SHAPE_DEFAULTS.get(shape, {}).get(key)
+        if kind == "length":
+            params[key] = check.number(table, key, prefix, positive=True, hi=MAX_SIZE,
+                                       lo=0.0, required=default is None)
+        elif kind == "vec3":
+            params[key] = check.vector(table, key, prefix, (3,), positive=True, required=True,
+                                       limit=MAX_SIZE)
+        elif kind == "vec2":
+            params[key] = check.vector(table, key, prefix, (2,), positive=True, required=True,
+                                       limit=MAX_SIZE)
+        elif kind == "bool":
+            value = table.get(key, default)
+            if not isinstance(value, bool):
+                check.error(prefix + key, f"expected true or false, got {value!r}")
+            params[key] = bool(value)
+    _check_shape_params(check, shape, params, prefix)
+    return params
+
+
+def _mesh_source(check: _Checker, table: dict[str, Any], mesh: Any, scene_dir: Path,
+                 prefix: str) -> tuple[Path | None, tuple[float, float, float] | None] | None:
+    """A mesh object's (file path, None for a ycb: name; scale, None for 1); None after an
+    error."""
+    if not isinstance(mesh, str) or not mesh:
+        check.error(prefix + "mesh", f"expected a string, got {_short(mesh)}")
+        return None
+    if len(mesh) > MESH_NAME_LIMIT or "\x00" in mesh:
+        check.error(prefix + "mesh", f"expected a mesh name or path of at most "
+                    f"{MESH_NAME_LIMIT} characters, got {_short(mesh)}")
+        return None
+    mesh_path = None
+    if mesh.startswith("ycb:"):
+        if not YCB_NAME.fullmatch(mesh[4:]):
+            check.error(prefix + "mesh", "expected a YCB catalogue name such as "
+                        f"\"ycb:054_softball\", got {_short(mesh)}")
+            return None
+    else:
+        mesh_path = _mesh_path(check, mesh, scene_dir, prefix)
+        if mesh_path is None:
+            return None
+    scale = None
+    if "scale" in table:
+        value = table["scale"]
+        if _finite_number(value) or isinstance(value, float):
+            factor = check.number(table, "scale", prefix, positive=True, lo=0.0, hi=MAX_SCALE)
+            scale = None if factor is None else (factor,) * 3
+        else:
+            scale = check.vector(table, "scale", prefix, (3,), positive=True, limit=MAX_SCALE)
+    return mesh_path, scale
 
 
 def _check_shape_params(check: _Checker, shape: str, params: dict, prefix: str) -> None:
@@ -476,19 +494,35 @@ def parse_scene(data: dict[str, Any], file: str = "<scene>", scene_dir: Path | N
     if not isinstance(description, str):
         check.error("description", "expected a string")
         description = ""
+    workspace = _parse_workspace(check, check.table(data, "workspace") or {})
+    camera = _parse_camera(check, check.table(data, "camera") or {})
+    robot = _parse_robot(check, check.table(data, "robot") or {})
+    jit = check.table(data, "jitter") or {}
+    check.unknown_keys(jit, {"position", "yaw"}, "jitter.")
+    jitter = JitterSpec(position=check.number(jit, "position", "jitter.", 0.0, lo=0.0, hi=0.1),
+                        yaw=check.number(jit, "yaw", "jitter.", 0.0, lo=0.0, hi=180.0))
+    target, objects = _parse_objects(check, data, scene_dir, workspace)
+    if check.problems:
+        raise SceneError(check.problems)
+    assert target is not None and name is not None
+    return Scene(name=name, description=description, workspace=workspace, camera=camera,
+                 robot=robot, jitter=jitter, target=target, objects=tuple(objects))
 
-    ws_table = check.table(data, "workspace") or {}
-    check.unknown_keys(ws_table, {"x", "y", "z"}, "workspace.")
+
+def _parse_workspace(check: _Checker, table: dict[str, Any]) -> Workspace:
+    check.unknown_keys(table, {"x", "y", "z"}, "workspace.")
     workspace = Workspace(
-        x=check.range_pair(ws_table, "x", "workspace.", DEFAULT_WORKSPACE[0], WORKSPACE_LIMIT),
-        y=check.range_pair(ws_table, "y", "workspace.", DEFAULT_WORKSPACE[1], WORKSPACE_LIMIT),
-        z=check.range_pair(ws_table, "z", "workspace.", DEFAULT_WORKSPACE[2], WORKSPACE_LIMIT),
+        x=check.range_pair(table, "x", "workspace.", DEFAULT_WORKSPACE[0], WORKSPACE_LIMIT),
+        y=check.range_pair(table, "y", "workspace.", DEFAULT_WORKSPACE[1], WORKSPACE_LIMIT),
+        z=check.range_pair(table, "z", "workspace.", DEFAULT_WORKSPACE[2], WORKSPACE_LIMIT),
     )
-    if "z" in ws_table and (workspace.z[0] > 0.0 or workspace.z[1] < 0.05):
+    if "z" in table and (workspace.z[0] > 0.0 or workspace.z[1] < 0.05):
         check.error("workspace.z", f"expected [min, max] with min <= 0 (the table top) and max "
                     f">= 0.05, got {list(workspace.z)}")
+    return workspace
 
-    cam = check.table(data, "camera") or {}
+
+def _parse_camera(check: _Checker, cam: dict[str, Any]) -> CameraSpec:
     check.unknown_keys(cam, {"position", "look_at", "resolution", "fov_y", "depth_noise"},
                        "camera.")
     resolution = DEFAULT_RESOLUTION
@@ -516,8 +550,10 @@ def parse_scene(data: dict[str, Any], file: str = "<scene>", scene_dir: Path | N
     if camera.position[2] <= 0.05:
         check.error("camera.position", f"the camera must be above the table top (z > 0.05), "
                     f"got z = {camera.position[2]}")
+    return camera
 
-    rob = check.table(data, "robot") or {}
+
+def _parse_robot(check: _Checker, rob: dict[str, Any]) -> RobotSpec:
     check.unknown_keys(rob, {"model", "base"}, "robot.")
     model = check.string(rob, "model", "robot.", ROBOT_MODELS[0], choices=ROBOT_MODELS)
     base = check.vector(rob, "base", "robot.", (2, 3), DEFAULT_ROBOT_BASE,
@@ -527,19 +563,17 @@ def parse_scene(data: dict[str, Any], file: str = "<scene>", scene_dir: Path | N
     if "base" in rob and model != "iiwa7":
         check.error("robot.base", f"only the one-arm model \"iiwa7\" takes a base; the "
                     f"{model!r} model's arm mounts are part of the model")
-    robot = RobotSpec(model=model, base=base)
+    return RobotSpec(model=model, base=base)
 
-    jit = check.table(data, "jitter") or {}
-    check.unknown_keys(jit, {"position", "yaw"}, "jitter.")
-    jitter = JitterSpec(position=check.number(jit, "position", "jitter.", 0.0, lo=0.0, hi=0.1),
-                        yaw=check.number(jit, "yaw", "jitter.", 0.0, lo=0.0, hi=180.0))
 
+def _parse_objects(check: _Checker, data: dict[str, Any], scene_dir: Path, workspace: Workspace
+                   ) -> tuple[ObjectSpec | None, list[ObjectSpec]]:
+    """[target] and [[objects]]: (the target or None after an error, the objects)."""
     target = None
     if "target" not in data:
         check.error("target", "missing required table [target] (the object to retrieve)")
     else:
         target = _parse_object(check, data["target"], "target.", 0, scene_dir, workspace, True)
-
     objects: list[ObjectSpec] = []
     raw_objects = data.get("objects", [])
     if not isinstance(raw_objects, list):
@@ -555,12 +589,7 @@ def parse_scene(data: dict[str, Any], file: str = "<scene>", scene_dir: Path | N
     names = [o.name for o in ([target] if target else []) + objects]
     for dup in sorted({n for n in names if names.count(n) > 1}):
         check.error("objects", f"name {dup!r} is used by more than one object")
-
-    if check.problems:
-        raise SceneError(check.problems)
-    assert target is not None and name is not None
-    return Scene(name=name, description=description, workspace=workspace, camera=camera,
-                 robot=robot, jitter=jitter, target=target, objects=tuple(objects))
+    return target, objects
 
 
 def load_scene(path: str | Path) -> Scene:
