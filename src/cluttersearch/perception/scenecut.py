@@ -255,8 +255,56 @@ class SceneCutSegmenter:
     # ---------------------------------------------------------- merge tree
     def _cut(self, regions, n, points, normals, h, v, hd, vd) -> np.ndarray:
         """Fine region id (1..n) -> segment id, from the merge tree and its optimal cut."""
-        p = self.params
-        # region statistics
+        tree = _MergeTree.of_regions(regions, n, points, normals)
+        tree.merge(_adjacency(regions, n, h, v, hd, vd), self.params.max_merge_badness)
+        return tree.optimal_cut(self.params)
+
+
+def _adjacency(regions: np.ndarray, n: int, h: np.ndarray, v: np.ndarray, hd: np.ndarray,
+               vd: np.ndarray) -> dict[int, dict[int, np.ndarray]]:
+    """region -> neighbour -> [shared boundary length (pixels), edge strength sum,
+    depth discontinuity sum] between the fine regions (1..n) of the (H, W) label image."""
+    pairs_a = np.concatenate([regions[:, :-1].ravel(), regions[:-1].ravel()])
+    pairs_b = np.concatenate([regions[:, 1:].ravel(), regions[1:].ravel()])
+    strength = np.concatenate([h.ravel(), v.ravel()])
+    disc = np.concatenate([hd.ravel(), vd.ravel()]).astype(np.float64)
+    ok = (pairs_a > 0) & (pairs_b > 0) & (pairs_a != pairs_b)
+    a = np.minimum(pairs_a[ok], pairs_b[ok]).astype(np.int64)
+    b = np.maximum(pairs_a[ok], pairs_b[ok]).astype(np.int64)
+    key = a * (n + 1) + b
+    uniq, inverse = np.unique(key, return_inverse=True)
+    length = np.bincount(inverse).astype(np.float64)
+    s_sum = np.bincount(inverse, weights=strength[ok])
+    d_sum = np.bincount(inverse, weights=disc[ok])
+    neighbours: dict[int, dict[int, np.ndarray]] = {i: {} for i in range(1, n + 1)}
+    for k, kk in enumerate(uniq):
+        i, j = int(kk // (n + 1)), int(kk % (n + 1))
+        stats = np.array([length[k], s_sum[k], d_sum[k]])
+        neighbours[i][j] = stats
+        neighbours[j][i] = stats
+    return neighbours
+
+
+class _MergeTree:
+    """The greedy merge forest over fine regions: each node's pixel count, sums of points
+    (metres, world frame) and normals, bounding box, and the two children it merged (with the
+    merge's badness and boundary length); nodes 1..n are the fine regions."""
+
+    def __init__(self, n: int, count, psum, nsum, lo, hi) -> None:
+        self.n = n
+        self.size = {i: count[i] for i in range(1, n + 1)}
+        self.centroid_sum = {i: psum[i] for i in range(1, n + 1)}
+        self.normal_sum = {i: nsum[i] for i in range(1, n + 1)}
+        self.box_lo = {i: lo[i] for i in range(1, n + 1)}
+        self.box_hi = {i: hi[i] for i in range(1, n + 1)}
+        self.children: dict[int, tuple[int, int, float, float]] = {}
+        self.alive = set(range(1, n + 1))
+        self.next_id = n + 1
+
+    @classmethod
+    def of_regions(cls, regions: np.ndarray, n: int, points: np.ndarray, normals: np.ndarray
+                   ) -> _MergeTree:
+        """The leaves' statistics from the (H, W) labels and (H, W, 3) points and normals."""
         flat = regions.ravel()
         pts = points.reshape(-1, 3)
         nrm = np.nan_to_num(normals.reshape(-1, 3))
@@ -271,71 +319,37 @@ class SceneCutSegmenter:
         for k in range(3):
             np.minimum.at(lo[:, k], flat[mask], pts[mask, k])
             np.maximum.at(hi[:, k], flat[mask], pts[mask, k])
-        # adjacency statistics between fine regions
-        pairs_a = np.concatenate([regions[:, :-1].ravel(), regions[:-1].ravel()])
-        pairs_b = np.concatenate([regions[:, 1:].ravel(), regions[1:].ravel()])
-        strength = np.concatenate([h.ravel(), v.ravel()])
-        disc = np.concatenate([hd.ravel(), vd.ravel()]).astype(np.float64)
-        ok = (pairs_a > 0) & (pairs_b > 0) & (pairs_a != pairs_b)
-        a = np.minimum(pairs_a[ok], pairs_b[ok]).astype(np.int64)
-        b = np.maximum(pairs_a[ok], pairs_b[ok]).astype(np.int64)
-        key = a * (n + 1) + b
-        uniq, inverse = np.unique(key, return_inverse=True)
-        length = np.bincount(inverse).astype(np.float64)
-        s_sum = np.bincount(inverse, weights=strength[ok])
-        d_sum = np.bincount(inverse, weights=disc[ok])
-        # clusters: id -> stats; edges: (min, max) -> [length, strength sum, disc sum]
-        size = {i: count[i] for i in range(1, n + 1)}
-        centroid_sum = {i: psum[i] for i in range(1, n + 1)}
-        normal_sum = {i: nsum[i] for i in range(1, n + 1)}
-        box_lo = {i: lo[i] for i in range(1, n + 1)}
-        box_hi = {i: hi[i] for i in range(1, n + 1)}
-        neighbours: dict[int, dict[int, np.ndarray]] = {i: {} for i in range(1, n + 1)}
-        for k, kk in enumerate(uniq):
-            i, j = int(kk // (n + 1)), int(kk % (n + 1))
-            stats = np.array([length[k], s_sum[k], d_sum[k]])
-            neighbours[i][j] = stats
-            neighbours[j][i] = stats
+        return cls(n, count, psum, nsum, lo, hi)
 
-        def badness(i, j, stats) -> float:
-            L, s, d = stats
-            xa, xb = centroid_sum[i] / size[i], centroid_sum[j] / size[j]
-            na, nb = normal_sum[i], normal_sum[j]
-            na = na / max(np.linalg.norm(na), 1e-9)
-            nb = nb / max(np.linalg.norm(nb), 1e-9)
-            dx = xa - xb
-            dist = np.linalg.norm(dx)
-            concave = 0.0
-            if dist > 1e-6:
-                concave = float(np.clip(-np.dot(na - nb, dx / dist) / 0.1, 0.0, 1.0))
-            return s / L + d / L + concave
+    def badness(self, i: int, j: int, stats: np.ndarray) -> float:
+        """Mean edge strength and depth discontinuity along the boundary, plus concavity."""
+        L, s, d = stats
+        xa, xb = self.centroid_sum[i] / self.size[i], self.centroid_sum[j] / self.size[j]
+        na, nb = self.normal_sum[i], self.normal_sum[j]
+        na = na / max(np.linalg.norm(na), 1e-9)
+        nb = nb / max(np.linalg.norm(nb), 1e-9)
+        dx = xa - xb
+        dist = np.linalg.norm(dx)
+        concave = 0.0
+        if dist > 1e-6:
+            concave = float(np.clip(-np.dot(na - nb, dx / dist) / 0.1, 0.0, 1.0))
+        return s / L + d / L + concave
 
+    def merge(self, neighbours: dict[int, dict[int, np.ndarray]], max_badness: float) -> None:
+        """Merge the least bad adjacent pair until none is below max_badness."""
         heap = []
         for i in neighbours:
             for j, stats in neighbours[i].items():
                 if i < j:
-                    heap.append((badness(i, j, stats), i, j))
+                    heap.append((self.badness(i, j, stats), i, j))
         heapq.heapify(heap)
-        alive = set(range(1, n + 1))
-        children: dict[int, tuple[int, int, float, float]] = {}
-        next_id = n + 1
         while heap:
             bad, i, j = heapq.heappop(heap)
-            if i not in alive or j not in alive or j not in neighbours[i]:
+            if i not in self.alive or j not in self.alive or j not in neighbours[i]:
                 continue
-            if bad > p.max_merge_badness:
+            if bad > max_badness:
                 break
-            L = neighbours[i][j][0]
-            c = next_id
-            next_id += 1
-            alive -= {i, j}
-            alive.add(c)
-            children[c] = (i, j, bad, L)
-            size[c] = size[i] + size[j]
-            centroid_sum[c] = centroid_sum[i] + centroid_sum[j]
-            normal_sum[c] = normal_sum[i] + normal_sum[j]
-            box_lo[c] = np.minimum(box_lo[i], box_lo[j])
-            box_hi[c] = np.maximum(box_hi[i], box_hi[j])
+            c = self._join(i, j, bad, neighbours[i][j][0])
             merged: dict[int, np.ndarray] = {}
             for old in (i, j):
                 for x, stats in neighbours.pop(old).items():
@@ -346,23 +360,40 @@ class SceneCutSegmenter:
             neighbours[c] = merged
             for x, stats in merged.items():
                 neighbours[x][c] = stats
-                heapq.heappush(heap, (badness(min(x, c), max(x, c), stats), min(x, c),
+                heapq.heappush(heap, (self.badness(min(x, c), max(x, c), stats), min(x, c),
                                       max(x, c)))
-        # optimal cut by dynamic programming over the forest
-        best: dict[int, tuple[float, list[int]]] = {}
+
+    def _join(self, i: int, j: int, bad: float, length: float) -> int:
+        c = self.next_id
+        self.next_id += 1
+        self.alive -= {i, j}
+        self.alive.add(c)
+        self.children[c] = (i, j, bad, length)
+        self.size[c] = self.size[i] + self.size[j]
+        self.centroid_sum[c] = self.centroid_sum[i] + self.centroid_sum[j]
+        self.normal_sum[c] = self.normal_sum[i] + self.normal_sum[j]
+        self.box_lo[c] = np.minimum(self.box_lo[i], self.box_lo[j])
+        self.box_hi[c] = np.maximum(self.box_hi[i], self.box_hi[j])
+        return c
+
+    def optimal_cut(self, p: SceneCutParams) -> np.ndarray:
+        """(n + 1,) int64 fine region -> segment: the cut of the forest with the best energy
+        (dynamic programming from the leaves up)."""
+        children = self.children
 
         def energy_gain(node) -> float:
-            n_pix = size[node]
+            n_pix = self.size[node]
             penalty = p.min_points_weight * max(0.0, p.min_points - n_pix)
-            if np.max(box_hi[node] - box_lo[node]) > p.max_object_extent:
+            if np.max(self.box_hi[node] - self.box_lo[node]) > p.max_object_extent:
                 penalty += 1e12
             return n_pix - penalty
 
-        internal: dict[int, float] = {i: 0.0 for i in range(1, n + 1)}
+        internal: dict[int, float] = {i: 0.0 for i in range(1, self.n + 1)}
         for node in sorted(children):  # children ids are smaller than their parent's
             i, j, bad, L = children[node]
             internal[node] = internal[i] + internal[j] + (bad - p.cut_badness) * L
-        for node in range(1, next_id):
+        best: dict[int, tuple[float, list[int]]] = {}
+        for node in range(1, self.next_id):
             e = energy_gain(node) - internal[node]
             if node in children:
                 i, j, _, _ = children[node]
@@ -370,19 +401,18 @@ class SceneCutSegmenter:
                 best[node] = (e, [node]) if e >= split else (split, best[i][1] + best[j][1])
             else:
                 best[node] = (e, [node])
-        assignment = np.zeros(n + 1, np.int64)
-
-        def leaves(node):
-            stack, out = [node], []
-            while stack:
-                x = stack.pop()
-                if x in children:
-                    stack += [children[x][0], children[x][1]]
-                else:
-                    out.append(x)
-            return out
-
-        for root in alive:
+        assignment = np.zeros(self.n + 1, np.int64)
+        for root in self.alive:
             for segment in best[root][1]:
-                assignment[leaves(segment)] = segment
+                assignment[self._leaves(segment)] = segment
         return assignment
+
+    def _leaves(self, node: int) -> list[int]:
+        stack, out = [node], []
+        while stack:
+            x = stack.pop()
+            if x in self.children:
+                stack += [self.children[x][0], self.children[x][1]]
+            else:
+                out.append(x)
+        return out
