@@ -305,41 +305,21 @@ class Agent:
         self._note_futile_slide(labels)
 
         t = time.perf_counter()
-        held = None
-        if self._last is not None:  # predict where the last action moved its object
-            action, object_id = self._last
-            motion = self._held_motion(action)
-            if motion is not None:
-                held = (object_id, motion)
-            predicted = motion if motion is not None else action.predicted_motion
-            if predicted is not None:
-                self.tracker.move(object_id, predicted)
+        held = self._follow_last_action()
         ids = self.tracker.assign(voxels_by_label(labels))
         timing["track"] = time.perf_counter() - t
 
         memory_update = None
         completion_free = None
+        t = time.perf_counter()
         if self.memory is not None:
-            t = time.perf_counter()
-            lut = np.zeros(max([0, *ids, int(segmentation.labels.max())]) + 1, np.int32)
-            for label, object_id in ids.items():
-                lut[label] = object_id
-            target_id = ids.get(segmentation.target_label, 0)
-            if target_id:
-                self._target_id = target_id
-            if self.config.memory.remember_target and target_id == 0:
-                target_id = self._target_id  # the variant that keeps the target out of view
-                target_grasps = None
-            segmentation = Segmentation(lut[segmentation.labels], segmentation.source,
-                                        ids.get(segmentation.target_label, 0))
-            belief = self.memory.update(rays, lut[labels], target_id, segmentation.source, held,
-                                        self._disturbed)
+            segmentation, belief, target_grasps = self._remember(rays, labels, ids, segmentation,
+                                                                 target_grasps, held)
             completion_free = belief.free & rays.carved  # this frame's free space
             memory_update = self.memory.last
             object_ids = {k: k for k in belief.object_voxels}
             timing["memory"] = time.perf_counter() - t
         else:
-            t = time.perf_counter()
             belief = integrate(Belief(self.grid, self.config.sensor), observation, segmentation,
                                rays, labels)
             object_ids = dict(ids)
@@ -350,6 +330,47 @@ class Agent:
             self.completer.complete(belief, observation, segmentation, completion_free)
             timing["complete"] = time.perf_counter() - t
         t = time.perf_counter()
+        shadows, room = self._shadows(belief, observation)
+        timing["shadows"] = time.perf_counter() - t
+        return Perception(segmentation, belief, shadows, timing, object_ids, memory_update,
+                          detection, target_grasps, room)
+
+    def _follow_last_action(self) -> tuple[int, np.ndarray] | None:
+        """Move the tracker's copy of the last action's object by its predicted motion;
+        (object id, (4, 4) motion) when the hand still holds it, else None."""
+        if self._last is None:
+            return None
+        action, object_id = self._last
+        motion = self._held_motion(action)
+        predicted = motion if motion is not None else action.predicted_motion
+        if predicted is not None:
+            self.tracker.move(object_id, predicted)
+        return None if motion is None else (object_id, motion)
+
+    def _remember(self, rays, labels: np.ndarray, ids: dict[int, int],
+                  segmentation: Segmentation, target_grasps, held):
+        """Fold this frame into the volumetric memory, its segments relabelled by object id:
+        (segmentation by id, belief, target grasps, None when memory holds a target this
+        frame does not show)."""
+        lut = np.zeros(max([0, *ids, int(segmentation.labels.max())]) + 1, np.int32)
+        for label, object_id in ids.items():
+            lut[label] = object_id
+        target_id = ids.get(segmentation.target_label, 0)
+        if target_id:
+            self._target_id = target_id
+        if self.config.memory.remember_target and target_id == 0:
+            target_id = self._target_id  # the variant that keeps the target out of view
+            target_grasps = None
+        segmentation = Segmentation(lut[segmentation.labels], segmentation.source,
+                                    ids.get(segmentation.target_label, 0))
+        belief = self.memory.update(rays, lut[labels], target_id, segmentation.source, held,
+                                    self._disturbed)
+        return segmentation, belief, target_grasps
+
+    def _shadows(self, belief: Belief, observation: Observation
+                 ) -> tuple[Shadows, np.ndarray | None]:
+        """The planner's shadows (without completed voxels; the target's own for the oracle;
+        within the target's room when that is on) and the room ((nx, ny, nz) bool or None)."""
         shadows = compute_shadows(belief, observation)
         if self.completer is not None:  # completed voxels are no longer hidden space
             keep = ~belief.completed[tuple(shadows.voxels.T)]
@@ -362,9 +383,7 @@ class Agent:
                                                    self.target_shape.extents),
                                self.config.target_room)
             shadows = in_room(shadows, room)
-        timing["shadows"] = time.perf_counter() - t
-        return Perception(segmentation, belief, shadows, timing, object_ids, memory_update,
-                          detection, target_grasps, room)
+        return shadows, room
 
     def _note_futile_slide(self, labels: np.ndarray) -> None:
         """A Slide after which this frame still shows its object where it was (at least

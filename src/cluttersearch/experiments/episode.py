@@ -104,21 +104,8 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
             if not success:
                 observation = world.observe()
             observe_s = time.perf_counter() - t
-            step = StepRecord(
-                index=record["actions"], primitive=action.primitive, object=action.object_label,
-                object_is_target=action.object_label == decision.belief.target_label,
-                arm=action.arm, reward=action.reward.as_dict(), parameters=action.parameters,
-                timing_s={"observe": round(observe_s, 4),
-                          **{k: round(v, 4) for k, v in decision.timing_s.items()},
-                          "execute": round(execute_s, 4)},
-                candidates_scored=decision.plan.scored, candidates_checked=decision.plan.checked,
-                object_id=decision.action_object_id, recovered=recovery is not None,
-                objects_seen=sorted({decision.object_ids.get(k, k)
-                                     for k in decision.segmentation.segment_ids}),
-                memory=(None if decision.memory is None else
-                        {k: int(v) for k, v in vars(decision.memory).items()}),
-                target_pick=pick, target_refused=_refused(decision),
-                plan_reason=decision.plan.reason, mechanisms=mechanisms)
+            step = _step_record(record["actions"], decision, observe_s, execute_s,
+                                recovery is not None, pick, mechanisms)
             record["steps"].append(step.as_dict())
             if on_step is not None:
                 on_step(step)
@@ -134,6 +121,29 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
     record["_last_decision"] = last_decision
     record["_last_observation"] = observation
     return record
+
+
+def _step_record(index: int, decision: Decision, observe_s: float, execute_s: float,
+                 recovered: bool, pick: dict[str, Any] | None,
+                 mechanisms: dict[str, Any] | None) -> StepRecord:
+    """The record of the step that executed decision.action (seconds: wall time)."""
+    action = decision.action
+    assert action is not None
+    return StepRecord(
+        index=index, primitive=action.primitive, object=action.object_label,
+        object_is_target=action.object_label == decision.belief.target_label,
+        arm=action.arm, reward=action.reward.as_dict(), parameters=action.parameters,
+        timing_s={"observe": round(observe_s, 4),
+                  **{k: round(v, 4) for k, v in decision.timing_s.items()},
+                  "execute": round(execute_s, 4)},
+        candidates_scored=decision.plan.scored, candidates_checked=decision.plan.checked,
+        object_id=decision.action_object_id, recovered=recovered,
+        objects_seen=sorted({decision.object_ids.get(k, k)
+                             for k in decision.segmentation.segment_ids}),
+        memory=(None if decision.memory is None else
+                {k: int(v) for k, v in vars(decision.memory).items()}),
+        target_pick=pick, target_refused=_refused(decision),
+        plan_reason=decision.plan.reason, mechanisms=mechanisms)
 
 
 def _weights(agent, decision=None) -> tuple[float, ...]:
