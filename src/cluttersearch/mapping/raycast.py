@@ -411,6 +411,37 @@ def _depth_and_block_max(depth, block):
     return d, block_max
 
 
+@numba.njit(cache=True)
+def _end_voxels(points, grid_origin, res, shape):
+    """(N, 3) grid-frame metres -> (nx, ny, nz) bool: the voxels holding a point."""
+    nx, ny, nz = shape
+    hit = np.zeros(shape, np.bool_)
+    for n in range(points.shape[0]):
+        i = int(np.floor((points[n, 0] - grid_origin[0]) / res))
+        j = int(np.floor((points[n, 1] - grid_origin[1]) / res))
+        k = int(np.floor((points[n, 2] - grid_origin[2]) / res))
+        if 0 <= i < nx and 0 <= j < ny and 0 <= k < nz:
+            hit[i, j, k] = True
+    return hit
+
+
+@numba.njit(cache=True, inline="always")
+def _footprint(lz, lu, lv, i, j, k):
+    """Voxel (i, j, k)'s eight corners projected: (behind the camera, zmin, zmax metres
+    along the optical axis, umin, umax, vmin, vmax pixels)."""
+    zmin, zmax = _BIG, -_BIG
+    umin, umax, vmin, vmax = _BIG, -_BIG, _BIG, -_BIG
+    for c in range(8):
+        a, b, e = i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1)
+        qz = lz[a, b, e]
+        if qz <= 1e-3:
+            return True, zmin, zmax, umin, umax, vmin, vmax
+        zmin, zmax = min(zmin, qz), max(zmax, qz)
+        umin, umax = min(umin, lu[a, b, e]), max(umax, lu[a, b, e])
+        vmin, vmax = min(vmin, lv[a, b, e]), max(vmax, lv[a, b, e])
+    return False, zmin, zmax, umin, umax, vmin, vmax
+
+
 @numba.njit(cache=True, parallel=True)
 def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shape):
     """Every pixel's ray, cast from the voxels' side: each voxel looks up the pixels its box
@@ -436,13 +467,7 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
     d, block_max = _depth_and_block_max(depth, B)
     lz, lu, lv = _lattice_projection(world_from_camera, fx, fy, cx, cy, grid_origin, res,
                                      shape)
-    hit = np.zeros(shape, np.bool_)
-    for n in range(points.shape[0]):
-        i = int(np.floor((points[n, 0] - grid_origin[0]) / res))
-        j = int(np.floor((points[n, 1] - grid_origin[1]) / res))
-        k = int(np.floor((points[n, 2] - grid_origin[2]) / res))
-        if 0 <= i < nx and 0 <= j < ny and 0 <= k < nz:
-            hit[i, j, k] = True
+    hit = _end_voxels(points, grid_origin, res, shape)
     carved = np.zeros(shape, np.bool_)
     for i in numba.prange(nx):
         x0 = grid_origin[0] + i * res
@@ -451,18 +476,7 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
             for k in range(nz):
                 if hit[i, j, k]:
                     continue
-                zmin, zmax = _BIG, -_BIG
-                umin, umax, vmin, vmax = _BIG, -_BIG, _BIG, -_BIG
-                behind = False
-                for c in range(8):
-                    a, b, e = i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1)
-                    qz = lz[a, b, e]
-                    if qz <= 1e-3:
-                        behind = True
-                        break
-                    zmin, zmax = min(zmin, qz), max(zmax, qz)
-                    umin, umax = min(umin, lu[a, b, e]), max(umax, lu[a, b, e])
-                    vmin, vmax = min(vmin, lv[a, b, e]), max(vmax, lv[a, b, e])
+                behind, zmin, zmax, umin, umax, vmin, vmax = _footprint(lz, lu, lv, i, j, k)
                 if behind:
                     continue
                 u0 = max(int(np.floor(umin)), 0)

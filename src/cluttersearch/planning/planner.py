@@ -468,28 +468,10 @@ class ActionPlanner:
         blockers = None
         target = belief.target_label if belief.target_label in prisms else 0
         if target:
-            picks = self.target_picks(belief, prisms, rng, target_grasps, result.notes)
-            whys = []
-            for cand in picks:
-                action, why = self._try_exact(cand, ctx, belief, occupied_all, current, result,
-                                              motion_rng)
-                if action is not None:
-                    return PlanResult(action, "target visible: pick", result.scored,
-                                      result.checked, result.notes, result.candidates)
-                whys.append(why)
-            blockers = self._blockers(belief, prisms[target], picks)
-            if whys and cfg.push_unreachable_target and all(_out_of_reach(why) for why in whys):
-                action = self._push_within_reach(target, prisms[target], ctx, belief,
-                                                 occupied_all, current, result, motion_rng)
-                if action is not None:
-                    return PlanResult(action, "target visible but out of reach: pushed toward "
-                                      "the table's centre", result.scored, result.checked,
-                                      result.notes, result.candidates)
-            if whys and not blockers and all(_out_of_reach(why) for why in whys):
-                # nothing is in the way: moving other objects cannot make it reachable
-                return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
-                                  result.notes, result.candidates)
-            result.notes.append(f"target visible but not graspable; blockers {blockers}")
+            done, blockers = self._plan_target(target, belief, prisms, ctx, occupied_all,
+                                               current, result, rng, motion_rng, target_grasps)
+            if done is not None:
+                return done
         unseen = set(belief.object_voxels) - set(prisms)  # objects memory alone holds
         excluded: set[int] = set(unseen)
         turns = (0.0, cfg.push_turn_deg) if cfg.push_turn_deg > 0 else (0.0,)
@@ -502,13 +484,7 @@ class ActionPlanner:
                 candidates = self._sample_candidates(selector, prisms, rng,
                                                      observation.camera_position[:2], turn)
                 if target and cfg.spare_target:
-                    kept = [c for c in candidates if self._spares(c, belief, target)]
-                    if kept and len(kept) < len(candidates):
-                        result.notes.append(f"{len(candidates) - len(kept)} candidates "
-                                            "dropped: they would sweep the visible target")
-                        candidates = kept
-                    elif not kept:  # none spares it: moving nothing would end the episode
-                        result.notes.append("no candidate spares the visible target; all kept")
+                    candidates = self._sparing(candidates, belief, target, result.notes)
                 if not candidates:
                     break
                 # the first pass's IK budget counts the target's picks too; later ones get
@@ -536,6 +512,50 @@ class ActionPlanner:
         return PlanResult(None, f"no feasible action among {result.scored} candidates "
                           f"({result.checked} checked) on objects {sorted(excluded - unseen)}",
                           result.scored, result.checked, result.notes, result.candidates)
+
+    def _plan_target(self, target: int, belief: Belief, prisms: dict[int, Prism], ctx,
+                     occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
+                     rng: np.random.Generator, motion_rng: np.random.Generator,
+                     target_grasps: list[Grasp] | None
+                     ) -> tuple[PlanResult | None, dict[int, float] | None]:
+        """The visible target: a feasible Pick (or a push toward reach, or the verdict that it
+        is out of reach) as a finished PlanResult, else None and the objects blocking it."""
+        cfg = self.config
+        picks = self.target_picks(belief, prisms, rng, target_grasps, result.notes)
+        whys = []
+        for cand in picks:
+            action, why = self._try_exact(cand, ctx, belief, occupied_all, current, result,
+                                          motion_rng)
+            if action is not None:
+                return PlanResult(action, "target visible: pick", result.scored,
+                                  result.checked, result.notes, result.candidates), None
+            whys.append(why)
+        blockers = self._blockers(belief, prisms[target], picks)
+        if whys and cfg.push_unreachable_target and all(_out_of_reach(why) for why in whys):
+            action = self._push_within_reach(target, prisms[target], ctx, belief,
+                                             occupied_all, current, result, motion_rng)
+            if action is not None:
+                return PlanResult(action, "target visible but out of reach: pushed toward "
+                                  "the table's centre", result.scored, result.checked,
+                                  result.notes, result.candidates), blockers
+        if whys and not blockers and all(_out_of_reach(why) for why in whys):
+            # nothing is in the way: moving other objects cannot make it reachable
+            return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
+                              result.notes, result.candidates), blockers
+        result.notes.append(f"target visible but not graspable; blockers {blockers}")
+        return None, blockers
+
+    def _sparing(self, candidates: list, belief: Belief, target: int, notes: list[str]
+                 ) -> list:
+        """The candidates that do not sweep the visible target (all when none does)."""
+        kept = [c for c in candidates if self._spares(c, belief, target)]
+        if kept and len(kept) < len(candidates):
+            notes.append(f"{len(candidates) - len(kept)} candidates dropped: they would sweep "
+                         "the visible target")
+            return kept
+        if not kept:  # none spares it: moving nothing would end the episode
+            notes.append("no candidate spares the visible target; all kept")
+        return candidates
 
     def _push_within_reach(self, target: int, prism: Prism, ctx, belief: Belief,
                            occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
