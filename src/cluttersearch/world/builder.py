@@ -100,30 +100,38 @@ def _inertial_xml(parts: list[trimesh.Trimesh], mass: float) -> str:
             f'{full[0, 2]:.3e} {full[1, 2]:.3e}"/>')
 
 
+def _object_xml(obj: PlacedObject, assets: dict[str, bytes]) -> tuple[list[str], str]:
+    """One object's <mesh> assets (added to `assets` as binary STL) and its free <body>: a
+    visual mesh and one collision geom per convex part."""
+    vis_name = f"{obj.body_name}_visual.stl"
+    assets[vis_name] = trimesh.exchange.stl.export_stl(obj.shape.mesh)
+    mesh_xml = [f'<mesh name="{obj.body_name}_visual" file="{vis_name}"/>']
+    rgba = " ".join(f"{c / 255:.4f}" for c in obj.spec.color) + " 1"
+    geoms = [f'<geom class="visual" type="mesh" mesh="{obj.body_name}_visual" '
+             f'rgba="{rgba}" name="{obj.body_name}_visual"/>']
+    for k, part in enumerate(obj.shape.convex_parts):
+        name = f"{obj.body_name}_part{k}"
+        assets[f"{name}.stl"] = trimesh.exchange.stl.export_stl(part)
+        mesh_xml.append(f'<mesh name="{name}" file="{name}.stl"/>')
+        geoms.append(f'<geom class="collision" type="mesh" mesh="{name}" name="{name}"/>')
+    p, q = obj.pos, obj.quat
+    body = (f'<body name="{obj.body_name}" pos="{p[0]:.6f} {p[1]:.6f} {p[2]:.6f}" '
+            f'quat="{q[0]:.8f} {q[1]:.8f} {q[2]:.8f} {q[3]:.8f}">\n'
+            f'  <freejoint name="{obj.body_name}_joint"/>\n'
+            f'  {_inertial_xml(obj.shape.convex_parts, obj.mass)}\n  '
+            + "\n  ".join(geoms) + "\n</body>")
+    return mesh_xml, body
+
+
 def build_mjcf(scene: Scene, placed: list[PlacedObject], robot: RobotModel,
                timestep: float = 0.002) -> tuple[str, dict[str, bytes]]:
     """The scene's MJCF text and its mesh assets (binary STL bytes by file name)."""
     assets: dict[str, bytes] = {}
     mesh_xml, body_xml = [], []
     for obj in placed:
-        vis_name = f"{obj.body_name}_visual.stl"
-        assets[vis_name] = trimesh.exchange.stl.export_stl(obj.shape.mesh)
-        mesh_xml.append(f'<mesh name="{obj.body_name}_visual" file="{vis_name}"/>')
-        rgba = " ".join(f"{c / 255:.4f}" for c in obj.spec.color) + " 1"
-        geoms = [f'<geom class="visual" type="mesh" mesh="{obj.body_name}_visual" '
-                 f'rgba="{rgba}" name="{obj.body_name}_visual"/>']
-        for k, part in enumerate(obj.shape.convex_parts):
-            name = f"{obj.body_name}_part{k}"
-            assets[f"{name}.stl"] = trimesh.exchange.stl.export_stl(part)
-            mesh_xml.append(f'<mesh name="{name}" file="{name}.stl"/>')
-            geoms.append(f'<geom class="collision" type="mesh" mesh="{name}" name="{name}"/>')
-        p, q = obj.pos, obj.quat
-        body_xml.append(
-            f'<body name="{obj.body_name}" pos="{p[0]:.6f} {p[1]:.6f} {p[2]:.6f}" '
-            f'quat="{q[0]:.8f} {q[1]:.8f} {q[2]:.8f} {q[3]:.8f}">\n'
-            f'  <freejoint name="{obj.body_name}_joint"/>\n'
-            f'  {_inertial_xml(obj.shape.convex_parts, obj.mass)}\n  '
-            + "\n  ".join(geoms) + "\n</body>")
+        meshes, body = _object_xml(obj, assets)
+        mesh_xml += meshes
+        body_xml.append(body)
     ws = scene.workspace
     table_half = ((ws.x[1] - ws.x[0]) / 2 + TABLE_MARGIN, (ws.y[1] - ws.y[0]) / 2 + TABLE_MARGIN)
     table_centre = ((ws.x[0] + ws.x[1]) / 2, (ws.y[0] + ws.y[1]) / 2)
