@@ -65,6 +65,52 @@ def _load_datasets(paths: list[Path]) -> dict[str, np.ndarray]:
     return {k: np.concatenate([d[k] for d in parts]) for k in ("partial", "free", "gt")}
 
 
+def _resume(checkpoint: Path, generator, critic, g_opt, c_opt, rng: np.random.Generator
+            ) -> tuple[int, list, float]:
+    """Load a checkpoint this tool wrote into the networks, optimisers and generators;
+    returns (step, history, elapsed seconds). CheckpointError for anything else."""
+    try:  # tensors and plain values only: a checkpoint cannot run code when loaded
+        state = torch.load(checkpoint, weights_only=True)
+    except Exception as exc:  # torch raises UnpicklingError, RuntimeError, EOFError, ...
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise CheckpointError(f"{checkpoint}: not a training checkpoint this tool wrote "
+                              f"({first}); delete it to start over") from None
+    missing = {"generator", "critic", "g_opt", "c_opt", "step", "history", "elapsed_s",
+               "rng", "torch_rng"} - set(state if isinstance(state, dict) else ())
+    if missing:
+        raise CheckpointError(f"{checkpoint}: not a training checkpoint this tool wrote "
+                              f"(missing {sorted(missing)}); delete it to start over")
+    generator.load_state_dict(state["generator"])
+    critic.load_state_dict(state["critic"])
+    g_opt.load_state_dict(state["g_opt"])
+    c_opt.load_state_dict(state["c_opt"])
+    rng.bit_generator.state = state["rng"]
+    torch.set_rng_state(state["torch_rng"])
+    return state["step"], state["history"], state["elapsed_s"]
+
+
+def _training_step(generator, critic, g_opt, c_opt, x, f, y, config: TrainConfig, step: int
+                   ) -> dict[str, float]:
+    """One critic and one generator update on a batch (x partial, f free, y truth: (B, 1, n,
+    n, n) float32); returns the losses."""
+    fake = generator(x, f if generator.use_free else None)
+    c_opt.zero_grad()
+    c_loss = (critic(x, fake.detach()).mean() - critic(x, y).mean()
+              + config.gp_lambda * gradient_penalty(critic, x, y, fake.detach()))
+    c_loss.backward()
+    c_opt.step()
+    g_opt.zero_grad()
+    recon = weighted_bce(fake, y)
+    adversarial = -critic(x, fake).mean()
+    adversarial_weight = (config.adversarial_weight
+                          if step >= config.adversarial_warmup * config.steps else 0.0)
+    g_loss = config.reconstruction_weight * recon + adversarial_weight * adversarial
+    g_loss.backward()
+    g_opt.step()
+    return {"reconstruction": float(recon.detach()), "adversarial": float(adversarial.detach()),
+            "critic": float(c_loss.detach())}
+
+
 def train(data_path: str | Path | list, out_dir: str | Path, config: TrainConfig,
           resume: bool = False, progress=print) -> dict:
     """Train one variant on one dataset written by make-data, or several together; returns
@@ -95,24 +141,7 @@ def train(data_path: str | Path | list, out_dir: str | Path, config: TrainConfig
     step, history, elapsed = 0, [], 0.0
     checkpoint = out / "checkpoint.pt"
     if resume and checkpoint.exists():
-        try:  # tensors and plain values only: a checkpoint cannot run code when loaded
-            state = torch.load(checkpoint, weights_only=True)
-        except Exception as exc:  # torch raises UnpicklingError, RuntimeError, EOFError, ...
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise CheckpointError(f"{checkpoint}: not a training checkpoint this tool wrote "
-                                  f"({first}); delete it to start over") from None
-        missing = {"generator", "critic", "g_opt", "c_opt", "step", "history", "elapsed_s",
-                   "rng", "torch_rng"} - set(state if isinstance(state, dict) else ())
-        if missing:
-            raise CheckpointError(f"{checkpoint}: not a training checkpoint this tool wrote "
-                                  f"(missing {sorted(missing)}); delete it to start over")
-        generator.load_state_dict(state["generator"])
-        critic.load_state_dict(state["critic"])
-        g_opt.load_state_dict(state["g_opt"])
-        c_opt.load_state_dict(state["c_opt"])
-        step, history, elapsed = state["step"], state["history"], state["elapsed_s"]
-        rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
+        step, history, elapsed = _resume(checkpoint, generator, critic, g_opt, c_opt, rng)
         progress(f"resumed {checkpoint} at step {step}")
     batches = _batches(n, config.batch_size, rng)
     started = time.perf_counter() - elapsed
@@ -129,26 +158,9 @@ def train(data_path: str | Path | list, out_dir: str | Path, config: TrainConfig
     while step < config.steps:
         idx = torch.from_numpy(next(batches))
         x, f, y = partial[idx], free[idx], gt[idx]
-        fake = generator(x, f if generator.use_free else None)
-        # critic
-        c_opt.zero_grad()
-        c_loss = (critic(x, fake.detach()).mean() - critic(x, y).mean()
-                  + config.gp_lambda * gradient_penalty(critic, x, y, fake.detach()))
-        c_loss.backward()
-        c_opt.step()
-        # generator
-        g_opt.zero_grad()
-        recon = weighted_bce(fake, y)
-        adversarial = -critic(x, fake).mean()
-        adversarial_weight = (config.adversarial_weight
-                              if step >= config.adversarial_warmup * config.steps else 0.0)
-        g_loss = config.reconstruction_weight * recon + adversarial_weight * adversarial
-        g_loss.backward()
-        g_opt.step()
+        history.append({"step": step + 1, **_training_step(generator, critic, g_opt, c_opt,
+                                                           x, f, y, config, step)})
         step += 1
-        history.append({"step": step, "reconstruction": float(recon.detach()),
-                        "adversarial": float(adversarial.detach()),
-                        "critic": float(c_loss.detach())})
         if step % 50 == 0 or step == config.steps:
             progress(f"step {step}/{config.steps}: reconstruction "
                      f"{history[-1]['reconstruction']:.4f}, critic {history[-1]['critic']:.3f}, "
