@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .completion.registry import CompleterSettings, make_completer
 from .mapping.belief import (
     BELIEF_RESOLUTION,
     Belief,
@@ -209,16 +210,8 @@ class Agent:
             workspace.lower, workspace.upper, robot))
         self.grid = VoxelGrid.over_box(workspace.lower, workspace.upper, self.config.resolution)
         self.planner = ActionPlanner(robot, workspace, self.config.planner)
-        self.completer = None
-        if spec.completion == "network":
-            from .completion.completer import BeliefCompleter
-
-            self.completer = BeliefCompleter(self.config.completion_model,
-                                             threshold=self.config.completion_threshold)
-        elif spec.completion == "truth":
-            from .completion.truth import TruthCompleter
-
-            self.completer = TruthCompleter()
+        self.completer = make_completer(spec.completion, CompleterSettings(
+            self.config.completion_model, self.config.completion_threshold))
         self._kinematics: dict = {}
         self.reset()
 
