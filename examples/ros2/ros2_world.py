@@ -42,6 +42,9 @@ world frame: `belief_topic` (occupied voxels, fields object_id and kind: 0 seen,
 2 remembered) and `shadows_topic` (hidden voxels, field occluder_id). In RViz add a
 PointCloud2 display per topic, fixed frame `world_frame`, colour by the field "kind" or
 "object_id" (Channel Name) and style Boxes of size 0.01 m: the voxels as the agent sees them.
+Where octomap_msgs and pyoctomap are installed it also publishes the belief's occupied and
+free voxels as `octomap_msgs/Octomap` on `octomap_topic` (binary, as octomap_server does):
+RViz's octomap_rviz_plugins show it as an OccupancyGrid display.
 
 Nothing here is imported by cluttersearch itself; it needs only numpy besides cluttersearch,
 and rclpy, tf2_ros, sensor_msgs, control_msgs and trajectory_msgs where it talks to ROS.
@@ -86,6 +89,8 @@ class Ros2Config:
     frame_timeout_s: float = 5.0
     belief_topic: str = "/cluttersearch/belief"
     shadows_topic: str = "/cluttersearch/shadows"
+    octomap_topic: str = "/cluttersearch/octomap"
+    """octomap_msgs/Octomap of the belief ("" publishes none)."""
 
 
 @dataclass
@@ -123,6 +128,11 @@ class Transport(Protocol):
 
     def publish_cloud(self, topic: str, cloud) -> None:
         """Publish a cluttersearch.mapping.export.Cloud as sensor_msgs/PointCloud2."""
+        ...
+
+    def publish_octomap(self, topic: str, message) -> None:
+        """Publish a cluttersearch.mapping.export.OctomapMessage as octomap_msgs/Octomap (a
+        transport without octomap_msgs drops it)."""
         ...
 
     def close(self) -> None: ...
@@ -268,6 +278,23 @@ class BeliefPublisher:
         for name, (points, fields) in clouds.items():
             self.transport.publish_cloud(topics[name],
                                          point_cloud2(points, fields, self.config.world_frame))
+        if self.config.octomap_topic and self._octomap_available():
+            from cluttersearch.mapping.export import octomap_message
+
+            self.transport.publish_octomap(self.config.octomap_topic, octomap_message(
+                decision.belief, self.config.world_frame))
+
+    def _octomap_available(self) -> bool:
+        """pyoctomap is installed (said once when it is not)."""
+        if not hasattr(self, "_octomap"):
+            try:
+                import pyoctomap  # noqa: F401
+                self._octomap = True
+            except ImportError:
+                print("note: no pyoctomap (pip install 'cluttersearch[bench]'): the belief "
+                      "goes out as PointCloud2 only")
+                self._octomap = False
+        return self._octomap
 
 
 class OperatorReferee:
@@ -408,6 +435,20 @@ class RclpyTransport:
         msg.is_bigendian, msg.is_dense = cloud.is_bigendian, cloud.is_dense
         msg.point_step, msg.row_step = cloud.point_step, cloud.row_step
         msg.data = cloud.data
+        self._publishers[topic].publish(msg)
+
+    def publish_octomap(self, topic, message) -> None:
+        try:
+            from octomap_msgs.msg import Octomap
+        except ImportError:  # octomap_msgs is not installed: nothing to publish it as
+            return
+        if topic not in self._publishers:
+            self._publishers[topic] = self.node.create_publisher(Octomap, topic, 1)
+        msg = Octomap()
+        msg.header.frame_id = message.frame_id
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.binary, msg.id, msg.resolution = message.binary, message.id, message.resolution
+        msg.data = np.frombuffer(message.data, np.int8).tolist()
         self._publishers[topic].publish(msg)
 
     def command_gripper(self, arm, opening_m) -> None:

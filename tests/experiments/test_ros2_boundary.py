@@ -63,7 +63,7 @@ class RecordedTransport:
 
     def __init__(self, frames):
         self.frames, self.served = frames, 0
-        self.trajectories, self.gripper, self.clouds = [], [], []
+        self.trajectories, self.gripper, self.clouds, self.octomaps = [], [], [], []
         self.closed = False
 
     def next_frame(self):
@@ -82,6 +82,9 @@ class RecordedTransport:
 
     def publish_cloud(self, topic, cloud):
         self.clouds.append((topic, cloud))
+
+    def publish_octomap(self, topic, message):
+        self.octomaps.append((topic, message))
 
     def close(self):
         self.closed = True
@@ -149,6 +152,23 @@ def test_the_loop_replays_a_simulated_episode_through_the_ros2_boundary(simulate
             assert np.allclose(points, want_points, atol=1e-6) and len(points) > 0
             for key, values in want_fields.items():
                 assert np.array_equal(fields[key], values), key
+    try:  # and, with pyoctomap, as octomap_msgs/Octomap that OctoMap reads back
+        import pyoctomap  # noqa: F401
+    except ImportError:
+        assert not transport.octomaps
+    else:
+        from cluttersearch.mapping.export import read_octomap_message
+
+        assert [t for t, _ in transport.octomaps] == [config.octomap_topic] * len(decisions)
+        for decision, (_, message) in zip(decisions, transport.octomaps, strict=True):
+            assert message.frame_id == config.world_frame and message.binary
+            tree = read_octomap_message(message)
+            grid = decision.belief.grid
+            for mask, occupied in ((decision.belief.occupied, True),
+                                   (decision.belief.free, False)):
+                for point in grid.centers(np.argwhere(mask)[::997]):
+                    node = tree.search(point)
+                    assert node is not None and tree.isNodeOccupied(node) == occupied
     assert record["actions"] == sim_record["actions"]
     for replayed, simulated_step in zip(record["steps"], sim_record["steps"], strict=True):
         for key in ("primitive", "object", "arm", "parameters", "reward"):

@@ -28,13 +28,8 @@ def test_ply_clouds_hold_every_occupied_voxel_with_its_object_and_kind(tmp_path)
     assert belief_clouds(belief)["belief"][1]["object_id"].max() == 2  # labels by default
 
 
-def test_the_octomap_file_reads_back_with_the_same_voxels(tmp_path):
-    pyoctomap = pytest.importorskip("pyoctomap", reason="OctoMap files need pyoctomap "
-                                    "(the [bench] extra)")
-    obs, belief, _ = two_boxes()
-    path = write_octomap(tmp_path / "belief.bt", belief)
-    tree = pyoctomap.OcTree(0.1)
-    assert tree.readBinary(str(path)) and tree.getResolution() == pytest.approx(0.01)
+def _same_voxels(tree, belief) -> None:
+    """The tree holds the belief's occupied and free voxels (a sample) and no unknown one."""
     grid = belief.grid
     for mask, occupied in ((belief.occupied, True), (belief.free, False)):
         centres = grid.centers(np.argwhere(mask))
@@ -44,6 +39,34 @@ def test_the_octomap_file_reads_back_with_the_same_voxels(tmp_path):
             assert node is not None and tree.isNodeOccupied(node) == occupied
     unknown = grid.centers(np.argwhere(belief.unknown)[:50])
     assert all(tree.search(p) is None for p in unknown)
+
+
+def test_the_octomap_file_reads_back_with_the_same_voxels(tmp_path):
+    pyoctomap = pytest.importorskip("pyoctomap", reason="OctoMap files need pyoctomap "
+                                    "(the [bench] extra)")
+    obs, belief, _ = two_boxes()
+    path = write_octomap(tmp_path / "belief.bt", belief)
+    tree = pyoctomap.OcTree(0.1)
+    assert tree.readBinary(str(path)) and tree.getResolution() == pytest.approx(0.01)
+    _same_voxels(tree, belief)
+
+
+def test_the_octomap_message_is_the_file_without_its_header_and_reads_back(tmp_path):
+    pytest.importorskip("pyoctomap", reason="OctoMap messages need pyoctomap (the [bench] "
+                        "extra)")
+    from cluttersearch.mapping.export import octomap_message, read_octomap_message
+
+    obs, belief, _ = two_boxes()
+    message = octomap_message(belief, "world")
+    assert (message.binary, message.id, message.frame_id) == (True, "OcTree", "world")
+    assert message.resolution == pytest.approx(0.01)
+    raw = write_octomap(tmp_path / "belief.bt", belief).read_bytes()
+    assert raw.endswith(b"\ndata\n" + message.data) and len(message.data) > 100
+    tree = read_octomap_message(message)
+    assert tree.getResolution() == pytest.approx(0.01)
+    _same_voxels(tree, belief)
+    with pytest.raises(ValueError, match="binary"):
+        read_octomap_message(type(message)(False, "OcTree", 0.01, b"", "world"))
 
 
 def test_run_save_belief_writes_every_step(tmp_path):
@@ -84,3 +107,14 @@ def test_point_cloud2_lays_out_points_as_ros_does():
     assert fields["object_id"].tolist() == [4, 9] and fields["kind"].tolist() == [0, 2]
     empty = point_cloud2(np.zeros((0, 3)), {"kind": np.zeros(0)}, "table")
     assert empty.width == 0 and empty.data == b""
+
+
+def test_a_truncated_or_overlong_octomap_stream_is_refused():
+    from cluttersearch.mapping.export import binary_tree_size
+
+    root_with_one_inner_child = bytes([0b11, 0]) + bytes([0b01, 0b10])  # then 2 leaves
+    assert binary_tree_size(root_with_one_inner_child) == 4
+    with pytest.raises(ValueError, match="ends inside a node"):
+        binary_tree_size(root_with_one_inner_child[:3])
+    with pytest.raises(ValueError, match="runs 2 bytes past"):
+        binary_tree_size(root_with_one_inner_child + b"\0\0")

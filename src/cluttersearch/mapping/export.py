@@ -14,6 +14,10 @@
   each field int32, little-endian, one row), as the plain values of the message's fields, so
   that a ROS 2 node publishes it without conversion (examples/ros2/ros2_world.py) and RViz
   shows it; `read_point_cloud2` reads one back.
+- `octomap_message`: the OcTree of `write_octomap` as the fields of ROS's
+  `octomap_msgs/Octomap` (binary, id, resolution, data: OctoMap's `writeBinaryData` stream,
+  the `.bt` file after its header, as octomap_msgs' `binaryMapToMsg` fills it), so that
+  RViz's octomap plugin and octomap_server take it; `read_octomap_message` rebuilds the tree.
 """
 
 from __future__ import annotations
@@ -27,6 +31,9 @@ from .belief import Belief
 from .shadows import Shadows
 
 KINDS = {"seen": 0, "completed": 1, "remembered": 2}
+
+
+BT_HEADER_END = b"\ndata\n"  # the last line of a .bt file's header, before its tree
 
 
 class MissingExtra(ImportError):
@@ -178,3 +185,76 @@ def read_point_cloud2(cloud) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     points = np.stack([table[a].astype(np.float64) for a in "xyz"], axis=1)
     return points, {f.name: table[f.name].astype(np.int64) for f in cloud.fields
                     if f.name not in ("x", "y", "z")}
+
+
+@dataclass(frozen=True)
+class OctomapMessage:
+    """The fields of octomap_msgs/Octomap: binary (True: occupied or free per node, as
+    writeBinary stores them), id ("OcTree"), resolution (metres), data (bytes of
+    writeBinaryData); frame_id for the header."""
+
+    binary: bool
+    id: str
+    resolution: float
+    data: bytes
+    frame_id: str
+
+
+def octomap_message(belief: Belief, frame_id: str) -> OctomapMessage:
+    """The belief's OcTree (write_octomap's) as an octomap_msgs/Octomap (module docstring);
+    MissingExtra without pyoctomap. The tree passes through a file in a temporary folder,
+    removed before this returns (pyoctomap writes trees only to files)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="cluttersearch-octomap-") as folder:
+        raw = write_octomap(Path(folder) / "belief.bt", belief).read_bytes()
+    header, sep, data = raw.partition(BT_HEADER_END)
+    if not sep or not header.startswith(b"# Octomap OcTree binary file"):
+        raise ValueError("OctoMap wrote a .bt file without its header")
+    fields = dict(line.split(" ", 1) for line in header.decode("ascii").splitlines()
+                  if line and not line.startswith("#"))
+    return OctomapMessage(True, fields["id"], float(fields["res"]), data, frame_id)
+
+
+def read_octomap_message(message):
+    """A pyoctomap.OcTree from an octomap_msgs/Octomap with binary data (or an
+    OctomapMessage); ValueError for a full-probability (non-binary) map."""
+    import tempfile
+
+    try:
+        import pyoctomap
+    except ImportError as exc:
+        raise MissingExtra("OctoMap messages need pyoctomap: pip install "
+                           "'cluttersearch[bench]'") from exc
+    if not message.binary:
+        raise ValueError("only binary octomap messages (writeBinary's) can be read here")
+    size = binary_tree_size(bytes(message.data))  # OctoMap checks the header's count
+    header = (f"# Octomap OcTree binary file\nid {message.id}\nsize {size}\n"
+              f"res {message.resolution}\ndata\n").encode("ascii")
+    tree = pyoctomap.OcTree(float(message.resolution))
+    with tempfile.TemporaryDirectory(prefix="cluttersearch-octomap-") as folder:
+        path = Path(folder) / "message.bt"
+        path.write_bytes(header + bytes(message.data))
+        if not tree.readBinary(str(path)):
+            raise ValueError("not an OctoMap tree (OctoMap could not read the message's data)")
+    return tree
+
+
+def binary_tree_size(data: bytes) -> int:
+    """The number of nodes of an OctoMap binary stream (writeBinaryData's: per inner node,
+    depth first, two bytes of 2-bit child codes, children 0-3 then 4-7, each 0 unknown, 1
+    occupied leaf, 2 free leaf, 3 inner); ValueError when the stream ends early or runs on."""
+    count, offset = 1, 0  # the root
+    stack = [1]  # inner nodes whose bytes are still due
+    while stack:
+        stack.pop()
+        if offset + 2 > len(data):
+            raise ValueError("octomap data ends inside a node")
+        bits = data[offset] | (data[offset + 1] << 8)
+        offset += 2
+        codes = [(bits >> (2 * i)) & 3 for i in range(8)]
+        count += sum(code != 0 for code in codes)
+        stack += [1] * sum(code == 3 for code in codes)
+    if offset != len(data):
+        raise ValueError(f"octomap data runs {len(data) - offset} bytes past its tree")
+    return count
