@@ -106,7 +106,10 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     decision = SimpleNamespace(belief=belief, shadows=shadows, action=SimpleNamespace(
                                object_label=2),
                                segmentation=SimpleNamespace(segment_ids=[1]),
-                               plan=SimpleNamespace(candidates=[]),
+                               plan=SimpleNamespace(candidates=[
+                                   SimpleNamespace(candidate=SimpleNamespace(label=1,
+                                                                             primitive=kind))
+                                   for kind in ("push", "push", "slide")]),
                                target=SimpleNamespace(label=0))
     truth = {1: GRID.centers(np.array([[30, 30, 4], [30, 30, 5]]))}
     observation = SimpleNamespace(ground_truth_target_points=ball,
@@ -117,6 +120,7 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     assert m["shadow_unseen_share"] == 0.5  # object 2 is not among this frame's segments
     assert m["target_occluder_share"] == 0.5  # object 1 hides the ball: half the shadow
     assert m["acted_on_target_occluder"] is False  # the action moves object 2
+    assert m["target_occluder_candidates"] == {"push": 2, "slide": 1}
     decision.target = SimpleNamespace(label=3)  # the frame shows the target: not counted
     m = step_counters(decision, observation, ())
     assert m["target_shadow_share"] is None and m["target_completed_share"] is None

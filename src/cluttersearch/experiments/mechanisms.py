@@ -23,7 +23,9 @@ them `mechanisms` (docs/episode-format.md):
   the object that hides most of the target (the one whose shadow holds most of its shadowed
   voxels; 0 when none does), and `acted_on_target_occluder`: whether the step's action moves
   that object (None without an action or such an object): how strongly the shadows point at
-  the right object, and whether the planner followed;
+  the right object, and whether the planner followed; `target_occluder_candidates`: the
+  planner's scored candidates on that object by primitive ({} when it has none), which
+  says whether it could have;
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
@@ -82,7 +84,7 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
         for term, w in zip(TERMS, weights, strict=False):  # older weights: no sweep
             values = [w * getattr(s.reward, term) for s in scored]
             spread[term] = round(float(max(values) - min(values)), 4)
-    in_shadow = completed = occluder_share = acted = None
+    in_shadow = completed = occluder_share = acted = on_occluder = None
     if hidden and len(index):
         blamed_on = np.zeros(grid.shape, np.int32)  # selectable shadow voxel -> its occluder
         if np.any(selectable):
@@ -97,6 +99,11 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             occluder_share = round(float(np.mean(shadows.occluders[selectable] == occluder)), 4)
             action = getattr(decision, "action", None)
             acted = None if action is None else bool(action.object_label == occluder)
+            on_occluder = {}
+            for scored_candidate in scored:
+                if scored_candidate.candidate.label == occluder:
+                    kind = scored_candidate.candidate.primitive
+                    on_occluder[kind] = on_occluder.get(kind, 0) + 1
     room = getattr(decision, "room", None)
     in_room = (round(float(np.mean(room[tuple(index.T)])), 4)
                if room is not None and len(index) and hidden else None)
@@ -104,7 +111,7 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             "shadow_unseen_share": round(unseen, 4), "target_room_share": in_room,
             "target_shadow_share": in_shadow, "target_completed_share": completed,
             "target_occluder_share": occluder_share, "acted_on_target_occluder": acted,
-            "reward_spread": spread}
+            "target_occluder_candidates": on_occluder, "reward_spread": spread}
 
 
 def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
