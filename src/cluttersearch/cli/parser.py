@@ -277,7 +277,7 @@ def _add_reproduce_and_compare(sub) -> None:
                      "--quick)")
     rep.add_argument("--benchmark-agents", nargs="+", default=None, metavar="AGENT",
                      help="run the random-scene benchmark with these agents only (default: "
-                     "baseline memory completion full; the page names those left out)")
+                     "the plan's, every agent; the page names those left out)")
     cmp_ = sub.add_parser("compare", help="finished episodes of several configurations "
                           "against a reference: successes, mean actions, Welch's t-test")
     cmp_.add_argument("configs", nargs="+", metavar="LABEL=DIR",

@@ -22,6 +22,7 @@ from typing import Any
 
 from ..agent import AGENTS as AGENT_NAMES
 from .compare import cell_statistics, load_episodes, welch_t
+from .paired import paired_markdown
 
 SCENES = ("A", "B", "C1", "C2", "C3", "D1", "D2", "D3")
 AGENTS = AGENT_NAMES  # every registered agent, the references included
@@ -209,7 +210,8 @@ def figure7(loaded: dict[str, dict], scenes, seeds, path: Path) -> Path:
 
 def write_paper_report(out_root: Path, agents=AGENTS, scenes=SCENES,
                        seeds=tuple(range(10))) -> dict[str, Any]:
-    """Read the campaign's episodes and write table1.md/json, figure7.png, hypotheses.md."""
+    """Read the campaign's episodes and write table1.md/json, figure7.png, hypotheses.md and
+    paired.md (the paired tests of experiments/paired.py)."""
     out_root = Path(out_root)
     loaded = _records(out_root, agents, scenes)
     seeds = set(seeds)
@@ -234,6 +236,9 @@ def write_paper_report(out_root: Path, agents=AGENTS, scenes=SCENES,
             "baseline (the paper's sign).\n\n" + "\n".join(lines) + "\n\n"
             + "\n".join(f"- {verdict(r)}" for r in hypotheses) + "\n")
     (out_root / "hypotheses.md").write_text(text)
+    (out_root / "paired.md").write_text(paired_markdown(
+        {agent: {k: v for k, v in records.items() if k[1] in seeds}
+         for agent, records in loaded.items()}, scenes))
     if any(loaded.values()):
         figure7(loaded, scenes, seeds, out_root / "figure7.png")
     return {"table": table, "hypotheses": hypotheses}

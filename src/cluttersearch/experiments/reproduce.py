@@ -47,8 +47,8 @@ def plans() -> dict[str, ReproducePlan]:
     from .paper import AGENTS, SCENES
 
     return {
-        "full": ReproducePlan(10, tuple(AGENTS), tuple(SCENES), "random-v1",
-                              ("baseline", "memory", "completion", "full"), 3, 20,
+        "full": ReproducePlan(30, tuple(AGENTS), tuple(SCENES), "random-v1", tuple(AGENTS),
+                              3, 20,
                               ("A", "B", "D1", "D2", "D3"), 5),
         "quick": ReproducePlan(1, ("baseline", "full"), ("A", "C1", "D1"), "random-v1-quick",
                                ("baseline", "full"), 1, 0, ("A", "D1"), 1),
@@ -222,6 +222,7 @@ def write_results(path: Path, plan_name: str, plan: ReproducePlan, out: Path,
              "to check that everything runs; its figures are too few to conclude from.\n"
              if plan_name == "quick" else "")
     hypotheses = (out / "paper" / "hypotheses.md").read_text()
+    paired = (out / "paper" / "paired.md").read_text()
     seg_scenes = ", ".join(plan.segmentation_scenes or ("the built-in scenes",))
     ran = tuple(benchmark_agents or plan.benchmark_agents)
     left = [a for a in plan.benchmark_agents if a not in ran]
@@ -243,6 +244,13 @@ Agents {', '.join(plan.paper_agents)} on scenes {', '.join(plan.paper_scenes)}, 
 
 ![actions per episode]({figure7.name})
 
+## Paired tests (pre-registered)
+
+The tests [preregistration.md](preregistration.md) wrote down before the campaign's seeds
+10-29 ran (`{out}/paper/paired.md`). Why each missed goal is missed, read from the episodes:
+[decision-layer.md](decision-layer.md), "Why the pre-registered goal is missed".
+
+{paired}
 ## Hypotheses 3-6
 
 {hypotheses}
