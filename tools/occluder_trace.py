@@ -63,7 +63,9 @@ def main() -> None:
                 note[:160] for note in decision.plan.notes[:2]))
             return
         occluder = occluder_of_target(decision, observation)
-        selectable = decision.shadows.occluders[decision.shadows.occluders > 0]
+        shadows = decision.shadows
+        z = decision.belief.grid.centers(shadows.voxels)[:, 2]
+        selectable = shadows.occluders[(z >= MIN_SHADOW_Z) & (shadows.occluders > 0)]
         share = float(np.mean(selectable == occluder)) if len(selectable) else 0.0
         on_it = [s for s in decision.plan.candidates if s.candidate.label == occluder]
         kinds = dict(Counter(s.candidate.primitive for s in on_it))
