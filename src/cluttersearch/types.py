@@ -100,7 +100,9 @@ class TrajectorySegment:
 class Action:
     """A chosen primitive with everything needed to execute it and to report it."""
 
-    primitive: str  # "push" | "slide" | "pick"
+    primitive: str
+    """"push", "slide" or "pick" (the planner's); "recover" only for `recovery()`, the
+    segments that follow a target Pick that did not lift the target."""
     object_label: int
     parameters: dict[str, Any]
     reward: RewardTerms
