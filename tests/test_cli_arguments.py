@@ -55,3 +55,12 @@ def test_an_unwritable_output_folder_is_refused(tmp_path, capsys, monkeypatch):
     assert f"cannot write in {locked}" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["experiment", "--out", str(locked)])
+
+
+@pytest.mark.parametrize("argv", [["paper", "--report-only"],
+                                  ["benchmark", "--name", "random-v1-quick", "--report-only"]])
+def test_a_report_of_a_folder_without_episodes_is_a_one_line_error(tmp_path, capsys, argv):
+    assert main([*argv, "--out", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err
+    assert "no" in err and "episodes to report" in err and err.count("\n") == 1
+    assert not (tmp_path / "nothing").exists() or not any((tmp_path / "nothing").iterdir())

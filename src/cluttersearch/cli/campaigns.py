@@ -86,6 +86,11 @@ def cmd_paper(args) -> int:
         for agent in agents:
             check_agent_name(agent)
         if args.report_only:
+            if not any((args.out / agent).is_dir() for agent in agents):
+                print(f"error: {args.out}: no episodes to report (expected "
+                      f"{args.out}/AGENT/SCENE/seedN/episode.json); run without --report-only "
+                      "first", file=sys.stderr)
+                return 2
             report = paper.write_paper_report(args.out, agents, scenes, tuple(range(args.seeds)))
         else:
             report = paper.run_paper_experiment(args.out, args.seeds, args.workers, agents,
@@ -121,6 +126,11 @@ def cmd_benchmark(args) -> int:
         for agent in args.agents:
             check_agent_name(agent)
         if args.report_only:
+            if not (args.out / "episodes").is_dir():
+                print(f"error: {args.out}: no benchmark episodes to report (expected "
+                      f"{args.out}/episodes/AGENT/SCENE/seed0/episode.json); run without "
+                      "--report-only first", file=sys.stderr)
+                return 2
             report = benchmark.write_benchmark_report(benchmark.BENCHMARKS[args.name],
                                                       args.out, args.agents)
         else:
