@@ -22,8 +22,9 @@ BAD = [
      "--completion-threshold: must lie strictly between 0 and 1"),
     (["run", "--scene", "A", "--completion-threshold", "-1", "--out", "{tmp}/o"],
      "--completion-threshold: must lie strictly between 0 and 1"),
-    (["robot", "reach", "--step", "0"], "--step: must be above 0"),
-    (["robot", "reach", "--step", "-0.1"], "--step: must be above 0"),
+    (["robot", "reach", "--step", "0"], "--step: must lie between 0.005 and 0.5"),
+    (["robot", "reach", "--step", "-0.1"], "--step: must lie between 0.005 and 0.5"),
+    (["robot", "reach", "--step", "1e-9"], "--step: must lie between 0.005 and 0.5"),
     (["run", "--scene", "A", "--out", "{tmp}/file"], "is a file, not a folder"),
     (["experiment", "--out", "{tmp}/file/below"], "is a file, not a folder"),
     (["compare", "x", "--json", "{tmp}"], "is a folder, not a file"),
@@ -64,3 +65,19 @@ def test_a_report_of_a_folder_without_episodes_is_a_one_line_error(tmp_path, cap
     err = capsys.readouterr().err
     assert "no" in err and "episodes to report" in err and err.count("\n") == 1
     assert not (tmp_path / "nothing").exists() or not any((tmp_path / "nothing").iterdir())
+
+
+def test_make_data_refuses_nothing_to_make_and_a_dataset_beyond_memory(tmp_path, capsys):
+    out = str(tmp_path / "d.npz")
+    assert main(["completion", "make-data", "--out", out, "--objects", "none"]) == 2
+    assert "nothing to synthesize" in capsys.readouterr().err
+    assert main(["completion", "make-data", "--out", out, "--objects", "none",
+                 "--catalogue", "1000000", "--resolution", "64"]) == 2
+    assert "would take 786 GB" in capsys.readouterr().err
+    assert not (tmp_path / "d.npz").exists()
+
+
+def test_segment_eval_on_a_bad_scene_file_is_a_one_line_error(capsys):
+    assert main(["segment", "eval", "--scenes", "/dev/null"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: /dev/null: not a regular file") and err.count("\n") == 1

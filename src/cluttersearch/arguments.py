@@ -60,6 +60,19 @@ def positive(text: str) -> float:
     return value
 
 
+def between(low: float, high: float) -> Callable[[str], float]:
+    """A finite number in [low, high] (a spacing whose grid must stay bounded)."""
+
+    def parse(text: str) -> float:
+        value = _float(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must lie between {low:g} and {high:g}, got {text}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
+
+
 def open_unit(text: str) -> float:
     """A finite number strictly between 0 and 1 (a threshold on a probability)."""
     value = _float(text)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 
@@ -64,10 +65,14 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_compare(args.configs, args.reference, args.json)
     if args.command == "segment":
         from ..experiments.segment_eval import run_cli
-        from ..world.scene import builtin_scene_dir
+        from ..world.scene import SceneError, builtin_scene_dir
 
         paths = args.scenes or sorted(str(p) for p in builtin_scene_dir().glob("*.toml"))
-        return run_cli(paths, args.seeds, args.random, args.json, args.segmenter)
+        try:
+            return run_cli(paths, args.seeds, args.random, args.json, args.segmenter)
+        except SceneError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
     if args.command == "completion":
         if args.completion_command == "train":
             return cmd_train(args)

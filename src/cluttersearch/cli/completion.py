@@ -7,6 +7,10 @@ import json
 import sys
 from pathlib import Path
 
+MAX_DATASET_BYTES = 8_000_000_000
+"""make-data refuses a dataset whose grids would take more than this (this machine's memory
+budget for one dataset)."""
+
 
 def cmd_make_data(args) -> int:
     from ..training.data import (
@@ -23,6 +27,17 @@ def cmd_make_data(args) -> int:
         objects = load_object_meshes(names + list(args.meshes))
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    total = args.examples * len(objects) + args.catalogue
+    grids = total * args.resolution ** 3 * 3  # bytes: partial, free and truth grids
+    if total == 0:
+        print("error: nothing to synthesize: --objects none, no --meshes and --catalogue 0",
+              file=sys.stderr)
+        return 2
+    if grids > MAX_DATASET_BYTES:
+        print(f"error: {total} examples of {args.resolution}^3 would take {grids / 1e9:.0f} GB "
+              f"(at most {MAX_DATASET_BYTES / 1e9:.0f} GB): fewer --examples, --catalogue or "
+              "a lower --resolution", file=sys.stderr)
         return 2
     config = SynthesisConfig(resolution=args.resolution, occlusion=args.occlusion)
     data = make_dataset(objects, args.examples, args.catalogue, config, args.seed,

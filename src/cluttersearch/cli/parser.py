@@ -10,13 +10,13 @@ from typing import Any
 
 from ..arguments import (
     at_least,
+    between,
     count,
     finite,
     nonnegative,
     open_unit,
     out_dir,
     out_file,
-    positive,
 )
 from ..registry import AGENTS
 
@@ -327,7 +327,8 @@ def _add_tool_commands(sub) -> None:
                        "default robot)")
     reach.add_argument("--out", type=out_file, default=Path("runs/reach.png"), help="PNG map")
     reach.add_argument("--json", type=out_file, default=None, help="also write the fractions")
-    reach.add_argument("--step", type=positive, default=0.05, help="grid spacing, metres")
+    reach.add_argument("--step", type=between(0.005, 0.5), default=0.05,
+                       help="grid spacing, metres (0.005-0.5)")
     target = sub.add_parser("target", help="the target's colour: measure its hue band")
     target_sub = target.add_subparsers(dest="target_command", required=True)
     hue = target_sub.add_parser("hue", help="the hue band ([target] hue_range) of the target's "
