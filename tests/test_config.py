@@ -52,7 +52,8 @@ def test_with_settings_sets_nested_values_and_keeps_the_rest():
     ({"target_room": 2}, "target_room = 2.0 must lie in [0, 1]"),
     ({"target_room": "nan"}, "expects a finite number"),
     ({"planner.push_samples": "2.5"}, "expects an integer"),
-    ({"planner.push_samples": -3}, "must be at least 0"),
+    ({"planner.push_samples": -3}, "must lie in [0, 1000]"),
+    ({"target_check.min_points": -3}, "must lie in [0, 1e+06]"),
     ({"planner.push_samples": 10 ** 30}, "out of range"),
     ({"planner.near_push_start": "maybe"}, "expects true or false"),
     ({"detector.hue_range": "1, 2, 3"}, "expects 2 values"),
@@ -156,3 +157,12 @@ def test_each_setting_option_is_its_set_key_and_overrides_the_file():
         args = parse([*command, "--completion-threshold", "0.6", "--set",
                       "completion_threshold=0.7"])
         assert _agent_config(args).completion_threshold == 0.7  # --set last
+
+
+@pytest.mark.parametrize("key, value", [("planner.push_samples", "1000000"),
+                                        ("planner.motion.max_samples", "999999999"),
+                                        ("planner.selection_rounds", "0"),
+                                        ("resolution", "0.001")])
+def test_counts_and_the_voxel_size_are_bounded_so_no_setting_runs_without_end(key, value):
+    with pytest.raises(ConfigError, match=f"{key} = .* must lie in"):
+        with_settings(AgentConfig(), {key: value}, "--set")

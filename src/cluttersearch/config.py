@@ -63,7 +63,16 @@ class Setting:
 
 
 BOUNDS: dict[str, tuple[float, float, str]] = {
-    "resolution": (1e-3, 0.1, "metres"),
+    "resolution": (0.005, 0.1, "metres"),
+    "planner.push_samples": (0, 1000, "closed"),
+    "planner.slide_samples": (0, 1000, "closed"),
+    "planner.pick_samples": (0, 100, "closed"),
+    "planner.max_ik_checks": (1, 10000, "closed"),
+    "planner.grasps_per_slide": (1, 50, "closed"),
+    "planner.motion.max_samples": (1, 100000, "closed"),
+    "planner.motion.shortcut_attempts": (0, 10000, "closed"),
+    "planner.selection_rounds": (1, 20, "closed"),
+    "target_check.min_points": (0, 1000000, "closed"),
     "completion_threshold": (0.0, 1.0, "open"),
     "target_room": (0.0, 1.0, "closed"),
     "failed_pick_radius": (0.0, 1.0, "closed"),
@@ -80,8 +89,10 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "detector.min_value": (0.0, 1.0, "closed"),
     "detector.tau_target": (0.0, 1.0, "closed"),
 }
-"""Numeric settings with a range (low, high, "open" or "closed"); other integers must be at
-least 0 and other numbers finite."""
+"""Numeric settings with a range (low, high, "open" or "closed"; "metres" is closed); other
+integers must be at least 0 and other numbers finite. The ranges of the counts and of the
+voxel size keep every setting's work and memory bounded (a voxel of 5 mm is 8 times the
+default grid; a million push samples a step would never finish)."""
 
 
 def _type_name(kind: Any) -> str:
