@@ -1,4 +1,4 @@
-"""Figures the mechanism paragraphs of docs/paper-experiment.md quote, from a campaign's records.
+"""Figures about a campaign's failures and primitives, from its records.
 
 Per agent: successes, mean actions of the successes, each primitive's share of all actions,
 recovered target Picks, and failures by reason; per scene, how often the target left the
