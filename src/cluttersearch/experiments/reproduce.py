@@ -207,6 +207,17 @@ def benchmark_figure(report: dict[str, Any], path: Path) -> Path:
     return path
 
 
+def _benchmark_scope(plan: ReproducePlan, out: Path,
+                     benchmark_agents: tuple[str, ...] | None) -> str:
+    """The benchmark section's first line: the agents run, and those of the plan left out."""
+    ran = tuple(benchmark_agents or plan.benchmark_agents)
+    left = [a for a in plan.benchmark_agents if a not in ran]
+    return (f"Agents {', '.join(ran)} (`{out}/benchmark`)."
+            + (f" Not run here: {', '.join(left)}, which the plan also names "
+               f"(`cluttersearch benchmark --name {plan.benchmark} --agents "
+               f"{' '.join(left)} --out {out}/benchmark` adds them)." if left else ""))
+
+
 def write_results(path: Path, plan_name: str, plan: ReproducePlan, out: Path,
                   paper_report: dict, bench: dict, timing: dict, seg: dict, comp: dict,
                   command: str, benchmark_agents: tuple[str, ...] | None = None) -> Path:
@@ -224,12 +235,7 @@ def write_results(path: Path, plan_name: str, plan: ReproducePlan, out: Path,
     hypotheses = (out / "paper" / "hypotheses.md").read_text()
     paired = (out / "paper" / "paired.md").read_text()
     seg_scenes = ", ".join(plan.segmentation_scenes or ("the built-in scenes",))
-    ran = tuple(benchmark_agents or plan.benchmark_agents)
-    left = [a for a in plan.benchmark_agents if a not in ran]
-    bench_scope = (f"Agents {', '.join(ran)} (`{out}/benchmark`)."
-                   + (f" Not run here: {', '.join(left)}, which the plan also names "
-                      f"(`cluttersearch benchmark --name {plan.benchmark} --agents "
-                      f"{' '.join(left)} --out {out}/benchmark` adds them)." if left else ""))
+    bench_scope = _benchmark_scope(plan, out, benchmark_agents)
     text = f"""# Results
 
 Written by `{command}` (cluttersearch {__version__}, {time.strftime('%Y-%m-%d')}); every
