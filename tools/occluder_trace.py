@@ -17,24 +17,20 @@ from collections import Counter
 import numpy as np
 
 from cluttersearch.experiments import episode as episodes
+from cluttersearch.experiments.mechanisms import target_occluder
 from cluttersearch.planning.selection import MIN_SHADOW_Z
 from cluttersearch.world.scene import find_scene, load_scene
 
 
-def occluder_of_target(decision, observation) -> int:
-    """The segment label blamed for most selectable shadow voxels holding the true target (0
-    when none)."""
+def occluder_of_target(decision, observation) -> tuple[int, np.ndarray]:
+    """(the object hiding most of the true target, 0 when none, as the mechanism counters
+    find it; (S,) bool, the selectable shadow voxels)."""
     grid, shadows = decision.belief.grid, decision.shadows
     index = grid.index_of(observation.ground_truth_target_points)
     index = np.unique(index[grid.inside(index)], axis=0)
-    if not len(shadows.voxels) or not len(index):
-        return 0
-    z = grid.centers(shadows.voxels)[:, 2]
+    z = grid.centers(shadows.voxels)[:, 2] if len(shadows.voxels) else np.zeros(0)
     selectable = (z >= MIN_SHADOW_Z) & (shadows.occluders > 0)
-    blamed = np.zeros(grid.shape, np.int32)
-    blamed[tuple(shadows.voxels[selectable].T)] = shadows.occluders[selectable]
-    over = blamed[tuple(index.T)]
-    return int(np.bincount(over[over > 0]).argmax()) if np.any(over > 0) else 0
+    return target_occluder(grid, shadows, selectable, index)[0], selectable
 
 
 def main() -> None:
@@ -62,11 +58,9 @@ def main() -> None:
             print(f"{step[0]:3d} target visible; action on {moved}: " + "; ".join(
                 note[:160] for note in decision.plan.notes[:2]))
             return
-        occluder = occluder_of_target(decision, observation)
-        shadows = decision.shadows
-        z = decision.belief.grid.centers(shadows.voxels)[:, 2]
-        selectable = shadows.occluders[(z >= MIN_SHADOW_Z) & (shadows.occluders > 0)]
-        share = float(np.mean(selectable == occluder)) if len(selectable) else 0.0
+        occluder, selectable = occluder_of_target(decision, observation)
+        blamed = decision.shadows.occluders[selectable]
+        share = float(np.mean(blamed == occluder)) if len(blamed) else 0.0
         on_it = [s for s in decision.plan.candidates if s.candidate.label == occluder]
         kinds = dict(Counter(s.candidate.primitive for s in on_it))
         print(f"{step[0]:3d} hidden behind {occluder} ({share:.2f} of the shadow; candidates "

@@ -34,6 +34,7 @@ another object (the truth, at the time of the Pick), and the counters' means.
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -52,6 +53,21 @@ def _truth_mask(grid, points_by_label) -> np.ndarray:
         index = index[grid.inside(index)]
         mask[tuple(index.T)] = True
     return mask
+
+
+def target_occluder(grid, shadows, selectable: np.ndarray, index: np.ndarray
+                    ) -> tuple[int, float]:
+    """(the segment label blamed for most selectable shadow voxels that hold the true target,
+    0 when none; the share of the target's voxels in the selectable shadow). selectable: (S,)
+    bool over shadows.voxels; index: (T, 3) int64 voxels of the true target."""
+    blamed_on = np.zeros(grid.shape, np.int32)  # selectable shadow voxel -> its occluder
+    if np.any(selectable):
+        blamed_on[tuple(shadows.voxels[selectable].T)] = shadows.occluders[selectable]
+    over_target = blamed_on[tuple(index.T)]
+    if not np.any(over_target > 0):
+        return 0, 0.0
+    labels, counts = np.unique(over_target[over_target > 0], return_counts=True)
+    return int(labels[np.argmax(counts)]), float(np.mean(over_target > 0))
 
 
 def step_counters(decision, observation, weights) -> dict[str, Any] | None:
@@ -86,24 +102,16 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             spread[term] = round(float(max(values) - min(values)), 4)
     in_shadow = completed = occluder_share = acted = on_occluder = None
     if hidden and len(index):
-        blamed_on = np.zeros(grid.shape, np.int32)  # selectable shadow voxel -> its occluder
-        if np.any(selectable):
-            blamed_on[tuple(shadows.voxels[selectable].T)] = shadows.occluders[selectable]
-        over_target = blamed_on[tuple(index.T)]
-        in_shadow = round(float(np.mean(over_target > 0)), 4)
+        occluder, in_shadow = target_occluder(grid, shadows, selectable, index)
+        in_shadow = round(in_shadow, 4)
         completed = round(float(np.mean(belief.completed[tuple(index.T)])), 4)
         occluder_share = 0.0
-        if np.any(over_target > 0):
-            labels, counts = np.unique(over_target[over_target > 0], return_counts=True)
-            occluder = int(labels[np.argmax(counts)])
+        if occluder:
             occluder_share = round(float(np.mean(shadows.occluders[selectable] == occluder)), 4)
             action = getattr(decision, "action", None)
             acted = None if action is None else bool(action.object_label == occluder)
-            on_occluder = {}
-            for scored_candidate in scored:
-                if scored_candidate.candidate.label == occluder:
-                    kind = scored_candidate.candidate.primitive
-                    on_occluder[kind] = on_occluder.get(kind, 0) + 1
+            on_occluder = dict(Counter(c.candidate.primitive for c in scored
+                                       if c.candidate.label == occluder))
     room = getattr(decision, "room", None)
     in_room = (round(float(np.mean(room[tuple(index.T)])), 4)
                if room is not None and len(index) and hidden else None)
