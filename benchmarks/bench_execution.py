@@ -13,7 +13,7 @@ differ is measured on a development campaign (docs/benchmarks.md), not here.
 Absolute times are this machine's; the ratio is the figure.
 
 With --free-speed F the two runs of each seed differ instead in the arm's speed in free space
-(world.sim.FREE_SPEED_FRACTION: the approach and the way home, as a share of the joint speed
+(`execution.free_speed_fraction`: the approach and the way home, as a share of the joint speed
 limits): F against the reference --against (default 0.5, the speed before 0.7.0), both with
 sleeping physics.
 """
@@ -73,15 +73,18 @@ def main() -> None:
 
 
 def compare_free_speed(scene, args) -> None:
-    from cluttersearch.world import sim
+    from dataclasses import replace
+
+    from cluttersearch.agent import AgentConfig
+    from cluttersearch.robot.model import ExecutionConfig
 
     runs = {"new": args.free_speed, "reference": args.against}
     execute: dict[str, list[float]] = {k: [] for k in runs}
     sim_s: dict[str, float] = {k: 0.0 for k in runs}
     for seed in args.seeds:
         for name, fraction in runs.items():
-            sim.FREE_SPEED_FRACTION = fraction
-            record = run_sim_episode(scene, args.agent, seed=seed)
+            config = replace(AgentConfig(), execution=ExecutionConfig(fraction))
+            record = run_sim_episode(scene, args.agent, seed=seed, config=config)
             execute[name] += [s["timing_s"]["execute"] for s in record["steps"]]
             sim_s[name] += record["sim_time_s"]
             print(f"free speed {fraction:.2f} seed {seed}: success={record['success']} "

@@ -55,6 +55,7 @@ from .registry import (  # noqa: F401  (re-exported: the registry's home is regi
     AgentSpec,
     check_agent_name,
 )
+from .robot.model import ExecutionConfig
 from .types import Action, Observation, Segmentation
 
 FUTILE_STILL_SHARE = 0.7  # of a slid object's seen voxels still occupied: it did not move
@@ -91,6 +92,8 @@ class AgentConfig:
     (docs/decision-layer.md): completion, full and oracle-shape then need fewer actions than
     the baseline, but mostly because the baseline and memory need more (memory +0.95
     actions, p = 0.03, against the default), so it is off."""
+    execution: ExecutionConfig = field(default_factory=ExecutionConfig)
+    """How the robot runs the planned paths (read by the world, not the agent)."""
     avoid_futile_slides: bool = True
     """A Slide after which the next frame still shows its object where it was (the grasp
     closed on nothing, or the object did not follow) is not repeated: no later Slide grasps

@@ -380,3 +380,36 @@ def test_a_record_is_reused_wherever_the_checkout_lay_and_only_for_the_same_weig
     assert _finished(path, job) is not None
     write(completion_model_sha256="0" * 64)  # other weights: run again
     assert _finished(path, job) is None
+
+
+def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings_old_value(
+        tmp_path):
+    from cluttersearch.agent import AgentConfig, check_agent_name, describe
+    from cluttersearch.config import with_settings
+    from cluttersearch.experiments.campaign import CONFIG_ADDED, EpisodeJob, _finished
+
+    path = tmp_path / "episode.json"
+    old = describe(check_agent_name("baseline"), AgentConfig())
+    for key in CONFIG_ADDED:  # the record was written before the key existed
+        *parents, name = key.split(".")
+        node = old["config"]
+        for part in parents:
+            node = node[part]
+        del node[name]
+        if not node and parents:  # a section added with its first key
+            del old["config"][parents[0]]
+    path.write_text(json.dumps({**old, "scene": "A", "seed": 0, "success": True, "actions": 1,
+                                "failure": None, "steps": [], "wall_time_s": 1.0}))
+    # a value other than the old one, per key
+    another = {"planner.target_clearance": "seen", "execution.free_speed_fraction": 0.8}
+    assert set(another) == set(CONFIG_ADDED)
+    for key, before in CONFIG_ADDED.items():
+        same = AgentConfig()
+        assert another[key] != before
+        job = EpisodeJob("baseline", "A", "A", 0, tmp_path, same,
+                         describe(check_agent_name("baseline"), same))
+        assert _finished(path, job) is not None, key
+        changed = with_settings(AgentConfig(), {key: another[key]}, "test")
+        job = EpisodeJob("baseline", "A", "A", 0, tmp_path, changed,
+                         describe(check_agent_name("baseline"), changed))
+        assert _finished(path, job) is None, key

@@ -207,3 +207,25 @@ def test_a_slide_that_moved_nothing_is_not_repeated_at_its_grasp():
     agent.will_execute(action, {1: 1}, belief)
     agent._note_futile_slide(np.zeros_like(belief.labels))  # it has gone: the slide worked
     assert len(agent._futile_grasps) == 1
+
+
+@pytest.mark.parametrize("clearance", ["every", "seen"])
+def test_the_targets_fingers_clear_its_neighbours_completed_voxels_only_when_told(clearance):
+    """A neighbour whose *completed* voxels stand where a finger of the target's grasp lands:
+    "every" drops that grasp, "seen" (the other grasps' rule) keeps it; the neighbour's seen
+    voxels there drop it under both."""
+    target = block(0.0, -0.3, 3, 0.10)
+    grasp = Grasp(np.array([0.0, -0.3, 0.08]), np.pi / 2, 0.06, 0.06)  # closing along y
+    finger_y = -0.3 + grasp_opening(grasp) / 2 + 0.006
+    neighbour = block(0.0, finger_y, 1, 0.09)
+    planner = ActionPlanner(dual_iiwa7(), Workspace(),
+                            PlannerConfig(target_clearance=clearance))
+    rng = np.random.default_rng(0)
+    for completed in (True, False):
+        belief = belief_of({1: target, 2: neighbour})
+        belief.target_label = 1
+        if completed:
+            belief.completed[tuple(neighbour.T)] = True
+        picks = planner.target_picks(belief, planner.prisms(belief), rng, [grasp])
+        kept = clearance == "seen" and completed
+        assert len(picks) == (1 if kept else 0), (clearance, completed)

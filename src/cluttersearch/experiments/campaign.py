@@ -16,6 +16,7 @@ on; its file stays unfinished, so the next run tries it again.
 from __future__ import annotations
 
 import contextlib
+import json
 import logging
 import multiprocessing
 import os
@@ -81,7 +82,30 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
 record without one was made with this value (so that older campaigns stay reusable)."""
 
 
+CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
+                                "execution.free_speed_fraction": 0.5}
+"""Settings (dotted keys of the resolved config tree) added after records with a `config`
+were written: a record whose tree lacks one was made with this value."""
+
+
+def _with_added(tree: Any) -> Any:
+    """A recorded config tree with every CONFIG_ADDED key it lacks filled in."""
+    if not isinstance(tree, dict):
+        return tree
+    out = json.loads(json.dumps(tree))
+    for key, value in CONFIG_ADDED.items():
+        *parents, name = key.split(".")
+        node = out
+        for part in parents:
+            node = node.setdefault(part, {}) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.setdefault(name, value)
+    return out
+
+
 def _recorded(record: dict[str, Any], key: str) -> Any:
+    if key == "config":
+        return _with_added(record.get(key))
     default = ADDED_KEYS.get(key)
     if isinstance(default, dict):  # keys added inside a described dict
         value = record.get(key)
@@ -329,7 +353,6 @@ def _jobs(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path
     from ..digest import file_sha256
     from ..world.playable import scene_detector
     from ..world.scene import find_scene, load_scene
-    from ..world.sim import FREE_SPEED_FRACTION
 
     specs = [check_agent_name(agent) for agent in agents]
     if any(spec.completion == "network" for spec in specs):  # a bad weights file fails here
@@ -351,7 +374,8 @@ def _jobs(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path
                 job = EpisodeJob(agent, scene_ref, scene.name, seed, path.parent, config,
                                  {**expected[agent], "scene_sha256": scene_sha,
                                   "physics": physics, "stall_guard": True,
-                                  "free_speed_fraction": FREE_SPEED_FRACTION,
+                                  "free_speed_fraction":
+                                      config.execution.free_speed_fraction,
                                   "target_hue_range": hue}, physics)
                 done = _finished(path, job, progress)
                 if done is not None:

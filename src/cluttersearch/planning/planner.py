@@ -131,8 +131,23 @@ class PlannerConfig:
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
     completed object is the object."""
+    target_clearance: str = "every"
+    """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
+    "every" voxel of its neighbours, completed ones included (the default), or the voxels the
+    sensor "seen" of them, as every other grasp (finger_clearance)."""
+
+    def __post_init__(self) -> None:
+        from .primitives import PUSH_DIRECTIONS
+
+        for name, allowed in (("push_directions", PUSH_DIRECTIONS),
+                              ("target_clearance", TARGET_CLEARANCE)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"PlannerConfig.{name} {getattr(self, name)!r}: expected one "
+                                 f"of {', '.join(allowed)}")
 
 
+TARGET_CLEARANCE = ("every", "seen")
+"""PlannerConfig.target_clearance's values."""
 REACH_PUSH_TURNS = tuple(np.deg2rad([0.0, 25.0, -25.0, 50.0, -50.0]))  # radians, in order
 FUTILE_GRASP_RADIUS = 0.03  # metres around a grasp that moved nothing
 SPARE_MARGIN = 0.03  # metres around the visible target's columns that spare_target keeps clear
@@ -320,12 +335,15 @@ class ActionPlanner:
                      ) -> list[Candidate]:
         """The target's Pick candidates: on `target_grasps` (the known shape fitted to the
         detection) when given, else on the prism of its voxels; grasps whose open fingers
-        would hit the table or a neighbour's voxels are dropped (and noted)."""
+        would hit the table or a neighbour's voxels (PlannerConfig.target_clearance) are
+        dropped (and noted)."""
         target = belief.target_label
         grasps = (prism_grasps(prisms[target], self.max_opening) if target_grasps is None
                   else target_grasps)
         g = belief.grid
-        obstacles = self._obstacles_except(belief, target)
+        obstacles = (self._seen_obstacles_except(belief, target)
+                     if self.config.target_clearance == "seen"
+                     else self._obstacles_except(belief, target))
         descent = APPROACH_HEIGHT if self._fingers_checked() else 0.0
         clear = [grasp for grasp in grasps
                  if not fingers_collide(grasp, grasp_opening(grasp), obstacles, g, descent)]

@@ -37,6 +37,21 @@ DUAL_PARKED = np.array([0.0, 1.57, 0.0, -1.57, 0.0, 0.0, 0.0])
 """Folds each arm of the two-arm robot back over its mount, clear of the camera's view."""
 
 
+FREE_SPEED_FRACTION = 0.5
+"""ExecutionConfig.free_speed_fraction's default."""
+
+
+@dataclass(frozen=True)
+class ExecutionConfig:
+    """How the robot runs a planned action's joint paths (the simulation reads it, as a real
+    robot's driver would)."""
+
+    free_speed_fraction: float = FREE_SPEED_FRACTION
+    """Of the joint speed limits, on the segments in free space (world.sim.FREE_SPACE_SEGMENTS:
+    the approach from home and the way home); near objects the arm moves at
+    world.sim.SPEED_FRACTION of them. Recorded in episode.json as `free_speed_fraction`."""
+
+
 @dataclass(frozen=True)
 class FrameBox:
     """A static box of the robot's frame: centre and half sizes (metres, world, axis-aligned)."""

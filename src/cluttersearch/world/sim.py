@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..robot.model import RobotModel
+from ..robot.model import FREE_SPEED_FRACTION, RobotModel
 from ..sensing.camera import intrinsics_from_fov, look_at
 from ..sensing.noise import KinectNoise
 from ..sensing.render import make_renderer
@@ -41,8 +41,6 @@ SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path near obj
 FREE_SPACE_SEGMENTS = ("approach-path", "approach", "return-home")
 """The segments an arm moves in free space: the planned approach from home to above the
 object, and the way home after the retreat."""
-FREE_SPEED_FRACTION = 0.5
-"""Of the joint speed limits, on FREE_SPACE_SEGMENTS (episode.json: `free_speed_fraction`)."""
 MIN_SEGMENT_S = 0.02
 STALL_RAD = 0.1
 """Radians between an arm's servo target and its joints at which it counts as blocked (the
@@ -207,17 +205,23 @@ class SimWorld:
 
     def __init__(self, scene: Scene, rng: np.random.Generator, renderer: str = "auto",
                  depth_noise: str | None = None, timestep: float = 0.002,
-                 physics: str = "sleep", stall_guard: bool = True):
+                 physics: str = "sleep", stall_guard: bool = True,
+                 free_speed_fraction: float = FREE_SPEED_FRACTION):
         """stall_guard: an arm that cannot follow its path (STALL_RAD behind its servo
         targets) stops there and gives up the rest of that segment, as a robot's collision
         detection would stop it; off (before 0.5.0), the servos kept pulling, and when the next
-        segment began the pent-up error swung the arm through the clutter."""
+        segment began the pent-up error swung the arm through the clutter.
+        free_speed_fraction: of the joint speed limits on FREE_SPACE_SEGMENTS
+        (robot.model.ExecutionConfig)."""
         if physics not in PHYSICS:
             raise ValueError(f"physics {physics!r}: expected one of {PHYSICS}")
+        if not 0.0 < free_speed_fraction <= 1.0:
+            raise ValueError(f"free_speed_fraction {free_speed_fraction!r}: expected a share "
+                             "of the joint speed limits in (0, 1]")
         self.scene = scene
         self.physics = physics
         self.stall_guard = stall_guard
-        self.free_speed_fraction = FREE_SPEED_FRACTION  # of the speed limits, in free space
+        self.free_speed_fraction = free_speed_fraction  # of the speed limits, in free space
         self.stalls: list[str] = []  # the labels of the segments the stall guard cut short
         self._kinematics: dict = {}  # arm name -> robot.kinematics.RobotKinematics, on a stall
         self.rng = rng

@@ -1,0 +1,48 @@
+"""The arm's speed in free space (`execution.free_speed_fraction`) reaches the simulation and
+the record, and is checked."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cluttersearch.agent import AgentConfig
+from cluttersearch.config import ConfigError, with_settings
+from cluttersearch.robot.model import ExecutionConfig
+from cluttersearch.types import TrajectorySegment
+from cluttersearch.world.scene import find_scene, load_scene
+from cluttersearch.world.sim import SimWorld
+
+
+def test_free_space_segments_take_the_time_their_speed_says():
+    scene = load_scene(find_scene("C1"))
+    times = {}
+    for fraction in (0.5, 1.0):
+        with SimWorld(scene, np.random.default_rng(0), renderer="raycast",
+                      free_speed_fraction=fraction) as world:
+            arm = world.robot.arms[0]
+            start = world.joint_positions()[arm.name].copy()
+            goal = start + np.array([0.4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+            before = world.sim_time_s
+            world.follow(arm.name, TrajectorySegment(np.array([goal]), None, "approach-path"))
+            times[fraction] = world.sim_time_s - before
+            assert np.allclose(world.joint_positions()[arm.name], goal, atol=0.02)
+    hold = 0.15  # follow's hold after a segment, seconds
+    expected = 0.4 / (arm.speed_limits[0] * 0.5)
+    assert times[0.5] - hold == pytest.approx(expected, rel=0.02)
+    assert times[1.0] - hold == pytest.approx(expected / 2, rel=0.02)
+
+
+def test_the_setting_is_checked_and_recorded():
+    with pytest.raises(ConfigError, match="execution.free_speed_fraction"):
+        with_settings(AgentConfig(), {"execution.free_speed_fraction": "0"}, "--set")
+    with pytest.raises(ValueError, match="free_speed_fraction"):
+        SimWorld(load_scene(find_scene("C1")), np.random.default_rng(0), renderer="raycast",
+                 free_speed_fraction=1.5)
+    from cluttersearch.experiments.episode import run_sim_episode
+
+    config = replace(AgentConfig(), execution=ExecutionConfig(free_speed_fraction=0.75))
+    record = run_sim_episode(load_scene(find_scene("C1")), "baseline", seed=0, config=config,
+                             renderer="raycast", max_actions=1)
+    assert record["free_speed_fraction"] == 0.75
+    assert record["config"]["execution"]["free_speed_fraction"] == 0.75
