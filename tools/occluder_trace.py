@@ -7,6 +7,10 @@ goal is missed", read completion C2 seed 1; for a visible target the planner's n
 it was not picked.
 
     python tools/occluder_trace.py C2 completion 1 [--best 4]
+    python tools/occluder_trace.py runs/dev/scenes/dense-8003.toml completion 0 \
+        --set planner.sensed_prisms=true --set planner.target_clearance=seen
+
+--set KEY=VALUE takes any setting of `cluttersearch config`, as the commands do.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ from collections import Counter
 
 import numpy as np
 
+from cluttersearch.agent import AgentConfig
+from cluttersearch.config import parse_assignments, with_settings
 from cluttersearch.experiments import episode as episodes
 from cluttersearch.experiments.mechanisms import target_occluder
 from cluttersearch.planning.selection import MIN_SHADOW_Z
@@ -39,7 +45,10 @@ def main() -> None:
     parser.add_argument("agent")
     parser.add_argument("seed", type=int)
     parser.add_argument("--best", type=int, default=4, help="candidates on it to check")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a setting (cluttersearch config), repeatable")
     args = parser.parse_args()
+    config = with_settings(AgentConfig(), parse_assignments(args.set), "--set")
     agents = []
     make_agent = episodes.make_agent
 
@@ -73,7 +82,7 @@ def main() -> None:
                       f"{s.reward.total:+.2f}: {'feasible' if ok else why}"[:200])
 
     record = episodes.run_sim_episode(load_scene(find_scene(args.scene)), args.agent,
-                                      args.seed, on_decision=on_decision)
+                                      args.seed, config=config, on_decision=on_decision)
     print(f"{'success' if record['success'] else record['failure']} after "
           f"{record['actions']} actions")
 
