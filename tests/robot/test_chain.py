@@ -57,3 +57,27 @@ def test_ik_matches_the_mujoco_reference(side):
         else:  # both fail; 120 iterations apart from rounding, the final errors may differ
             assert fast.position_error > 0.003 or fast.rotation_error > 0.03
     assert agree >= 10  # most of the table is reachable
+
+
+def test_the_collision_spheres_match_mujocos_kinematics(kin):
+    """RobotSpheres.at (the compiled body tree, chain.tree_spheres) against at_reference
+    (MuJoCo's mj_kinematics), fingers open and closed."""
+    from cluttersearch.robot.collision import RobotSpheres
+
+    spheres = RobotSpheres(kin)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        q = rng.uniform(kin.lower, kin.upper)
+        opening = float(rng.uniform(0.0, kin.arm.max_opening))
+        assert np.allclose(spheres.at(q, opening), spheres.at_reference(q, opening),
+                           atol=1e-12, rtol=0)
+    assert spheres.at(q).shape == (len(spheres.is_hand), 4)
+
+
+def test_a_body_tree_refuses_joints_it_was_not_given(kin):
+    from cluttersearch.robot.chain import BodyTree
+
+    model = kin.model
+    hand = model.body(f"{kin.arm.prefix}finger_left").id
+    with pytest.raises(ValueError, match="not a listed hinge or slide"):
+        BodyTree.from_model(model, [hand], [model.joint(n).id for n in kin.arm.joint_names])

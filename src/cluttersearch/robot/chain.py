@@ -1,4 +1,5 @@
-"""A serial arm as plain arrays, and numba kernels for its forward kinematics and IK.
+"""A serial arm as plain arrays, and numba kernels for its forward kinematics and IK; the
+whole robot's bodies as a tree (`BodyTree`, `tree_fk`) for its collision spheres.
 
 `Chain.from_model` reads, once, the fixed transforms and hinge axes between an arm's base and
 its tool centre point from the arm's MuJoCo model (`RobotKinematics`'s); `ik_solve` is the
@@ -8,6 +9,9 @@ candidate's path, and with MuJoCo called from Python each of the ~65 iterations 
 cost about 0.1 ms of interpreter overhead (benchmarks/profile_episode.py: IK was 56 % of
 planning). Written here, not taken from a library, because the iteration must match the
 MuJoCo reference kept in the tests (tests/robot/test_chain.py), which it does to rounding.
+The body tree places the robot's collision spheres (robot/collision.py), several thousand
+times in one episode's planning: MuJoCo's mj_kinematics called from Python cost about 77 µs
+a placement, the compiled tree 20-25 µs, the same spheres to rounding (the same test file).
 """
 
 from __future__ import annotations
@@ -260,3 +264,115 @@ def ik_solve(target, seed, lower, upper, base_pos, base_rot, link_pos, link_rot,
             dq *= max_step / norm
         q = np.minimum(np.maximum(q + dq, lower), upper)
     return q, False, pos_err, rot_err
+
+
+JOINT_FIXED, JOINT_HINGE, JOINT_SLIDE = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class BodyTree:
+    """A robot's bodies as plain arrays, for the forward kinematics of every body at once
+    (the collision spheres): parent (B,) int64, the index of each body's parent in this
+    tree; body_pos (B, 3), body_rot (B, 3, 3):
+    each body's fixed offset from its parent; kind (B,) int64: its joint (JOINT_FIXED,
+    JOINT_HINGE, JOINT_SLIDE; one at most); axis, anchor (B, 3): the joint's axis and
+    position in the body's frame; coordinate (B,) int64: the joint's index in the
+    configuration vector `tree_fk` takes (-1: none). Bodies come parents first; a body
+    whose parent is the world has parent -1 and its offset from the world frame. Metres,
+    radians."""
+
+    parent: np.ndarray
+    body_pos: np.ndarray
+    body_rot: np.ndarray
+    kind: np.ndarray
+    axis: np.ndarray
+    anchor: np.ndarray
+    coordinate: np.ndarray
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel, bodies: list[int], joints: list[int]
+                   ) -> BodyTree:
+        """From a MuJoCo model: the trees under the world that hold `bodies` (ids), every
+        body on the way included; `joints` (ids) give the configuration vector's order. A
+        body's joint must be a hinge or a slide, and only listed joints may move."""
+        import mujoco
+
+        keep: set[int] = set()
+        for b in bodies:
+            while b != 0:
+                keep.add(int(b))
+                b = int(model.body_parentid[b])
+        order = sorted(keep)  # MuJoCo numbers parents before their children
+        index = {b: i for i, b in enumerate(order)}
+        coordinate = {int(j): k for k, j in enumerate(joints)}
+        kinds = {int(mujoco.mjtJoint.mjJNT_HINGE): JOINT_HINGE,
+                 int(mujoco.mjtJoint.mjJNT_SLIDE): JOINT_SLIDE}
+        n = len(order)
+        out = dict(parent=np.full(n, -1, np.int64), body_pos=np.zeros((n, 3)),
+                   body_rot=np.zeros((n, 3, 3)), kind=np.zeros(n, np.int64),
+                   axis=np.zeros((n, 3)), anchor=np.zeros((n, 3)),
+                   coordinate=np.full(n, -1, np.int64))
+        for i, b in enumerate(order):
+            parent = int(model.body_parentid[b])
+            out["parent"][i] = index.get(parent, -1)
+            out["body_pos"][i] = model.body_pos[b]
+            out["body_rot"][i] = _quat_to_mat(model.body_quat[b])
+            count = int(model.body_jntnum[b])
+            if count > 1:
+                raise ValueError(f"body {model.body(b).name!r} has {count} joints")
+            if count == 1:
+                j = int(model.body_jntadr[b])
+                if int(model.jnt_type[j]) not in kinds or j not in coordinate:
+                    raise ValueError(f"joint {model.joint(j).name!r} is not a listed hinge "
+                                     "or slide")
+                out["kind"][i] = kinds[int(model.jnt_type[j])]
+                out["axis"][i] = model.jnt_axis[j]
+                out["anchor"][i] = model.jnt_pos[j]
+                out["coordinate"][i] = coordinate[j]
+        return cls(**out)
+
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """The arrays `tree_fk` and `tree_points` take after q, in their order."""
+        return (self.parent, self.body_pos, self.body_rot, self.kind, self.axis, self.anchor,
+                self.coordinate)
+
+
+@numba.njit(cache=True)
+def tree_fk(q, parent, body_pos, body_rot, kind, axis, anchor, coordinate):
+    """Every body's world pose at configuration q (K,): (positions (B, 3), rotations
+    (B, 3, 3)), metres; a body whose parent is -1 hangs from the world frame."""
+    n = parent.shape[0]
+    pos = np.empty((n, 3))
+    rot = np.empty((n, 3, 3))
+    for i in range(n):
+        p = parent[i]
+        if p < 0:
+            pos[i] = body_pos[i]
+            rot[i] = body_rot[i]
+        else:
+            pos[i] = pos[p] + _mv(rot[p], body_pos[i])
+            rot[i] = _mm(rot[p], body_rot[i])
+        if kind[i] == JOINT_HINGE:
+            turn = _axis_rotation(axis[i], q[coordinate[i]])
+            pos[i] = pos[i] + _mv(rot[i], anchor[i] - _mv(turn, anchor[i]))
+            rot[i] = _mm(rot[i], turn)
+        elif kind[i] == JOINT_SLIDE:
+            pos[i] = pos[i] + _mv(rot[i], axis[i]) * q[coordinate[i]]
+    return pos, rot
+
+
+@numba.njit(cache=True)
+def tree_spheres(q, parent, body_pos, body_rot, kind, axis, anchor, coordinate, sphere_body,
+                 sphere_local):
+    """(P, 4) world spheres fixed in the tree's bodies: sphere_body (P,) int64, sphere_local
+    (P, 4) centre (metres, in that body's frame) and radius."""
+    pos, rot = tree_fk(q, parent, body_pos, body_rot, kind, axis, anchor, coordinate)
+    out = np.empty((sphere_body.shape[0], 4))
+    for k in range(sphere_body.shape[0]):
+        b = sphere_body[k]
+        r = rot[b]
+        c = sphere_local[k]
+        for i in range(3):
+            out[k, i] = pos[b, i] + r[i, 0] * c[0] + r[i, 1] * c[1] + r[i, 2] * c[2]
+        out[k, 3] = c[3]
+    return out

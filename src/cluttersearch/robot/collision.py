@@ -11,10 +11,23 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
+from .chain import BodyTree, _quat_to_mat, tree_spheres
+
 if TYPE_CHECKING:
     import mujoco
 
     from .kinematics import RobotKinematics
+
+
+def _with_ancestors(model: mujoco.MjModel, bodies) -> set[int]:
+    """The bodies (ids) and every body above them, the world left out."""
+    out: set[int] = set()
+    for b in bodies:
+        b = int(b)
+        while b != 0:
+            out.add(b)
+            b = int(model.body_parentid[b])
+    return out
 
 
 def _local_spheres(model: mujoco.MjModel, geom: int) -> np.ndarray:
@@ -66,10 +79,31 @@ class RobotSpheres:
         self._geoms = np.concatenate(self._geoms)
         self._local = np.vstack(self._local)
         self.is_hand = np.concatenate(self._hand)
+        arm = kinematics.arm
+        joints = [model.joint(n).id for n in arm.joint_names] + [
+            model.joint(f"{prefix}finger_{side}").id for side in ("left", "right")]
+        bodies = model.geom_bodyid[self._geoms]
+        self.tree = BodyTree.from_model(model, sorted(set(bodies.tolist())), joints)
+        order = {b: i for i, b in enumerate(sorted(_with_ancestors(model, bodies)))}
+        self._point_body = np.array([order[int(b)] for b in bodies], np.int64)
+        geom_rot = np.array([_quat_to_mat(model.geom_quat[g]) for g in self._geoms])
+        centres = (model.geom_pos[self._geoms]
+                   + np.einsum("nij,nj->ni", geom_rot, self._local[:, :3]))
+        self._body_spheres = np.column_stack([centres, self._local[:, 3]])
+        self._args = self.tree.kernel_args()
+        self._config = np.zeros(len(arm.joint_names) + 2)  # q, then each finger's slide
 
     def at(self, q: np.ndarray, finger_opening: float = 0.0) -> np.ndarray:
         """(S, 4) float64 world sphere centres (metres) and radii at configuration q (7,),
-        fingers `finger_opening` metres apart (default closed)."""
+        fingers `finger_opening` metres apart (default closed): compiled forward kinematics
+        of the robot's bodies (chain.tree_spheres; `at_reference` is MuJoCo's)."""
+        config = self._config
+        config[:-2] = q
+        config[-2:] = finger_opening / 2
+        return tree_spheres(config, *self._args, self._point_body, self._body_spheres)
+
+    def at_reference(self, q: np.ndarray, finger_opening: float = 0.0) -> np.ndarray:
+        """`at` from MuJoCo's mj_kinematics (the reference)."""
         self.kin.set(q, finger_opening)
         d = self.kin.data
         pos = d.geom_xpos[self._geoms]
