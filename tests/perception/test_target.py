@@ -47,3 +47,16 @@ def test_oracle_needs_ground_truth_and_drops_no_return_pixels():
         OracleSegmenter().segment(real)
     with pytest.raises(ValueError, match="available: scenecut, oracle"):
         make_segmenter("sam", SegmenterContext((0, 0, 0), (1, 1, 1)))
+
+
+@pytest.mark.parametrize("band", [(58.0, 95.0), (0.0, 30.0), (300.0, 360.0), (170.0, 250.0)])
+def test_the_compiled_pixel_mask_matches_the_numpy_reference(band):
+    grid = np.arange(0, 256, 3)
+    colours = np.stack(np.meshgrid(grid, grid, grid, indexing="ij"), -1).reshape(-1, 3)
+    rng = np.random.default_rng(0)
+    colours = np.vstack([colours, rng.integers(0, 256, (200_000, 3)),
+                         [[0, 0, 0], [255, 255, 255], [200, 225, 76], [255, 0, 0]]])
+    image = colours.astype(np.uint8).reshape(1, -1, 3)
+    for detector in (ColorTargetDetector(hue_range=band),
+                     ColorTargetDetector(hue_range=band, min_saturation=0.05, min_value=0.05)):
+        assert np.array_equal(detector.pixel_mask(image), detector.pixel_mask_reference(image))
