@@ -56,3 +56,23 @@ def test_robot_reach_command_writes_the_map_and_fractions(tmp_path, capsys):
     assert summary["robot_arms"] == ["left", "right"] and summary["reached_any_arm"] >= 0.95
     assert png.stat().st_size > 5_000
     assert "reached by at least one arm" in capsys.readouterr().out
+
+
+def test_the_compiled_clearance_test_matches_the_numpy_reference():
+    """ArmReach.clear_of_table_and_frame (collision.spheres_clear) against its reference on
+    random configurations of each arm, clear and not, at two table heights."""
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.robot.reach import ArmReach
+
+    robot = dual_iiwa7()
+    rng = np.random.default_rng(3)
+    for arm in robot.arms:
+        reach = ArmReach(robot, arm, with_seeds=False)
+        outcomes = set()
+        for _ in range(400):
+            spheres = reach.spheres.at(rng.uniform(arm.lower, arm.upper))
+            for table_z in (0.0, 0.2):
+                fast = reach.clear_of_table_and_frame(spheres, table_z)
+                assert fast == reach.clear_of_table_and_frame_reference(spheres, table_z)
+                outcomes.add(fast)
+        assert outcomes == {True, False}

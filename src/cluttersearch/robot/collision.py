@@ -189,6 +189,36 @@ def _spheres_hit_static(spheres, static_spheres, boxes, margin):
     return out
 
 
+@numba.njit(cache=True)
+def spheres_clear(spheres, floor, static_spheres, static_lo, static_hi, static_radius, boxes):
+    """True when every sphere s of (S, 4) clears the floor (S,) (its lowest point at or above
+    floor[s]), every static sphere (M, 4) and every box (B, 2, 3): `spheres_hit_static` with
+    no margin plus the table test, in one compiled pass. static_lo, static_hi (3,): the box
+    of the static spheres' centres, static_radius their largest radius: a sphere farther from
+    that box than its radius plus static_radius is not tested against each of them."""
+    for s in range(spheres.shape[0]):
+        cx, cy, cz, r = spheres[s, 0], spheres[s, 1], spheres[s, 2], spheres[s, 3]
+        if cz - r < floor[s]:
+            return False
+        gx = max(max(static_lo[0] - cx, cx - static_hi[0]), 0.0)
+        gy = max(max(static_lo[1] - cy, cy - static_hi[1]), 0.0)
+        gz = max(max(static_lo[2] - cz, cz - static_hi[2]), 0.0)
+        if np.sqrt(gx * gx + gy * gy + gz * gz) < r + static_radius:
+            for m in range(static_spheres.shape[0]):
+                dx = cx - static_spheres[m, 0]
+                dy = cy - static_spheres[m, 1]
+                dz = cz - static_spheres[m, 2]
+                if np.sqrt(dx * dx + dy * dy + dz * dz) < r + static_spheres[m, 3]:
+                    return False
+        for b in range(boxes.shape[0]):
+            gx = max(max(boxes[b, 0, 0] - cx, cx - boxes[b, 1, 0]), 0.0)
+            gy = max(max(boxes[b, 0, 1] - cy, cy - boxes[b, 1, 1]), 0.0)
+            gz = max(max(boxes[b, 0, 2] - cz, cz - boxes[b, 1, 2]), 0.0)
+            if np.sqrt(gx * gx + gy * gy + gz * gz) < r:
+                return False
+    return True
+
+
 def spheres_hit_static(spheres: np.ndarray, static_spheres: np.ndarray, boxes: np.ndarray,
                        margin: float = 0.0) -> np.ndarray:
     """(S, 4) spheres against fixed obstacles -> (S,) bool, True where a sphere comes within

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .collision import RobotSpheres, spheres_hit_static
+from .collision import RobotSpheres, spheres_clear, spheres_hit_static
 from .kinematics import kinematics_for
 from .model import ArmSpec, RobotModel
 from .poses import tool_pose_down
@@ -65,11 +65,27 @@ class ArmReach:
                   if a.name != arm.name]
         self.static_spheres = np.vstack(others) if others else np.zeros((0, 4))
         self.static_boxes = robot.frame_boxes
+        # the same obstacles as spheres_clear takes them, made once
+        self._clearance = np.where(self.spheres.is_hand, HAND_TABLE_CLEARANCE, TABLE_CLEARANCE)
+        static = np.ascontiguousarray(self.static_spheres, np.float64).reshape(-1, 4)
+        self._static = static
+        self._static_lo = static[:, :3].min(0) if len(static) else np.zeros(3)
+        self._static_hi = static[:, :3].max(0) if len(static) else np.zeros(3)
+        self._static_radius = float(static[:, 3].max()) if len(static) else -np.inf
+        self._boxes = np.ascontiguousarray(self.static_boxes, np.float64).reshape(-1, 2, 3)
         self.seeds = seed_table(robot, arm.name) if with_seeds else SeedTable(
             np.zeros((0, 3)), np.zeros(0), np.zeros((0, 7)))
 
     def clear_of_table_and_frame(self, spheres: np.ndarray, table_z: float = 0.0) -> bool:
-        """True when (S, 4) spheres of this arm clear the table top and the static obstacles."""
+        """True when (S, 4) spheres of this arm clear the table top and the static obstacles
+        (collision.spheres_clear; `clear_of_table_and_frame_reference` is the numpy form)."""
+        return bool(spheres_clear(np.ascontiguousarray(spheres, np.float64),
+                                  table_z + self._clearance, self._static, self._static_lo,
+                                  self._static_hi, self._static_radius, self._boxes))
+
+    def clear_of_table_and_frame_reference(self, spheres: np.ndarray,
+                                           table_z: float = 0.0) -> bool:
+        """`clear_of_table_and_frame` from the table test and spheres_hit_static."""
         clearance = np.where(self.spheres.is_hand, HAND_TABLE_CLEARANCE, TABLE_CLEARANCE)
         if np.any(spheres[:, 2] - spheres[:, 3] < table_z + clearance):
             return False
