@@ -6,7 +6,6 @@ the depth has no return.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numba
@@ -15,22 +14,9 @@ from scipy import ndimage
 
 from ..types import Observation
 
-_points_of: tuple[weakref.ref, np.ndarray] | None = None  # organized_points' last frame
-
 
 def organized_points(observation: Observation) -> np.ndarray:
-    """(H, W, 3) world points of every pixel; NaN where depth is 0 or NaN. Read-only, and
-    kept for the last frame asked (the segmenter and the target check both need them)."""
-    global _points_of
-    if _points_of is not None and _points_of[0]() is observation:
-        return _points_of[1]
-    points = _organized_points(observation)
-    points.setflags(write=False)
-    _points_of = (weakref.ref(observation), points)
-    return points
-
-
-def _organized_points(observation: Observation) -> np.ndarray:
+    """(H, W, 3) world points of every pixel; NaN where depth is 0 or NaN."""
     depth = observation.depth.astype(np.float64)
     valid = np.isfinite(depth) & (depth > 0)
     K = observation.K
