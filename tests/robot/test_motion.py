@@ -157,3 +157,31 @@ def test_spheres_hit_static_matches_the_reference():
         margin = float(rng.choice([0.0, 0.01]))
         assert np.array_equal(spheres_hit_static(spheres, statics, boxes, margin),
                               _spheres_hit_static_reference(spheres, statics, boxes, margin))
+
+
+def test_the_summed_volume_shortcut_gives_the_voxel_walks_answer():
+    """collision.spheres_clear_of_voxels (boxes of voxels without an obstacle skipped by
+    their occupancy_sums) against `not any(spheres_hit_voxels)` on random grids and spheres,
+    some outside the grid."""
+    from cluttersearch.robot.collision import (
+        occupancy_sums,
+        spheres_clear_of_voxels,
+        spheres_hit_voxels,
+    )
+
+    rng = np.random.default_rng(5)
+    origin, res = np.array([-0.2, -0.25, 0.0]), 0.01
+    outcomes = set()
+    for density in (0.0, 0.0005, 0.005, 0.05):
+        for _ in range(40):
+            obstacles = (rng.random((40, 50, 30)) < density).astype(np.uint8)
+            sums = occupancy_sums(obstacles)
+            assert sums[-1, -1, -1] == obstacles.sum()
+            spheres = np.column_stack([rng.uniform(-0.3, 0.3, 20), rng.uniform(-0.35, 0.35, 20),
+                                       rng.uniform(-0.1, 0.4, 20), rng.uniform(0.005, 0.06, 20)])
+            for n in (1, 5, 20):
+                s = np.ascontiguousarray(spheres[:n])
+                clear = bool(spheres_clear_of_voxels(s, obstacles, sums, origin, res))
+                assert clear == (not spheres_hit_voxels(s, obstacles, origin, res).any())
+                outcomes.add(clear)
+    assert outcomes == {True, False}

@@ -139,6 +139,46 @@ def _sphere_hits_voxels(cx, cy, cz, r, obstacles, grid_origin, res):
 
 
 @numba.njit(cache=True)
+def occupancy_sums(obstacles):
+    """(nx+1, ny+1, nz+1) int32 summed-volume table of a uint8 grid: entry (i, j, k) counts
+    the occupied voxels with indices below i, j and k."""
+    nx, ny, nz = obstacles.shape
+    s = np.zeros((nx + 1, ny + 1, nz + 1), np.int32)
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                s[i + 1, j + 1, k + 1] = ((obstacles[i, j, k] != 0) + s[i, j + 1, k + 1]
+                                          + s[i + 1, j, k + 1] + s[i + 1, j + 1, k]
+                                          - s[i, j, k + 1] - s[i, j + 1, k] - s[i + 1, j, k]
+                                          + s[i, j, k])
+    return s
+
+
+@numba.njit(cache=True)
+def spheres_clear_of_voxels(spheres, obstacles, sums, grid_origin, res):
+    """True when no sphere of (S, 4) overlaps an obstacle voxel: `not any(spheres_hit_voxels)`,
+    but a sphere whose box of voxels holds none (sums: occupancy_sums(obstacles)) is not
+    walked voxel by voxel."""
+    nx, ny, nz = obstacles.shape
+    for s in range(spheres.shape[0]):
+        cx, cy, cz, r = spheres[s, 0], spheres[s, 1], spheres[s, 2], spheres[s, 3]
+        i0 = max(int(np.floor((cx - r - grid_origin[0]) / res)), 0)
+        i1 = min(int(np.floor((cx + r - grid_origin[0]) / res)), nx - 1)
+        j0 = max(int(np.floor((cy - r - grid_origin[1]) / res)), 0)
+        j1 = min(int(np.floor((cy + r - grid_origin[1]) / res)), ny - 1)
+        k0 = max(int(np.floor((cz - r - grid_origin[2]) / res)), 0)
+        k1 = min(int(np.floor((cz + r - grid_origin[2]) / res)), nz - 1)
+        if i0 > i1 or j0 > j1 or k0 > k1:
+            continue
+        a, b, c, d, e, f = i0, i1 + 1, j0, j1 + 1, k0, k1 + 1
+        inside = (sums[b, d, f] - sums[a, d, f] - sums[b, c, f] - sums[b, d, e]
+                  + sums[a, c, f] + sums[a, d, e] + sums[b, c, e] - sums[a, c, e])
+        if inside > 0 and _sphere_hits_voxels(cx, cy, cz, r, obstacles, grid_origin, res):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
 def spheres_hit_voxels(spheres, obstacles, grid_origin, res):
     """(S, 4) spheres vs a uint8 obstacle grid -> (S,) bool, True where a sphere overlaps the
     box of any obstacle voxel (sphere-box distance test)."""

@@ -11,7 +11,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .collision import RobotSpheres, spheres_hit_voxels
+from .collision import (
+    RobotSpheres,
+    occupancy_sums,
+    spheres_clear_of_voxels,
+    spheres_hit_voxels,
+)
 from .rrt import RRTConfig, rrt_connect, shortcut
 
 TABLE_CLEARANCE = 0.005  # metres between any robot sphere and the table top
@@ -47,8 +52,14 @@ class JointSpacePlanner:
         """-> ((N, 7) path from start to goal, "") or (None, reason). obstacles: uint8
         voxel grid with its origin (world frame, metres) and resolution (metres)."""
 
+        obstacles = np.ascontiguousarray(obstacles, np.uint8)
+        grid_origin = np.asarray(grid_origin, np.float64)
+        sums = occupancy_sums(obstacles)  # config_valid's answer, without walking empty boxes
+
         def valid(q: np.ndarray) -> bool:
-            return self.config_valid(q, obstacles, grid_origin, resolution)
+            s = self.spheres.at(q)
+            return self.static_valid(s) and bool(
+                spheres_clear_of_voxels(s, obstacles, sums, grid_origin, resolution))
 
         if not valid(goal):
             return None, "goal configuration collides with the belief or table"
