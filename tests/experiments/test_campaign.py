@@ -401,7 +401,8 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
     path.write_text(json.dumps({**old, "scene": "A", "seed": 0, "success": True, "actions": 1,
                                 "failure": None, "steps": [], "wall_time_s": 1.0}))
     # a value other than the old one, per key
-    another = {"planner.target_clearance": "seen", "execution.free_speed_fraction": 0.8}
+    another = {"planner.target_clearance": "seen", "planner.shorten_pushes": True,
+               "execution.free_speed_fraction": 0.8}
     assert set(another) == set(CONFIG_ADDED)
     for key, before in CONFIG_ADDED.items():
         same = AgentConfig()

@@ -229,3 +229,38 @@ def test_the_targets_fingers_clear_its_neighbours_completed_voxels_only_when_tol
         picks = planner.target_picks(belief, planner.prisms(belief), rng, [grasp])
         kept = clearance == "seen" and completed
         assert len(picks) == (1 if kept else 0), (clearance, completed)
+
+
+def test_a_push_whose_stroke_leaves_the_reach_is_tried_again_shorter():
+    """PlannerConfig.shorten_pushes: from the waypoint where IK failed, a shorter push with
+    the retreat up and back; none when off, when IK failed before the stroke, or when the
+    shorter push would move the object too little."""
+    from cluttersearch.planning.planner import MAX_PUSH_SHORTENINGS, MIN_SHORT_PUSH_M
+    from cluttersearch.planning.primitives import push_candidate
+
+    box = block(0.0, -0.3, 3, 0.10)
+    belief = belief_of({1: box})
+    prism = object_prism(GRID.centers(box), 0.01)
+    push = push_candidate(1, prism, 0.0, 20)
+    first = len(push.phases[0].poses) + len(push.phases[1].poses)
+    fail = f"left arm: waypoint {first + 10}: IK did not converge (position error 1.0 cm)"
+    for on in (False, True):
+        planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(shorten_pushes=on))
+        planner._prisms_now = planner.prisms(belief)
+        short = planner._shortened_push(push, fail + "; right arm: first pose unreachable")
+        if not on:
+            assert short is None
+            continue
+        assert short.parameters["stroke_steps"] == 9 and short.parameters["shortened"] == 1
+        assert short.parameters["predicted_displacement_m"] >= MIN_SHORT_PUSH_M
+        end, top = short.phases[3].poses[0][:3, 3], short.phases[3].poses[-1][:3, 3]
+        assert top[0] < end[0] and top[2] > end[2]  # up and back along the +x stroke
+        assert planner._shortened_push(push, f"left arm: waypoint {first - 1}: IK did not "
+                                       "converge") is None  # on the way down: not the stroke
+        assert planner._shortened_push(push, f"left arm: waypoint {first + 2}: IK did not "
+                                       "converge") is None  # too short to move it
+        again = short
+        for _ in range(MAX_PUSH_SHORTENINGS - 1):
+            again = planner._shortened_push(again, f"left arm: waypoint {first + 30}: IK did "
+                                            "not converge") or again
+        assert planner._shortened_push(again, fail) is None  # cut often enough

@@ -83,6 +83,7 @@ record without one was made with this value (so that older campaigns stay reusab
 
 
 CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
+                                "planner.shorten_pushes": False,
                                 "execution.free_speed_fraction": 0.5}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""

@@ -131,6 +131,13 @@ class PlannerConfig:
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
     completed object is the object."""
+    shorten_pushes: bool = False
+    """A Push whose stroke leaves every arm's reach (IK fails on the stroke) is tried again
+    cut short, ending one step before the farthest waypoint an arm reached, when it still
+    moves the object at least MIN_SHORT_PUSH_M (its reward scored anew, in the same
+    best-first order). Off (the paper's): such a push is infeasible; on development scenes
+    the pushes of an object near the reach's edge all failed so at waypoint 15-22 and the
+    planner moved other objects."""
     target_clearance: str = "every"
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the
@@ -146,6 +153,8 @@ class PlannerConfig:
                                  f"of {', '.join(allowed)}")
 
 
+MIN_SHORT_PUSH_M = 0.05  # metres a shortened push must still move its object
+MAX_PUSH_SHORTENINGS = 4  # times one push is cut shorter (shorten_pushes)
 TARGET_CLEARANCE = ("every", "seen")
 """PlannerConfig.target_clearance's values."""
 REACH_PUSH_TURNS = tuple(np.deg2rad([0.0, 25.0, -25.0, 50.0, -50.0]))  # radians, in order
@@ -275,6 +284,7 @@ class ActionPlanner:
         self._obstacles: dict[int, np.ndarray] = {}
         self._collision: dict[int, np.ndarray] = {}  # _collision_obstacles, same belief
         self._seen: dict[int, np.ndarray] = {}  # _seen_obstacles_except, same belief
+        self._prisms_now: dict[int, Prism] | None = None  # this step's prisms (_plan)
         self._target_zone_for: Belief | None = None  # the belief _target_zone was made from
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
         self._contact_checks = True  # off while `plan` tries again without them
@@ -481,6 +491,7 @@ class ActionPlanner:
             return PlanResult(None, "the belief holds no object segments")
         ctx = reward.build_context(belief, shadows, observation)
         prisms = self.prisms(belief)
+        self._prisms_now = prisms  # for _shortened_push
         occupied_all = (belief.labels > 0).astype(np.uint8)
         result = PlanResult(None, "")
         blockers = None
@@ -669,10 +680,17 @@ class ActionPlanner:
                 if result.checked >= check_budget:
                     continue
                 result.checked += 1
-                for arm, joint_phases in self._feasible(cand, belief, occupied_all)[0]:
+                feasible, why = self._feasible(cand, belief, occupied_all)
+                for arm, joint_phases in feasible:
                     terms = self._score(cand, ctx, belief, arm, joint_phases)
                     heapq.heappush(queue, (-terms.total, next(counter), True, cand, terms,
                                            (arm, joint_phases)))
+                short = None if feasible else self._shortened_push(cand, why)
+                if short is not None:
+                    terms = self._score(short, ctx, belief, None, None)
+                    result.candidates.append(ScoredCandidate(short, terms))
+                    heapq.heappush(queue, (-terms.total, next(counter), False, short, terms,
+                                           None))
                 continue
             arm, joint_phases = arm_plan
             approach, why = arm.motion.plan(current[arm.name], joint_phases[0][0], occupied_all,
@@ -703,6 +721,35 @@ class ActionPlanner:
                 return self._action(cand, terms, arm, approach, joint_phases, belief), ""
             whys.append(f"{arm.name} arm: {why}")
         return None, "; ".join(whys)
+
+    def _shortened_push(self, cand: Candidate, why: str) -> Candidate | None:
+        """PlannerConfig.shorten_pushes: the push `cand` ending one step before the farthest
+        stroke waypoint an arm's IK reached (from `why`, _feasible's reasons; when that was
+        in the retreat, two steps shorter), leaving up and back along the stroke
+        (push_candidate's retreat_back), or None when it is off, `cand` is not a push, has
+        been shortened MAX_PUSH_SHORTENINGS times, no arm's IK failed on its stroke or
+        retreat, or the shorter push would move the object less than MIN_SHORT_PUSH_M."""
+        if (not self.config.shorten_pushes or cand.primitive != "push"
+                or cand.parameters.get("shortened", 0) >= MAX_PUSH_SHORTENINGS
+                or self._prisms_now is None or cand.label not in self._prisms_now):
+            return None
+        first = len(cand.phases[0].poses) + len(cand.phases[1].poses)  # the stroke's index
+        reached = [int(part.split("waypoint ")[1].split(":")[0]) for part in why.split("; ")
+                   if "waypoint " in part and "IK did not converge" in part]
+        stroke_reached = max((k - first for k in reached), default=-1)  # waypoints before k
+        params = cand.parameters
+        stroke = min(stroke_reached - 1, params["stroke_steps"] - 2)
+        if stroke_reached < 1 or stroke < 1:
+            return None
+        steps = params["steps"] - (params["stroke_steps"] - stroke)
+        short = push_candidate(cand.label, self._prisms_now[cand.label],
+                               float(np.deg2rad(params["direction_deg"])), steps,
+                               self.config.near_push_start, retreat_back=True)
+        if short.parameters["stroke_steps"] != stroke or (
+                short.parameters["predicted_displacement_m"] < MIN_SHORT_PUSH_M):
+            return None
+        short.parameters["shortened"] = params.get("shortened", 0) + 1
+        return short
 
     def _feasible(self, cand: Candidate, belief: Belief, occupied_all: np.ndarray
                   ) -> tuple[list[tuple[ArmPlanner, list[np.ndarray]]], str]:

@@ -104,7 +104,7 @@ def make_push(label: int, prism: Prism, rng: np.random.Generator,
 
 
 def push_candidate(label: int, prism: Prism, angle: float, steps: int,
-                   near_start: bool = True) -> Candidate:
+                   near_start: bool = True, retreat_back: bool = False) -> Candidate:
     """A push of the object along `angle` (radians, table frame) for `steps` PUSH_STEP steps
     from PUSH_BACKOFF metres behind its centroid (the paper's push).
 
@@ -112,7 +112,10 @@ def push_candidate(label: int, prism: Prism, angle: float, steps: int,
     the object's hull instead (the steps before it are left out), so that the push ends where
     the paper's would and moves the object as far, but its start does not land on a
     neighbour 22 cm away or out of reach, and a wide object (more than PUSH_BACKOFF behind
-    its centroid) can be pushed at all; the stroke is then longer by the steps added."""
+    its centroid) can be pushed at all; the stroke is then longer by the steps added.
+    retreat_back: the hand leaves the stroke's end up and back along the stroke, at 45
+    degrees (APPROACH_HEIGHT up), instead of straight up: nearer the arm where the stroke
+    ends at the edge of its reach."""
     d = np.array([np.cos(angle), np.sin(angle)])
     c = prism.centroid_xy
     lo, _ = prism.extent_along(d)
@@ -141,7 +144,8 @@ def push_candidate(label: int, prism: Prism, angle: float, steps: int,
         Phase(poses([above]), 0.0, "approach"),
         Phase(poses(_line(above, start, 0.03)), 0.0, "descend"),
         Phase(poses(stroke), 0.0, "push"),
-        Phase(poses(_line(end, end + [0, 0, APPROACH_HEIGHT], 0.03)), 0.0, "retreat"),
+        Phase(poses(_line(end, end + ([*(-d * APPROACH_HEIGHT), APPROACH_HEIGHT] if retreat_back
+                                      else [0, 0, APPROACH_HEIGHT]), 0.03)), 0.0, "retreat"),
     ]
     return Candidate("push", label, motion, phases,
                      {"direction_deg": float(np.rad2deg(angle)), "steps": steps,
