@@ -56,3 +56,34 @@ def test_a_blocked_arm_stops_and_lifts_from_where_it_stopped(guard):
         else:
             assert world.stalls == []
         assert np.allclose(world.joint_positions()[arm], home, atol=0.05)
+
+
+@pytest.mark.parametrize("checks", ["waypoint", "segment"])
+def test_at_full_speed_free_motion_is_not_a_stall_and_the_table_is_one_per_segment(checks):
+    """With stall checks over the whole segment and a threshold scaled with the tracked speed
+    (sim.stall_threshold), an arm moving freely at its speed limits is not stopped and one
+    driven into the table is; with checks between waypoints (the default) a path of short
+    waypoints is never checked, so the table does not stop it."""
+    from cluttersearch.world.sim import SPEED_FRACTION, stall_threshold
+
+    assert stall_threshold(SPEED_FRACTION) == stall_threshold(0.2) == pytest.approx(0.1)
+    assert stall_threshold(1.0) == pytest.approx(0.2)
+    scene = load_scene(find_scene("C1"))
+    with SimWorld(scene, np.random.default_rng(0), renderer="raycast",
+                  free_speed_fraction=1.0, stall_checks=checks) as world:
+        arm = world.robot.arms[0].name
+        above, below = _into_the_table(world, arm)
+        home = world.robot.arm(arm).parked_q
+        for q in (above, home, above):
+            world.follow(arm, TrajectorySegment(np.array([q]), None, "approach-path"))
+        assert world.stalls == []
+        world.follow(arm, TrajectorySegment(np.linspace(above, below, 8), None, "return-home"))
+        assert world.stalls == (["return-home"] if checks == "segment" else [])
+
+
+def test_an_unknown_stall_check_is_refused():
+    from cluttersearch.agent import AgentConfig
+    from cluttersearch.config import ConfigError, with_settings
+
+    with pytest.raises(ConfigError, match="stall_checks 'often'"):
+        with_settings(AgentConfig(), {"execution.stall_checks": "often"}, "--set")

@@ -76,6 +76,7 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "push_unreachable_target": False, "avoid_futile_slides": False,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
                               "free_speed_fraction": 0.5, "information_share": 0.0,
+                              "stall_checks": "waypoint",
                               "memory": {"remember_target": True, "release_seen": False,
                                          "objects_from_frame": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
@@ -84,7 +85,8 @@ record without one was made with this value (so that older campaigns stay reusab
 
 CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.shorten_pushes": False,
-                                "execution.free_speed_fraction": 0.5}
+                                "execution.free_speed_fraction": 0.5,
+                                "execution.stall_checks": "waypoint"}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 
@@ -377,6 +379,7 @@ def _jobs(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path
                                   "physics": physics, "stall_guard": True,
                                   "free_speed_fraction":
                                       config.execution.free_speed_fraction,
+                                  "stall_checks": config.execution.stall_checks,
                                   "target_hue_range": hue}, physics)
                 done = _finished(path, job, progress)
                 if done is not None:

@@ -223,7 +223,8 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
     path = Path(out_dir) / "episode.json" if out_dir is not None else None
     with SimWorld(scene, world_rng, renderer=renderer, depth_noise=depth_noise,
                   physics=physics,
-                  free_speed_fraction=config.execution.free_speed_fraction) as world:
+                  free_speed_fraction=config.execution.free_speed_fraction,
+                  stall_checks=config.execution.stall_checks) as world:
         agent = make_agent(agent_name, scene.workspace, world.robot, config,
                            world.target_shape())
         record: dict[str, Any] = {
@@ -232,6 +233,7 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
             **agent.describe(), "seed": seed, "robot": world.robot.name,
             "renderer": world.renderer.name, "physics": physics,
             "stall_guard": world.stall_guard, "free_speed_fraction": world.free_speed_fraction,
+            "stall_checks": world.stall_checks,
             "version": __version__,
             "steps": [],
         }

@@ -39,6 +39,8 @@ DUAL_PARKED = np.array([0.0, 1.57, 0.0, -1.57, 0.0, 0.0, 0.0])
 
 FREE_SPEED_FRACTION = 0.5
 """ExecutionConfig.free_speed_fraction's default."""
+STALL_CHECKS = ("waypoint", "segment")
+"""ExecutionConfig.stall_checks' values (world.sim.SimWorld.follow)."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,16 @@ class ExecutionConfig:
     """Of the joint speed limits, on the segments in free space (world.sim.FREE_SPACE_SEGMENTS:
     the approach from home and the way home); near objects the arm moves at
     world.sim.SPEED_FRACTION of them. Recorded in episode.json as `free_speed_fraction`."""
+    stall_checks: str = "waypoint"
+    """When the stall guard checks an arm's lag (world.sim.STALL_CHECKS): "waypoint" (the
+    default) every 25 physics steps between two waypoints, never on a path whose waypoints
+    lie closer; "segment" every 25 steps of the whole segment, with a lag threshold that
+    grows with the speed tracked above half the limits. Recorded as `stall_checks`."""
+
+    def __post_init__(self) -> None:
+        if self.stall_checks not in STALL_CHECKS:
+            raise ValueError(f"ExecutionConfig.stall_checks {self.stall_checks!r}: expected "
+                             f"one of {', '.join(STALL_CHECKS)}")
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..robot.model import FREE_SPEED_FRACTION, RobotModel
+from ..robot.model import FREE_SPEED_FRACTION, STALL_CHECKS, RobotModel
 from ..sensing.camera import intrinsics_from_fov, look_at
 from ..sensing.noise import KinectNoise
 from ..sensing.render import make_renderer
@@ -44,9 +44,17 @@ object, and the way home after the retreat."""
 MIN_SEGMENT_S = 0.02
 STALL_RAD = 0.1
 """Radians between an arm's servo target and its joints at which it counts as blocked (the
-stall guard, SimWorld(stall_guard=True)): free motion and ordinary pushes lag by at most
-0.02-0.05; an arm driven into a pile it cannot move lags by 0.2 and more."""
-STALL_CHECK_STEPS = 25  # physics steps between stall checks
+stall guard, SimWorld(stall_guard=True)), at SPEED_FRACTION of the speed limits: free motion
+and ordinary pushes lag by at most 0.02-0.05 (0.07 in the fourth joint); an arm driven into a
+pile it cannot move lags by 0.2 and more. A servo's lag grows with the speed it tracks
+(measured on a free joint move: 0.022 rad at 0.5 of the limits, 0.033 at 0.75, 0.044 at
+1.0), so at a higher speed the threshold scales with it (`stall_threshold`)."""
+STALL_CHECK_STEPS = 25
+"""Physics steps between two looks of the stall guard, counted as STALL_CHECKS says
+(ExecutionConfig.stall_checks): "waypoint" (the default, as 0.5.0-0.8.0) between two
+waypoints, so a path whose waypoints lie fewer steps apart is never checked (at full speed
+in free space a hand driven 10 cm into the table was not stopped); "segment" over the whole
+segment, against `stall_threshold` of the speed tracked."""
 STALL_LIFT = 0.12  # metres the hand lifts from where a stalled primitive stopped
 PHYSICS = ("sleep", "awake")
 """How the simulation treats objects at rest once the scene has settled: "sleep" (default)
@@ -55,6 +63,13 @@ its dynamics and contacts until something awake touches it (mjENBL_SLEEP; about 
 execution, docs/benchmarks.md); "awake" simulates every body at every step (the physics before
 0.2.0, kept as the reference)."""
 SLEEP_TOLERANCE = 0.001  # m/s and rad/s, MuJoCo's default
+
+
+def stall_threshold(speed_fraction: float) -> float:
+    """Radians of servo lag at which the stall guard stops an arm tracking a path at
+    `speed_fraction` of its speed limits: STALL_RAD at SPEED_FRACTION, proportional to the
+    speed above it (never below STALL_RAD)."""
+    return STALL_RAD * max(1.0, speed_fraction / SPEED_FRACTION)
 
 
 class SimulationUnstable(RuntimeError):
@@ -206,15 +221,20 @@ class SimWorld:
     def __init__(self, scene: Scene, rng: np.random.Generator, renderer: str = "auto",
                  depth_noise: str | None = None, timestep: float = 0.002,
                  physics: str = "sleep", stall_guard: bool = True,
-                 free_speed_fraction: float = FREE_SPEED_FRACTION):
+                 free_speed_fraction: float = FREE_SPEED_FRACTION,
+                 stall_checks: str = "waypoint"):
         """stall_guard: an arm that cannot follow its path (STALL_RAD behind its servo
         targets) stops there and gives up the rest of that segment, as a robot's collision
         detection would stop it; off (before 0.5.0), the servos kept pulling, and when the next
         segment began the pent-up error swung the arm through the clutter.
         free_speed_fraction: of the joint speed limits on FREE_SPACE_SEGMENTS
-        (robot.model.ExecutionConfig)."""
+        (robot.model.ExecutionConfig); stall_checks: STALL_CHECKS."""
         if physics not in PHYSICS:
             raise ValueError(f"physics {physics!r}: expected one of {PHYSICS}")
+        if stall_checks not in STALL_CHECKS:
+            raise ValueError(f"stall_checks {stall_checks!r}: expected one of "
+                             f"{', '.join(STALL_CHECKS)}")
+        self.stall_checks = stall_checks
         if not 0.0 < free_speed_fraction <= 1.0:
             raise ValueError(f"free_speed_fraction {free_speed_fraction!r}: expected a share "
                              "of the joint speed limits in (0, 1]")
@@ -417,19 +437,25 @@ class SimWorld:
             act = slice(int(act[0]), int(act[-1]) + 1)
         ctrl, model, data = self.data.ctrl, self.model, self.data
         qadr = idx.qadr
+        per_segment = self.stall_checks == "segment"
+        stall_rad = stall_threshold(fraction) if per_segment else STALL_RAD
         stalled = False
+        steps = 0  # of the whole segment ("segment" checks), or of the waypoint ("waypoint")
         for waypoint in np.asarray(segment.joint_path, dtype=np.float64):
             duration = max(float(np.max(np.abs(waypoint - current) / limits)), MIN_SEGMENT_S)
             n = max(1, int(round(duration / dt)))
             # the servo targets of every step at once: current + (waypoint - current) * k / n
             targets = current + (waypoint - current) * (np.arange(1, n + 1) / n)[:, None]
+            if not per_segment:
+                steps = 0
             for k in range(n):
                 ctrl[act] = targets[k]
                 mujoco.mj_step(model, data)
-                if (k + 1) % STALL_CHECK_STEPS == 0:
+                steps += 1
+                if steps % STALL_CHECK_STEPS == 0:
                     self._check_stable()
                     lag = np.max(np.abs(data.qpos[qadr] - targets[k]))
-                    if self.stall_guard and lag > STALL_RAD:
+                    if self.stall_guard and lag > stall_rad:
                         stalled = True
                         break
             self.sim_time_s += (k + 1) * dt
