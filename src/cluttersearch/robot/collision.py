@@ -112,16 +112,23 @@ class RobotSpheres:
         return np.column_stack([centres, self._local[:, 3]])
 
 
+@numba.njit(cache=True, inline="always")
+def _voxel_box(cx, cy, cz, r, shape, grid_origin, res):
+    """(i0, i1, j0, j1, k0, k1): the voxel indices, clipped to the grid, that the sphere's
+    bounding box touches (empty when i0 > i1, j0 > j1 or k0 > k1)."""
+    i0 = max(int(np.floor((cx - r - grid_origin[0]) / res)), 0)
+    i1 = min(int(np.floor((cx + r - grid_origin[0]) / res)), shape[0] - 1)
+    j0 = max(int(np.floor((cy - r - grid_origin[1]) / res)), 0)
+    j1 = min(int(np.floor((cy + r - grid_origin[1]) / res)), shape[1] - 1)
+    k0 = max(int(np.floor((cz - r - grid_origin[2]) / res)), 0)
+    k1 = min(int(np.floor((cz + r - grid_origin[2]) / res)), shape[2] - 1)
+    return i0, i1, j0, j1, k0, k1
+
+
 @numba.njit(cache=True)
 def _sphere_hits_voxels(cx, cy, cz, r, obstacles, grid_origin, res):
     """True where the sphere (centre, radius, metres) overlaps the box of an obstacle voxel."""
-    nx, ny, nz = obstacles.shape
-    i0 = max(int(np.floor((cx - r - grid_origin[0]) / res)), 0)
-    i1 = min(int(np.floor((cx + r - grid_origin[0]) / res)), nx - 1)
-    j0 = max(int(np.floor((cy - r - grid_origin[1]) / res)), 0)
-    j1 = min(int(np.floor((cy + r - grid_origin[1]) / res)), ny - 1)
-    k0 = max(int(np.floor((cz - r - grid_origin[2]) / res)), 0)
-    k1 = min(int(np.floor((cz + r - grid_origin[2]) / res)), nz - 1)
+    i0, i1, j0, j1, k0, k1 = _voxel_box(cx, cy, cz, r, obstacles.shape, grid_origin, res)
     for i in range(i0, i1 + 1):
         bx0 = grid_origin[0] + i * res
         dx = max(bx0 - cx, 0.0, cx - (bx0 + res))
@@ -159,15 +166,9 @@ def spheres_clear_of_voxels(spheres, obstacles, sums, grid_origin, res):
     """True when no sphere of (S, 4) overlaps an obstacle voxel: `not any(spheres_hit_voxels)`,
     but a sphere whose box of voxels holds none (sums: occupancy_sums(obstacles)) is not
     walked voxel by voxel."""
-    nx, ny, nz = obstacles.shape
     for s in range(spheres.shape[0]):
         cx, cy, cz, r = spheres[s, 0], spheres[s, 1], spheres[s, 2], spheres[s, 3]
-        i0 = max(int(np.floor((cx - r - grid_origin[0]) / res)), 0)
-        i1 = min(int(np.floor((cx + r - grid_origin[0]) / res)), nx - 1)
-        j0 = max(int(np.floor((cy - r - grid_origin[1]) / res)), 0)
-        j1 = min(int(np.floor((cy + r - grid_origin[1]) / res)), ny - 1)
-        k0 = max(int(np.floor((cz - r - grid_origin[2]) / res)), 0)
-        k1 = min(int(np.floor((cz + r - grid_origin[2]) / res)), nz - 1)
+        i0, i1, j0, j1, k0, k1 = _voxel_box(cx, cy, cz, r, obstacles.shape, grid_origin, res)
         if i0 > i1 or j0 > j1 or k0 > k1:
             continue
         a, b, c, d, e, f = i0, i1 + 1, j0, j1 + 1, k0, k1 + 1
