@@ -8,7 +8,11 @@ and what the stall guard cut short. How the lost balls of the development set we
 
 --off names switches to turn off: `stall_guard` (the world's), an `AgentConfig` field
 (`avoid_futile_slides`) or a `PlannerConfig` field (`finger_clearance`, `arm_clearance`,
-`safe_return`, `push_unreachable_target`).
+`safe_return`, `push_unreachable_target`). --set KEY=VALUE takes any setting of
+`cluttersearch config` (the `execution.*` ones reach the world):
+
+    python tools/trace_episode.py runs/dev/scenes/sparse-7102.toml baseline 1 \
+        --set execution.free_speed_fraction=1.0 --set execution.stall_checks=segment
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from dataclasses import fields, replace
 import numpy as np
 
 from cluttersearch.agent import AgentConfig, make_agent
+from cluttersearch.config import parse_assignments, with_settings
 from cluttersearch.experiments.episode import episode_rngs, run_episode
 from cluttersearch.planning.planner import PlannerConfig
 from cluttersearch.world.scene import find_scene, load_scene
@@ -48,15 +53,21 @@ def main() -> None:
     parser.add_argument("agent")
     parser.add_argument("seed", type=int)
     parser.add_argument("--off", nargs="*", default=[], metavar="SWITCH")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a setting (cluttersearch config), repeatable")
     args = parser.parse_args()
     scene = load_scene(find_scene(args.scene))
     config, guard = config_without(args.off)
+    config = with_settings(config, parse_assignments(args.set), "--set")
     if scene.target.hue_range is not None:
         from cluttersearch.world.playable import scene_detector
 
         config = replace(config, detector=scene_detector(scene, config.detector))
     world_rng, agent_rng = episode_rngs(args.seed)
-    with SimWorld(scene, world_rng, stall_guard=guard) as world:
+    execution = config.execution
+    with SimWorld(scene, world_rng, stall_guard=guard,
+                  free_speed_fraction=execution.free_speed_fraction,
+                  stall_checks=execution.stall_checks) as world:
         agent = make_agent(args.agent, scene.workspace, world.robot, config, world.target_shape())
         names = {o.label: o.name for o in world.object_states()}
         follow = world.follow
