@@ -64,10 +64,7 @@ def main() -> None:
 
         config = replace(config, detector=scene_detector(scene, config.detector))
     world_rng, agent_rng = episode_rngs(args.seed)
-    execution = config.execution
-    with SimWorld(scene, world_rng, stall_guard=guard,
-                  free_speed_fraction=execution.free_speed_fraction,
-                  stall_checks=execution.stall_checks) as world:
+    with SimWorld(scene, world_rng, stall_guard=guard, execution=config.execution) as world:
         agent = make_agent(args.agent, scene.workspace, world.robot, config, world.target_shape())
         names = {o.label: o.name for o in world.object_states()}
         follow = world.follow

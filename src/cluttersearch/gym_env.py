@@ -143,9 +143,7 @@ class ClutterSearchEnv(gym.Env):
         self.scene = self._scene(episode_seed)
         world_rng, self._agent_rng = episode_rngs(episode_seed)
         self.world = SimWorld(self.scene, world_rng, renderer=self.renderer,
-                              depth_noise=self.depth_noise,
-                              free_speed_fraction=self.config.execution.free_speed_fraction,
-                              stall_checks=self.config.execution.stall_checks)
+                              depth_noise=self.depth_noise, execution=self.config.execution)
         self.referee = SimReferee(self.world, LIFT_HEIGHT)
         self.robot = self.world.robot
         self.agent = make_agent(self.agent_name, self.scene.workspace, self.robot, self.config,

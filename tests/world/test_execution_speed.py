@@ -19,7 +19,7 @@ def test_free_space_segments_take_the_time_their_speed_says():
     times = {}
     for fraction in (0.5, 1.0):
         with SimWorld(scene, np.random.default_rng(0), renderer="raycast",
-                      free_speed_fraction=fraction) as world:
+                      execution=ExecutionConfig(free_speed_fraction=fraction)) as world:
             arm = world.robot.arms[0]
             start = world.joint_positions()[arm.name].copy()
             goal = start + np.array([0.4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -38,7 +38,7 @@ def test_the_setting_is_checked_and_recorded():
         with_settings(AgentConfig(), {"execution.free_speed_fraction": "0"}, "--set")
     with pytest.raises(ValueError, match="free_speed_fraction"):
         SimWorld(load_scene(find_scene("C1")), np.random.default_rng(0), renderer="raycast",
-                 free_speed_fraction=1.5)
+                 execution=ExecutionConfig(free_speed_fraction=1.5))
     from cluttersearch.experiments.episode import run_sim_episode
 
     config = replace(AgentConfig(), execution=ExecutionConfig(free_speed_fraction=0.75))

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from cluttersearch.robot.kinematics import RobotKinematics
+from cluttersearch.robot.model import ExecutionConfig
 from cluttersearch.robot.poses import tool_pose_down
 from cluttersearch.types import Action, RewardTerms, TrajectorySegment
 from cluttersearch.world.scene import find_scene, load_scene
@@ -70,7 +71,8 @@ def test_at_full_speed_free_motion_is_not_a_stall_and_the_table_is_one_per_segme
     assert stall_threshold(1.0) == pytest.approx(0.2)
     scene = load_scene(find_scene("C1"))
     with SimWorld(scene, np.random.default_rng(0), renderer="raycast",
-                  free_speed_fraction=1.0, stall_checks=checks) as world:
+                  execution=ExecutionConfig(free_speed_fraction=1.0, stall_checks=checks)
+                  ) as world:
         arm = world.robot.arms[0].name
         above, below = _into_the_table(world, arm)
         home = world.robot.arm(arm).parked_q

@@ -16,7 +16,7 @@ on; its file stays unfinished, so the next run tries it again.
 from __future__ import annotations
 
 import contextlib
-import json
+import copy
 import logging
 import multiprocessing
 import os
@@ -76,7 +76,6 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "push_unreachable_target": False, "avoid_futile_slides": False,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
                               "free_speed_fraction": 0.5, "information_share": 0.0,
-                              "stall_checks": "waypoint",
                               "memory": {"remember_target": True, "release_seen": False,
                                          "objects_from_frame": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
@@ -95,7 +94,7 @@ def _with_added(tree: Any) -> Any:
     """A recorded config tree with every CONFIG_ADDED key it lacks filled in."""
     if not isinstance(tree, dict):
         return tree
-    out = json.loads(json.dumps(tree))
+    out = copy.deepcopy(tree)
     for key, value in CONFIG_ADDED.items():
         *parents, name = key.split(".")
         node = out
@@ -379,7 +378,6 @@ def _jobs(agents: list[str], scenes: list[str], seeds: list[int], out_root: Path
                                   "physics": physics, "stall_guard": True,
                                   "free_speed_fraction":
                                       config.execution.free_speed_fraction,
-                                  "stall_checks": config.execution.stall_checks,
                                   "target_hue_range": hue}, physics)
                 done = _finished(path, job, progress)
                 if done is not None:

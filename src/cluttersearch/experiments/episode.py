@@ -222,9 +222,7 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
     started = time.perf_counter()
     path = Path(out_dir) / "episode.json" if out_dir is not None else None
     with SimWorld(scene, world_rng, renderer=renderer, depth_noise=depth_noise,
-                  physics=physics,
-                  free_speed_fraction=config.execution.free_speed_fraction,
-                  stall_checks=config.execution.stall_checks) as world:
+                  physics=physics, execution=config.execution) as world:
         agent = make_agent(agent_name, scene.workspace, world.robot, config,
                            world.target_shape())
         record: dict[str, Any] = {

@@ -132,12 +132,13 @@ class PlannerConfig:
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
     completed object is the object."""
     shorten_pushes: bool = False
-    """A Push whose stroke leaves every arm's reach (IK fails on the stroke) is tried again
-    cut short, ending one step before the farthest waypoint an arm reached, when it still
-    moves the object at least MIN_SHORT_PUSH_M (its reward scored anew, in the same
-    best-first order). Off (the paper's): such a push is infeasible; on development scenes
-    the pushes of an object near the reach's edge all failed so at waypoint 15-22 and the
-    planner moved other objects."""
+    """A Push whose stroke or retreat leaves every arm's reach (IK fails there) is tried
+    again cut short (ActionPlanner._shortened_push: ending before the farthest waypoint an
+    arm reached, the hand leaving up and back along the stroke), at most
+    MAX_PUSH_SHORTENINGS times, while it still moves the object MIN_SHORT_PUSH_M (its
+    reward scored anew, in the same best-first order). Off (the paper's): such a push is
+    infeasible; on development scenes the pushes of an object near the reach's edge all
+    failed so at waypoint 15-22 and the planner moved other objects."""
     target_clearance: str = "every"
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the

@@ -277,10 +277,11 @@ class BodyTree:
     each body's fixed offset from its parent; kind (B,) int64: its joint (JOINT_FIXED,
     JOINT_HINGE, JOINT_SLIDE; one at most); axis, anchor (B, 3): the joint's axis and
     position in the body's frame; coordinate (B,) int64: the joint's index in the
-    configuration vector `tree_fk` takes (-1: none). Bodies come parents first; a body
-    whose parent is the world has parent -1 and its offset from the world frame. Metres,
-    radians."""
+    configuration vector `tree_fk` takes (-1: none); ids (B,) int64: each body's id in the
+    model it was read from. Bodies come parents first; a body whose parent is the world has
+    parent -1 and its offset from the world frame. Metres, radians."""
 
+    ids: np.ndarray
     parent: np.ndarray
     body_pos: np.ndarray
     body_rot: np.ndarray
@@ -329,10 +330,10 @@ class BodyTree:
                 out["axis"][i] = model.jnt_axis[j]
                 out["anchor"][i] = model.jnt_pos[j]
                 out["coordinate"][i] = coordinate[j]
-        return cls(**out)
+        return cls(ids=np.array(order, np.int64), **out)
 
     def kernel_args(self) -> tuple[np.ndarray, ...]:
-        """The arrays `tree_fk` and `tree_points` take after q, in their order."""
+        """The arrays `tree_fk` and `tree_spheres` take after q, in their order."""
         return (self.parent, self.body_pos, self.body_rot, self.kind, self.axis, self.anchor,
                 self.coordinate)
 

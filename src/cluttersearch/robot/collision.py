@@ -19,17 +19,6 @@ if TYPE_CHECKING:
     from .kinematics import RobotKinematics
 
 
-def _with_ancestors(model: mujoco.MjModel, bodies) -> set[int]:
-    """The bodies (ids) and every body above them, the world left out."""
-    out: set[int] = set()
-    for b in bodies:
-        b = int(b)
-        while b != 0:
-            out.add(b)
-            b = int(model.body_parentid[b])
-    return out
-
-
 def _local_spheres(model: mujoco.MjModel, geom: int) -> np.ndarray:
     """(S, 4) sphere centres (geom frame) and radii covering one geom."""
     import mujoco
@@ -84,7 +73,7 @@ class RobotSpheres:
             model.joint(f"{prefix}finger_{side}").id for side in ("left", "right")]
         bodies = model.geom_bodyid[self._geoms]
         self.tree = BodyTree.from_model(model, sorted(set(bodies.tolist())), joints)
-        order = {b: i for i, b in enumerate(sorted(_with_ancestors(model, bodies)))}
+        order = {int(b): i for i, b in enumerate(self.tree.ids)}
         self._point_body = np.array([order[int(b)] for b in bodies], np.int64)
         geom_rot = np.array([_quat_to_mat(model.geom_quat[g]) for g in self._geoms])
         centres = (model.geom_pos[self._geoms]

@@ -59,6 +59,9 @@ class ExecutionConfig:
     grows with the speed tracked above half the limits. Recorded as `stall_checks`."""
 
     def __post_init__(self) -> None:
+        if not 0.0 < self.free_speed_fraction <= 1.0:
+            raise ValueError(f"ExecutionConfig.free_speed_fraction {self.free_speed_fraction!r}:"
+                             " expected a share of the joint speed limits in (0, 1]")
         if self.stall_checks not in STALL_CHECKS:
             raise ValueError(f"ExecutionConfig.stall_checks {self.stall_checks!r}: expected "
                              f"one of {', '.join(STALL_CHECKS)}")

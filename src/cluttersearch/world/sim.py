@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..robot.model import FREE_SPEED_FRACTION, STALL_CHECKS, RobotModel
+from ..robot.model import ExecutionConfig, RobotModel
 from ..sensing.camera import intrinsics_from_fov, look_at
 from ..sensing.noise import KinectNoise
 from ..sensing.render import make_renderer
@@ -50,7 +50,7 @@ pile it cannot move lags by 0.2 and more. A servo's lag grows with the speed it 
 (measured on a free joint move: 0.022 rad at 0.5 of the limits, 0.033 at 0.75, 0.044 at
 1.0), so at a higher speed the threshold scales with it (`stall_threshold`)."""
 STALL_CHECK_STEPS = 25
-"""Physics steps between two looks of the stall guard, counted as STALL_CHECKS says
+"""Physics steps between two looks of the stall guard, counted as robot.model.STALL_CHECKS says
 (ExecutionConfig.stall_checks): "waypoint" (the default, as 0.5.0-0.8.0) between two
 waypoints, so a path whose waypoints lie fewer steps apart is never checked (at full speed
 in free space a hand driven 10 cm into the table was not stopped); "segment" over the whole
@@ -221,27 +221,21 @@ class SimWorld:
     def __init__(self, scene: Scene, rng: np.random.Generator, renderer: str = "auto",
                  depth_noise: str | None = None, timestep: float = 0.002,
                  physics: str = "sleep", stall_guard: bool = True,
-                 free_speed_fraction: float = FREE_SPEED_FRACTION,
-                 stall_checks: str = "waypoint"):
+                 execution: ExecutionConfig | None = None):
         """stall_guard: an arm that cannot follow its path (STALL_RAD behind its servo
         targets) stops there and gives up the rest of that segment, as a robot's collision
         detection would stop it; off (before 0.5.0), the servos kept pulling, and when the next
         segment began the pent-up error swung the arm through the clutter.
-        free_speed_fraction: of the joint speed limits on FREE_SPACE_SEGMENTS
-        (robot.model.ExecutionConfig); stall_checks: STALL_CHECKS."""
+        execution: how the paths run (robot.model.ExecutionConfig: the arm's speed on
+        FREE_SPACE_SEGMENTS, its STALL_CHECKS); its defaults when None."""
         if physics not in PHYSICS:
             raise ValueError(f"physics {physics!r}: expected one of {PHYSICS}")
-        if stall_checks not in STALL_CHECKS:
-            raise ValueError(f"stall_checks {stall_checks!r}: expected one of "
-                             f"{', '.join(STALL_CHECKS)}")
-        self.stall_checks = stall_checks
-        if not 0.0 < free_speed_fraction <= 1.0:
-            raise ValueError(f"free_speed_fraction {free_speed_fraction!r}: expected a share "
-                             "of the joint speed limits in (0, 1]")
+        execution = execution or ExecutionConfig()
+        self.stall_checks = execution.stall_checks
         self.scene = scene
         self.physics = physics
         self.stall_guard = stall_guard
-        self.free_speed_fraction = free_speed_fraction  # of the speed limits, in free space
+        self.free_speed_fraction = execution.free_speed_fraction  # of the limits, free space
         self.stalls: list[str] = []  # the labels of the segments the stall guard cut short
         self._kinematics: dict = {}  # arm name -> robot.kinematics.RobotKinematics, on a stall
         self.rng = rng
