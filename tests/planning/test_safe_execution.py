@@ -18,7 +18,12 @@ from cluttersearch.planning.planner import (
     fingers_collide,
     open_finger_spheres,
 )
-from cluttersearch.planning.primitives import APPROACH_HEIGHT, grasp_opening, slide_candidate
+from cluttersearch.planning.primitives import (
+    APPROACH_HEIGHT,
+    grasp_opening,
+    make_pick,
+    slide_candidate,
+)
 from cluttersearch.planning.prism import Grasp, object_prism
 from cluttersearch.robot.model import dual_iiwa7
 from cluttersearch.robot.poses import tool_pose_down
@@ -229,6 +234,32 @@ def test_the_targets_fingers_clear_its_neighbours_completed_voxels_only_when_tol
         picks = planner.target_picks(belief, planner.prisms(belief), rng, [grasp])
         kept = clearance == "seen" and completed
         assert len(picks) == (1 if kept else 0), (clearance, completed)
+
+
+@pytest.mark.parametrize("clearance", ["every", "seen"])
+def test_the_start_pose_clears_completed_voxels_only_when_told(clearance):
+    """A neighbour whose voxels stand where the palm at a Pick's grasp goes (6 cm wide along
+    y, 15 cm up): "every" makes the start pose collide whether they are seen or completed,
+    "seen" only when they are seen; the grasped object's own voxels never count."""
+    target = block(0.0, -0.3, 3, 0.10)
+    grasp = Grasp(np.array([0.0, -0.3, 0.08]), np.pi / 2, 0.06, 0.06)
+    neighbour = block(0.0, -0.37, 1, 0.145)
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(start_clearance=clearance))
+    for completed in (True, False):
+        belief = belief_of({1: target, 2: neighbour})
+        belief.target_label = 1
+        if completed:
+            belief.completed[tuple(neighbour.T)] = True
+        pick = make_pick(1, object_prism(GRID.centers(target), 0.01), grasp, Workspace(),
+                         np.random.default_rng(0), True)
+        occupied = (belief.labels > 0).astype(np.uint8)
+        _, why = planner._feasible(pick, belief, occupied)
+        collides = why == "start hand pose collides"
+        assert collides == (clearance == "every" or not completed), (clearance, completed)
+        alone = belief_of({1: target})
+        alone.target_label = 1
+        _, why = planner._feasible(pick, alone, (alone.labels > 0).astype(np.uint8))
+        assert why != "start hand pose collides"
 
 
 def test_a_push_whose_stroke_leaves_the_reach_is_tried_again_shorter():

@@ -143,12 +143,18 @@ class PlannerConfig:
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the
     sensor "seen" of them, as every other grasp (finger_clearance)."""
+    start_clearance: str = "every"
+    """What the hand at a candidate's start pose (a Pick's or Slide's grasp, a Push's first
+    pose down) must clear besides the table: "every" occupied voxel (the default; a grasp's
+    own object left out), or the voxels the sensor "seen" (completion's guesses left out, as
+    the open-finger and arm-link checks)."""
 
     def __post_init__(self) -> None:
         from .primitives import PUSH_DIRECTIONS
 
         for name, allowed in (("push_directions", PUSH_DIRECTIONS),
-                              ("target_clearance", TARGET_CLEARANCE)):
+                              ("target_clearance", TARGET_CLEARANCE),
+                              ("start_clearance", TARGET_CLEARANCE)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"PlannerConfig.{name} {getattr(self, name)!r}: expected one "
                                  f"of {', '.join(allowed)}")
@@ -157,7 +163,7 @@ class PlannerConfig:
 MIN_SHORT_PUSH_M = 0.05  # metres a shortened push must still move its object
 MAX_PUSH_SHORTENINGS = 4  # times one push is cut shorter (shorten_pushes)
 TARGET_CLEARANCE = ("every", "seen")
-"""PlannerConfig.target_clearance's values."""
+"""PlannerConfig.target_clearance's and start_clearance's values."""
 REACH_PUSH_TURNS = tuple(np.deg2rad([0.0, 25.0, -25.0, 50.0, -50.0]))  # radians, in order
 FUTILE_GRASP_RADIUS = 0.03  # metres around a grasp that moved nothing
 SPARE_MARGIN = 0.03  # metres around the visible target's columns that spare_target keeps clear
@@ -757,9 +763,7 @@ class ActionPlanner:
         """Every arm that can run the candidate with its joint paths, and why the others
         cannot ("; "-joined)."""
         g = belief.grid
-        obstacles = occupied_all
-        if cand.start_check_excludes_object:
-            obstacles = self._obstacles_except(belief, cand.label)
+        obstacles = self._start_obstacles(cand, belief, occupied_all)
         start = self.hand_spheres(cand.start_check)
         if np.any(start[:, 2] - start[:, 3] < 0.0) or np.any(
                 spheres_hit_voxels(start, obstacles, g.origin, g.resolution)):
@@ -779,6 +783,18 @@ class ActionPlanner:
             else:
                 feasible.append((arm, phases))
         return feasible, "; ".join(whys)
+
+    def _start_obstacles(self, cand: Candidate, belief: Belief, occupied_all: np.ndarray
+                         ) -> np.ndarray:
+        """The uint8 voxels the hand at the candidate's start pose must clear
+        (PlannerConfig.start_clearance): a grasp's own object left out."""
+        seen = self.config.start_clearance == "seen"
+        if cand.start_check_excludes_object:
+            return (self._seen_obstacles_except(belief, cand.label) if seen
+                    else self._obstacles_except(belief, cand.label))
+        if seen:
+            return (occupied_all.astype(bool) & ~belief.completed).astype(np.uint8)
+        return occupied_all
 
     def _score(self, cand: Candidate, ctx, belief: Belief, arm: ArmPlanner | None,
                joint_phases) -> RewardTerms:
