@@ -81,3 +81,23 @@ def test_a_body_tree_refuses_joints_it_was_not_given(kin):
     hand = model.body(f"{kin.arm.prefix}finger_left").id
     with pytest.raises(ValueError, match="not a listed hinge or slide"):
         BodyTree.from_model(model, [hand], [model.joint(n).id for n in kin.arm.joint_names])
+
+
+@pytest.mark.parametrize("robot", ["dual", "single"])
+def test_the_chain_from_the_arms_data_equals_the_compiled_models(robot):
+    """Chain.from_arm (no MuJoCo) against Chain.from_model on the arm's compiled MJCF: every
+    field bit for bit, for the turned mounts of the two-arm robot and the upright one-arm."""
+    from dataclasses import fields
+
+    from cluttersearch.robot.chain import Chain
+    from cluttersearch.robot.kinematics import RobotKinematics
+    from cluttersearch.robot.model import dual_iiwa7, single_iiwa7
+
+    model = dual_iiwa7() if robot == "dual" else single_iiwa7((0.0, -0.6, 0.0))
+    for arm in model.arms:
+        kin = RobotKinematics(arm)
+        compiled = Chain.from_model(kin.model, kin.model.site(f"{arm.prefix}tcp").id,
+                                    [kin.model.joint(n).id for n in arm.joint_names])
+        built = Chain.from_arm(arm)
+        for f in fields(Chain):
+            assert np.array_equal(getattr(built, f.name), getattr(compiled, f.name)), f.name

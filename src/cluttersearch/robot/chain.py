@@ -1,8 +1,10 @@
 """A serial arm as plain arrays, and numba kernels for its forward kinematics and IK; the
 whole robot's bodies as a tree (`BodyTree`, `tree_fk`) for its collision spheres.
 
-`Chain.from_model` reads, once, the fixed transforms and hinge axes between an arm's base and
-its tool centre point from the arm's MuJoCo model (`RobotKinematics`'s); `ik_solve` is the
+`Chain.from_arm` builds the fixed transforms and hinge axes between an arm's base and its
+tool centre point from the arm's own data, without MuJoCo (`RobotKinematics` uses it);
+`Chain.from_model` reads the same from a compiled MuJoCo model, bit for bit (the test of
+the one against the other); `ik_solve` is the
 same damped-least-squares iteration as `RobotKinematics.solve_reference` (MuJoCo's
 mj_kinematics and mj_jacSite each iteration), compiled: the planner solves IK along every
 candidate's path, and with MuJoCo called from Python each of the ~65 iterations of a solve
@@ -22,8 +24,12 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
+from . import iiwa7
+
 if TYPE_CHECKING:
     import mujoco
+
+    from .model import ArmSpec
 
 
 def _quat_to_mat(quat: np.ndarray) -> np.ndarray:
@@ -50,6 +56,12 @@ class Chain:
     anchor: np.ndarray
     tip_pos: np.ndarray
     tip_rot: np.ndarray
+
+    @classmethod
+    def from_arm(cls, arm: ArmSpec) -> Chain:
+        """From the arm's own data (robot/iiwa7.py's link table and its mount), without
+        MuJoCo: equal to `from_model` on the arm's compiled MJCF (tests/robot/test_chain.py)."""
+        return cls(**iiwa7.chain_data(arm.mount_position, arm.mount_quaternion))
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, site: int, joints: list[int]) -> Chain:

@@ -66,7 +66,7 @@ def arm_bodies_xml(prefix: str, base: tuple[float, float, float],
                      f'fromto="0 0 {0.02 if i > 1 else 0.0} 0 0 {length}" rgba="{rgba}"/>')
         indent += "  "
     hand = [
-        f'<body name="{prefix}hand" pos="0 0 0.045" gravcomp="1">',
+        f'<body name="{prefix}hand" pos="0 0 {FLANGE_OFFSET}" gravcomp="1">',
         '  <inertial pos="0 0 0.03" mass="0.6" diaginertia="0.002 0.002 0.002"/>',
         '  <geom class="robot" type="box" size="0.03 0.08 0.022" pos="0 0 0.022" '
         'rgba="0.2 0.2 0.2 1"/>',
@@ -95,6 +95,39 @@ def arm_bodies_xml(prefix: str, base: tuple[float, float, float],
         lines.append(f"{indent}</body>")
     lines.append("</body>")
     return "\n".join(lines)
+
+
+def mount_rotation(quat: tuple[float, float, float, float]) -> np.ndarray:
+    """(3, 3) float64 rotation of the arm's base as its MJCF states it: the (w, x, y, z)
+    quaternion written to 8 decimals, normalised, turned into a matrix by MuJoCo's formula
+    (mju_quat2Mat), so that a chain built from these data equals the compiled model's."""
+    q = np.array([float(f"{v:.8f}") for v in quat])
+    q = q / np.sqrt(q @ q)
+    w, x, y, z = q
+    if w == 1.0 and x == y == z == 0.0:
+        return np.eye(3)
+    return np.array([[w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z]])
+
+
+def chain_data(base: tuple[float, float, float],
+               quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+               ) -> dict[str, np.ndarray]:
+    """The arm's kinematic chain from its base (metres, table frame) to the tool centre
+    point, from this module's link table, as robot.chain.Chain's fields: what
+    `arm_bodies_xml` compiles to, without MuJoCo."""
+    rot = mount_rotation(quat)
+    n = len(_LINKS)
+    link_pos = np.zeros((n, 3))
+    link_pos[1:, 2] = [offset for offset, *_ in _LINKS[1:]]
+    axes = np.array([[float(v) for v in axis.split()] for _, axis, *_ in _LINKS])
+    return {"base_pos": np.asarray(base, np.float64) + rot @ np.array([0.0, 0.0, _LINKS[0][0]]),
+            "base_rot": rot @ np.eye(3), "link_pos": link_pos,
+            "link_rot": np.repeat(np.eye(3)[None], n, axis=0), "axis": axes,
+            "anchor": np.zeros((n, 3)),
+            "tip_pos": np.array([0.0, 0.0, FLANGE_OFFSET]) + np.array([0.0, 0.0, TCP_OFFSET]),
+            "tip_rot": np.eye(3)}
 
 
 def robot_defaults_xml() -> str:

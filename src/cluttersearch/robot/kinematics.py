@@ -73,8 +73,7 @@ class RobotKinematics:
             f"{arm.prefix}finger_{side}").id] for side in ("left", "right")])
         self._jacp = np.zeros((3, self.model.nv))
         self._jacr = np.zeros((3, self.model.nv))
-        self.chain = Chain.from_model(self.model, self._tcp,
-                                      [self.model.joint(n).id for n in arm.joint_names])
+        self.chain = Chain.from_arm(arm)  # the IK's chain: from the arm's data, not MuJoCo
 
     def set(self, q: np.ndarray, finger_opening: float = 0.0) -> None:
         """Put the model at configuration q (7,) radians with the fingers `finger_opening`
