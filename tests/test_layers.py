@@ -50,6 +50,25 @@ def test_the_stages_import_without_mujoco():
     assert out.stdout.strip() == "{}", f"modules that need MuJoCo to import: {out.stdout}"
 
 
+def test_a_planner_plans_on_the_robots_data_without_mujoco():
+    """Not only imports: the robot's kinematics, collision spheres and an ActionPlanner are
+    built, and IK solved, from the robot model's own data with MuJoCo blocked."""
+    script = textwrap.dedent("""
+        import sys
+        sys.modules["mujoco"] = None
+        from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+        from cluttersearch.robot.model import dual_iiwa7
+        from cluttersearch.world.scene import Workspace
+        planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
+        arm = planner.arms[0]
+        q = arm.arm.parked_q
+        print(arm.kin.solve(arm.kin.tool_pose(q), q).ok, arm.spheres.at(q).shape[1])
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["True", "4"]
+
+
 def test_the_backend_modules_do_need_mujoco():
     """The contract is not vacuous: blocking MuJoCo does fail the modules named backend."""
     script = (f"PACKAGES = {('sensing',)!r}\nSKIP = []\n" + SCRIPT)

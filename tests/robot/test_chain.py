@@ -101,3 +101,38 @@ def test_the_chain_from_the_arms_data_equals_the_compiled_models(robot):
         built = Chain.from_arm(arm)
         for f in fields(Chain):
             assert np.array_equal(getattr(built, f.name), getattr(compiled, f.name)), f.name
+
+
+def test_the_tool_pose_matches_mujocos(kin):
+    """RobotKinematics.tool_pose (the compiled chain) against tool_pose_reference (MuJoCo)."""
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        q = rng.uniform(kin.lower, kin.upper)
+        assert np.allclose(kin.tool_pose(q), kin.tool_pose_reference(q), atol=1e-12, rtol=0)
+
+
+def test_the_arms_geoms_from_its_data_equal_the_compiled_models():
+    """iiwa7.body_data's geoms (kind, size, pos, rot) and bodies against the compiled MJCF,
+    bit for bit: the spheres built from the data are MuJoCo's geoms'."""
+    import mujoco
+
+    from cluttersearch.robot import iiwa7
+    from cluttersearch.robot.chain import _quat_to_mat
+    from cluttersearch.robot.kinematics import RobotKinematics
+    from cluttersearch.robot.model import dual_iiwa7
+
+    kinds = {"capsule": mujoco.mjtGeom.mjGEOM_CAPSULE, "box": mujoco.mjtGeom.mjGEOM_BOX,
+             "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
+    arm = dual_iiwa7().arms[0]
+    model = RobotKinematics(arm).model
+    for body in iiwa7.body_data(arm.mount_position, arm.mount_quaternion):
+        b = model.body(arm.prefix + body["name"])
+        assert np.array_equal(model.body_pos[b.id], body["pos"]), body["name"]
+        assert np.array_equal(_quat_to_mat(model.body_quat[b.id]), body["rot"]), body["name"]
+        assert int(model.body_geomnum[b.id]) == len(body["geoms"]), body["name"]
+        for k, (kind, size, pos, rot) in enumerate(body["geoms"]):
+            g = int(model.body_geomadr[b.id]) + k
+            assert model.geom_type[g] == kinds[kind]
+            assert np.array_equal(model.geom_size[g], size)
+            assert np.array_equal(model.geom_pos[g], pos)
+            assert np.array_equal(_quat_to_mat(model.geom_quat[g]), rot)

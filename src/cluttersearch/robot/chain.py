@@ -344,6 +344,27 @@ class BodyTree:
                 out["coordinate"][i] = coordinate[j]
         return cls(ids=np.array(order, np.int64), **out)
 
+    @classmethod
+    def from_bodies(cls, bodies: list[dict], joints: list[str]) -> BodyTree:
+        """From a body list as robot/iiwa7.py's `body_data` gives it (parents first), without
+        MuJoCo: every body; `joints` (names) give the configuration vector's order, and
+        ids are the bodies' indices in the list. A moving body's joint must be listed."""
+        kinds = {"fixed": JOINT_FIXED, "hinge": JOINT_HINGE, "slide": JOINT_SLIDE}
+        coordinate = {name: k for k, name in enumerate(joints)}
+        for body in bodies:
+            if body["joint"] != "fixed" and body["joint_name"] not in coordinate:
+                raise ValueError(f"joint {body['joint_name']!r} is not a listed hinge or slide")
+        return cls(ids=np.arange(len(bodies), dtype=np.int64),
+                   parent=np.array([b["parent"] for b in bodies], np.int64),
+                   body_pos=np.array([b["pos"] for b in bodies], np.float64),
+                   body_rot=np.array([b["rot"] for b in bodies], np.float64),
+                   kind=np.array([kinds[b["joint"]] for b in bodies], np.int64),
+                   axis=np.array([b["axis"] for b in bodies], np.float64),
+                   anchor=np.zeros((len(bodies), 3)),
+                   coordinate=np.array([coordinate.get(b["joint_name"], -1)
+                                        if b["joint"] != "fixed" else -1 for b in bodies],
+                                       np.int64))
+
     def kernel_args(self) -> tuple[np.ndarray, ...]:
         """The arrays `tree_fk` and `tree_spheres` take after q, in their order."""
         return (self.parent, self.body_pos, self.body_rot, self.kind, self.axis, self.anchor,

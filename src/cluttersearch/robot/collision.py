@@ -11,37 +11,36 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
-from .chain import BodyTree, _quat_to_mat, tree_spheres
+from . import iiwa7
+from .chain import BodyTree, tree_spheres
 
 if TYPE_CHECKING:
-    import mujoco
-
     from .kinematics import RobotKinematics
 
 
-def _local_spheres(model: mujoco.MjModel, geom: int) -> np.ndarray:
-    """(S, 4) sphere centres (geom frame) and radii covering one geom."""
-    import mujoco
-
-    size = model.geom_size[geom]
-    kind = model.geom_type[geom]
-    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+def _local_spheres(kind: str, size: np.ndarray) -> np.ndarray:
+    """(S, 4) sphere centres (geom frame) and radii covering one geom: kind "capsule",
+    "cylinder" or "box", size (3,) MuJoCo's half sizes (metres)."""
+    if kind == "capsule":
         radius, half = size[0], size[1]
         n = max(2, int(np.ceil(2 * half / radius)) + 1)
         z = np.linspace(-half, half, n)
         return np.column_stack([np.zeros(n), np.zeros(n), z, np.full(n, radius)])
-    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+    if kind == "cylinder":
         radius, half = size[0], size[1]
         n = max(2, int(np.ceil(2 * half / radius)) + 1)
         z = np.linspace(-half, half, n)
         return np.column_stack([np.zeros(n), np.zeros(n), z, np.full(n, radius * 1.1)])
-    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+    if kind == "box":
         r = float(min(size)) * 1.2
         axes = [np.linspace(-s + min(s, r * 0.8), s - min(s, r * 0.8), max(1, int(np.ceil(
             2 * s / (1.4 * r))))) for s in size]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
         return np.column_stack([grid, np.full(len(grid), r)])
-    return np.zeros((0, 4))
+    raise ValueError(f"no spheres for a {kind!r} geom")
+
+
+HAND_BODIES = ("hand", "finger_left", "finger_right")  # names without the arm's prefix
 
 
 class RobotSpheres:
@@ -50,35 +49,27 @@ class RobotSpheres:
     def __init__(self, kinematics: RobotKinematics, skip_bodies: tuple[str, ...] = (
             "iiwa_base", "iiwa_link_1")):
         """skip_bodies: bodies (names without the arm's prefix) left out: the base and the
-        first link never move off the mount, which is known not to collide."""
+        first link never move off the mount, which is known not to collide. Built from the
+        arm's own data (iiwa7.body_data, no MuJoCo); `kinematics` serves `at_reference`."""
         self.kin = kinematics
-        model = kinematics.model
-        prefix = kinematics.arm.prefix
-        skip = {model.body(prefix + b).id for b in skip_bodies}
-        self._geoms, self._local, self._hand = [], [], []
-        hand_bodies = {model.body(prefix + b).id for b in ("hand", "finger_left",
-                                                           "finger_right")}
-        for g in range(model.ngeom):
-            if model.geom_bodyid[g] in skip:
-                continue
-            spheres = _local_spheres(model, g)
-            self._geoms.append(np.full(len(spheres), g))
-            self._local.append(spheres)
-            self._hand.append(np.full(len(spheres), model.geom_bodyid[g] in hand_bodies))
-        self._geoms = np.concatenate(self._geoms)
-        self._local = np.vstack(self._local)
-        self.is_hand = np.concatenate(self._hand)
         arm = kinematics.arm
-        joints = [model.joint(n).id for n in arm.joint_names] + [
-            model.joint(f"{prefix}finger_{side}").id for side in ("left", "right")]
-        bodies = model.geom_bodyid[self._geoms]
-        self.tree = BodyTree.from_model(model, sorted(set(bodies.tolist())), joints)
-        order = {int(b): i for i, b in enumerate(self.tree.ids)}
-        self._point_body = np.array([order[int(b)] for b in bodies], np.int64)
-        geom_rot = np.array([_quat_to_mat(model.geom_quat[g]) for g in self._geoms])
-        centres = (model.geom_pos[self._geoms]
-                   + np.einsum("nij,nj->ni", geom_rot, self._local[:, :3]))
-        self._body_spheres = np.column_stack([centres, self._local[:, 3]])
+        bodies = iiwa7.body_data(arm.mount_position, arm.mount_quaternion)
+        self.tree = BodyTree.from_bodies(bodies, [*iiwa7.JOINT_NAMES, "finger_left",
+                                                  "finger_right"])
+        local, point_body, hand, self._geoms_of = [], [], [], []  # (body, geom k, local)
+        for b, body in enumerate(bodies):
+            if body["name"] in skip_bodies:
+                continue
+            for k, (kind, size, pos, rot) in enumerate(body["geoms"]):
+                spheres = _local_spheres(kind, size)
+                centres = pos + np.einsum("ij,nj->ni", rot, spheres[:, :3])  # body frame
+                local.append(np.column_stack([centres, spheres[:, 3]]))
+                point_body.append(np.full(len(spheres), b, np.int64))
+                hand.append(np.full(len(spheres), body["name"] in HAND_BODIES))
+                self._geoms_of.append((body["name"], k, spheres))
+        self._body_spheres = np.vstack(local)
+        self._point_body = np.concatenate(point_body)
+        self.is_hand = np.concatenate(hand)
         self._args = self.tree.kernel_args()
         self._config = np.zeros(len(arm.joint_names) + 2)  # q, then each finger's slide
 
@@ -92,13 +83,17 @@ class RobotSpheres:
         return tree_spheres(config, *self._args, self._point_body, self._body_spheres)
 
     def at_reference(self, q: np.ndarray, finger_opening: float = 0.0) -> np.ndarray:
-        """`at` from MuJoCo's mj_kinematics (the reference)."""
+        """`at` from MuJoCo's mj_kinematics on the arm's compiled MJCF (the reference)."""
+        model = self.kin.model
+        geoms = np.concatenate([
+            np.full(len(local), model.body(self.kin.arm.prefix + name).geomadr[0] + k)
+            for name, k, local in self._geoms_of])
+        local = np.vstack([local for *_, local in self._geoms_of])  # (S, 4), geom frames
         self.kin.set(q, finger_opening)
         d = self.kin.data
-        pos = d.geom_xpos[self._geoms]
-        rot = d.geom_xmat[self._geoms].reshape(-1, 3, 3)
-        centres = pos + np.einsum("nij,nj->ni", rot, self._local[:, :3])
-        return np.column_stack([centres, self._local[:, 3]])
+        pos, rot = d.geom_xpos[geoms], d.geom_xmat[geoms].reshape(-1, 3, 3)
+        centres = pos + np.einsum("nij,nj->ni", rot, local[:, :3])
+        return np.column_stack([centres, local[:, 3]])
 
 
 @numba.njit(cache=True, inline="always")

@@ -23,6 +23,9 @@ TCP_OFFSET = 0.095  # metres, flange to tool centre point
 FINGER_LENGTH = 0.06
 FINGER_TIP = 0.11  # metres, flange to finger tips
 MAX_OPENING = 0.14  # metres between the finger pads
+BASE_CYLINDER = (0.07, 0.075)  # metres: the base's collision cylinder, radius and half height
+HAND_BOX = (0.03, 0.08, 0.022)  # metres: the palm's half sizes
+FINGER_HALF = (0.012, 0.006)  # metres: a finger box's half sizes across (x, closing y)
 HOME_CONFIGURATION = np.array([0.0, 1.0, 0.0, 0.5, 0.0, 0.5, 0.0])
 """Joint angles (radians) that fold an upright arm up behind its base, out of the camera's
 view (the parked pose of the one-arm model)."""
@@ -51,8 +54,8 @@ def arm_bodies_xml(prefix: str, base: tuple[float, float, float],
     q = " ".join(f"{v:.8f}" for v in quat)
     lines = [f'<body name="{prefix}iiwa_base" pos="{base[0]} {base[1]} {base[2]}" quat="{q}">',
              '  <inertial pos="0 0 0.07" mass="5" diaginertia="0.05 0.05 0.05"/>',
-             f'  <geom class="robot" type="cylinder" size="0.07 0.075" pos="0 0 0.075" '
-             f'rgba="{rgba}"/>']
+             f'  <geom class="robot" type="cylinder" size="{BASE_CYLINDER[0]} {BASE_CYLINDER[1]}" '
+             f'pos="0 0 {BASE_CYLINDER[1]}" rgba="{rgba}"/>']
     indent = "  "
     for i, (offset, axis, radius, length, mass) in enumerate(_LINKS, start=1):
         limit = np.rad2deg(JOINT_LIMITS[i - 1])
@@ -68,7 +71,8 @@ def arm_bodies_xml(prefix: str, base: tuple[float, float, float],
     hand = [
         f'<body name="{prefix}hand" pos="0 0 {FLANGE_OFFSET}" gravcomp="1">',
         '  <inertial pos="0 0 0.03" mass="0.6" diaginertia="0.002 0.002 0.002"/>',
-        '  <geom class="robot" type="box" size="0.03 0.08 0.022" pos="0 0 0.022" '
+        f'  <geom class="robot" type="box" size="{HAND_BOX[0]} {HAND_BOX[1]} {HAND_BOX[2]}" '
+        f'pos="0 0 {HAND_BOX[2]}" '
         'rgba="0.2 0.2 0.2 1"/>',
         f'  <site name="{prefix}tcp" pos="0 0 {TCP_OFFSET}" size="0.005" rgba="1 0 0 1"/>',
         f'  <body name="{prefix}finger_left" pos="0 0 {FINGER_TIP - FINGER_LENGTH / 2}" '
@@ -76,7 +80,8 @@ def arm_bodies_xml(prefix: str, base: tuple[float, float, float],
         '    <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>',
         f'    <joint name="{prefix}finger_left" type="slide" axis="0 1 0" '
         f'range="0 {MAX_OPENING / 2}" damping="5" armature="0.01"/>',
-        f'    <geom class="finger" type="box" size="0.012 0.006 {FINGER_LENGTH / 2}" '
+        f'    <geom class="finger" type="box" size="{FINGER_HALF[0]} {FINGER_HALF[1]} '
+        f'{FINGER_LENGTH / 2}" '
         'pos="0 0.006 0"/>',
         '  </body>',
         f'  <body name="{prefix}finger_right" pos="0 0 {FINGER_TIP - FINGER_LENGTH / 2}" '
@@ -84,7 +89,8 @@ def arm_bodies_xml(prefix: str, base: tuple[float, float, float],
         '    <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>',
         f'    <joint name="{prefix}finger_right" type="slide" axis="0 -1 0" '
         f'range="0 {MAX_OPENING / 2}" damping="5" armature="0.01"/>',
-        f'    <geom class="finger" type="box" size="0.012 0.006 {FINGER_LENGTH / 2}" '
+        f'    <geom class="finger" type="box" size="{FINGER_HALF[0]} {FINGER_HALF[1]} '
+        f'{FINGER_LENGTH / 2}" '
         'pos="0 -0.006 0"/>',
         '  </body>',
         '</body>',
@@ -97,18 +103,27 @@ def arm_bodies_xml(prefix: str, base: tuple[float, float, float],
     return "\n".join(lines)
 
 
-def mount_rotation(quat: tuple[float, float, float, float]) -> np.ndarray:
-    """(3, 3) float64 rotation of the arm's base as its MJCF states it: the (w, x, y, z)
-    quaternion written to 8 decimals, normalised, turned into a matrix by MuJoCo's formula
-    (mju_quat2Mat), so that a chain built from these data equals the compiled model's."""
-    q = np.array([float(f"{v:.8f}") for v in quat])
-    q = q / np.sqrt(q @ q)
-    w, x, y, z = q
+def quat_matrix(quat: np.ndarray) -> np.ndarray:
+    """(3, 3) float64 rotation of a unit (w, x, y, z) quaternion by MuJoCo's formula
+    (mju_quat2Mat, to the bit), so that data built here equal the compiled model's."""
+    w, x, y, z = (float(v) for v in quat)
     if w == 1.0 and x == y == z == 0.0:
         return np.eye(3)
     return np.array([[w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
                      [2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)],
                      [2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z]])
+
+
+def mount_rotation(quat: tuple[float, float, float, float]) -> np.ndarray:
+    """(3, 3) float64 rotation of the arm's base as its MJCF states it: the (w, x, y, z)
+    quaternion written to 8 decimals, normalised, as MuJoCo turns it into a matrix."""
+    q = np.array([float(f"{v:.8f}") for v in quat])
+    return quat_matrix(q / np.sqrt(q @ q))
+
+
+CAPSULE_QUAT = np.array([np.cos(np.pi / 2), np.sin(np.pi / 2), 0.0, 0.0])
+"""The orientation MuJoCo gives a capsule written `fromto` upward along its body's z axis
+(half a turn about x: the geom's z runs from `to` down to `from`)."""
 
 
 def chain_data(base: tuple[float, float, float],
@@ -128,6 +143,42 @@ def chain_data(base: tuple[float, float, float],
             "anchor": np.zeros((n, 3)),
             "tip_pos": np.array([0.0, 0.0, FLANGE_OFFSET]) + np.array([0.0, 0.0, TCP_OFFSET]),
             "tip_rot": np.eye(3)}
+
+
+def body_data(base: tuple[float, float, float],
+              quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)) -> list[dict]:
+    """The arm's bodies as `arm_bodies_xml` writes them, parents first, without MuJoCo: each
+    a dict of name (without the prefix), parent (index in this list, -1: the table frame),
+    pos (3,) and rot (3, 3) from the parent, joint ("fixed", "hinge", "slide"), joint name,
+    axis (3,), and geoms: (kind "capsule" | "cylinder" | "box", size (3,) MuJoCo's half
+    sizes, pos (3,) and rot (3, 3) in the body). Metres."""
+    z = np.zeros(3)
+    out = [{"name": "iiwa_base", "parent": -1, "pos": np.asarray(base, np.float64),
+            "rot": mount_rotation(quat), "joint": "fixed", "joint_name": None, "axis": z,
+            "geoms": [("cylinder", np.array([*BASE_CYLINDER, 0.0]),
+                       np.array([0.0, 0.0, BASE_CYLINDER[1]]), np.eye(3))]}]
+    for i, (offset, axis, radius, length, _) in enumerate(_LINKS, start=1):
+        start = 0.02 if i > 1 else 0.0
+        out.append({"name": f"iiwa_link_{i}", "parent": i - 1,
+                    "pos": np.array([0.0, 0.0, offset]), "rot": np.eye(3), "joint": "hinge",
+                    "joint_name": f"iiwa_joint_{i}",
+                    "axis": np.array([float(v) for v in axis.split()]),
+                    "geoms": [("capsule", np.array([radius, 0.5 * (length - start), 0.0]),
+                               np.array([0.0, 0.0, 0.5 * (start + length)]),
+                               quat_matrix(CAPSULE_QUAT))]})
+    hand = len(out)
+    out.append({"name": "hand", "parent": hand - 1, "pos": np.array([0.0, 0.0, FLANGE_OFFSET]),
+                "rot": np.eye(3), "joint": "fixed", "joint_name": None, "axis": z,
+                "geoms": [("box", np.array(HAND_BOX), np.array([0.0, 0.0, HAND_BOX[2]]),
+                           np.eye(3))]})
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        out.append({"name": f"finger_{side}", "parent": hand,
+                    "pos": np.array([0.0, 0.0, FINGER_TIP - FINGER_LENGTH / 2]),
+                    "rot": np.eye(3), "joint": "slide", "joint_name": f"finger_{side}",
+                    "axis": np.array([0.0, sign, 0.0]),
+                    "geoms": [("box", np.array([*FINGER_HALF, FINGER_LENGTH / 2]),
+                               np.array([0.0, sign * FINGER_HALF[1], 0.0]), np.eye(3))]})
+    return out
 
 
 def robot_defaults_xml() -> str:

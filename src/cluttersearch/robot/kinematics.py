@@ -1,6 +1,8 @@
-"""Forward and inverse kinematics on the robot's own MuJoCo model (no scene objects).
+"""Forward and inverse kinematics of one arm (no scene objects), from the arm's own data.
 
-Inverse kinematics is damped least squares on the site Jacobian of the tool centre point,
+Forward kinematics runs on the arm's chain (robot/chain.py, compiled); the arm's MuJoCo model
+is the references' backend, built only when a reference is used. Inverse kinematics is
+damped least squares on the site Jacobian of the tool centre point,
 projected onto the joint limits: `solve` runs it compiled on the arm's chain (robot/chain.py),
 `solve_reference` the same iteration on MuJoCo's mj_kinematics and mj_jacSite (the tests hold
 them to each other). Poses are 4x4 world_from_tool matrices (metres); the tool
@@ -10,10 +12,11 @@ frame has z along the fingers and y along the closing direction.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from .chain import Chain, ik_solve
+from .chain import Chain, chain_fk, ik_solve
 from .model import ArmSpec
 
 IK_POSITION_TOLERANCE = 0.003  # metres
@@ -53,43 +56,69 @@ class IKResult:
 
 
 class RobotKinematics:
-    """One arm's kinematic model at its mount (table frame, metres), without the scene."""
+    """One arm's kinematic model at its mount (table frame, metres), without the scene: plain
+    numpy and compiled kernels on the arm's own data (robot.chain.Chain.from_arm); MuJoCo's
+    model of the arm (`model`, `data`, `set`, the *_reference methods) is built only when
+    one of those is first used."""
 
     def __init__(self, arm: ArmSpec):
         self.arm = arm
-        import mujoco  # the backend: imported when a robot is built, not with the module
-
-        self._mujoco = mujoco
-        self.model = mujoco.MjModel.from_xml_string(arm.kinematics_xml())
-        self.data = mujoco.MjData(self.model)
-        self._tcp = self.model.site(f"{arm.prefix}tcp").id
-        self._qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id]
-                               for n in arm.joint_names])
-        self._dof = np.array([self.model.jnt_dofadr[self.model.joint(n).id]
-                              for n in arm.joint_names])
         self.lower = arm.lower
         self.upper = arm.upper
-        self._finger_qadr = np.array([self.model.jnt_qposadr[self.model.joint(
-            f"{arm.prefix}finger_{side}").id] for side in ("left", "right")])
-        self._jacp = np.zeros((3, self.model.nv))
-        self._jacr = np.zeros((3, self.model.nv))
-        self.chain = Chain.from_arm(arm)  # the IK's chain: from the arm's data, not MuJoCo
+        self.chain = Chain.from_arm(arm)
+
+    @cached_property
+    def _mujoco_model(self) -> tuple:
+        """(mujoco, model, data, tcp site id, qpos addresses (7,), dof addresses (7,), finger
+        qpos addresses (2,)): the arm's MJCF compiled, the first time a reference needs it."""
+        import mujoco  # the reference backend: imported when first used
+
+        model = mujoco.MjModel.from_xml_string(self.arm.kinematics_xml())
+        joints = [model.joint(n).id for n in self.arm.joint_names]
+        fingers = [model.joint(f"{self.arm.prefix}finger_{side}").id
+                   for side in ("left", "right")]
+        return (mujoco, model, mujoco.MjData(model), model.site(f"{self.arm.prefix}tcp").id,
+                model.jnt_qposadr[joints], model.jnt_dofadr[joints], model.jnt_qposadr[fingers])
+
+    @property
+    def model(self):
+        """The arm's compiled MuJoCo model (mujoco.MjModel; the references' backend)."""
+        return self._mujoco_model[1]
+
+    @property
+    def data(self):
+        """Its mujoco.MjData, at the configuration `set` last put it in."""
+        return self._mujoco_model[2]
 
     def set(self, q: np.ndarray, finger_opening: float = 0.0) -> None:
-        """Put the model at configuration q (7,) radians with the fingers `finger_opening`
-        metres apart (default closed) and update poses."""
-        self.data.qpos[:] = 0
-        self.data.qpos[self._qadr] = q
-        self.data.qpos[self._finger_qadr] = finger_opening / 2
-        self._mujoco.mj_kinematics(self.model, self.data)
-        self._mujoco.mj_comPos(self.model, self.data)
+        """Put MuJoCo's model at configuration q (7,) radians with the fingers
+        `finger_opening` metres apart (default closed) and update poses."""
+        mujoco, model, data, _, qadr, _, finger_qadr = self._mujoco_model
+        data.qpos[:] = 0
+        data.qpos[qadr] = q
+        data.qpos[finger_qadr] = finger_opening / 2
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
 
     def tool_pose(self, q: np.ndarray) -> np.ndarray:
-        """(4, 4) world_from_tool at configuration q (7,) radians."""
-        self.set(q)
+        """(4, 4) world_from_tool at configuration q (7,) radians (the compiled chain;
+        `tool_pose_reference` is MuJoCo's, equal to rounding)."""
+        c = self.chain
+        pos, rot, _, _ = chain_fk(np.asarray(q, np.float64), c.base_pos, c.base_rot,
+                                  c.link_pos, c.link_rot, c.axis, c.anchor, c.tip_pos,
+                                  c.tip_rot)
         pose = np.eye(4)
-        pose[:3, :3] = self.data.site_xmat[self._tcp].reshape(3, 3)
-        pose[:3, 3] = self.data.site_xpos[self._tcp]
+        pose[:3, :3] = rot
+        pose[:3, 3] = pos
+        return pose
+
+    def tool_pose_reference(self, q: np.ndarray) -> np.ndarray:
+        """`tool_pose` from MuJoCo's mj_kinematics."""
+        self.set(q)
+        tcp = self._mujoco_model[3]
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.site_xmat[tcp].reshape(3, 3)
+        pose[:3, 3] = self.data.site_xpos[tcp]
         return pose
 
     def solve(self, target: np.ndarray, seed: np.ndarray) -> IKResult:
@@ -109,19 +138,21 @@ class RobotKinematics:
 
     def solve_reference(self, target: np.ndarray, seed: np.ndarray) -> IKResult:
         """`solve` on MuJoCo's kinematics and Jacobian, iterated in Python (the reference)."""
+        mujoco, model, data, tcp, _, dof, _ = self._mujoco_model
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
         q = np.clip(np.asarray(seed, dtype=np.float64), self.lower, self.upper)
         pos_err = rot_err = np.inf
         for _ in range(IK_MAX_ITERATIONS):
             self.set(q)
-            current_p = self.data.site_xpos[self._tcp]
-            current_r = self.data.site_xmat[self._tcp].reshape(3, 3)
+            current_p = data.site_xpos[tcp]
+            current_r = data.site_xmat[tcp].reshape(3, 3)
             e_p = target[:3, 3] - current_p
             e_r = _rotation_error(current_r, target[:3, :3])
             pos_err, rot_err = float(np.linalg.norm(e_p)), float(np.linalg.norm(e_r))
             if pos_err < IK_POSITION_TOLERANCE and rot_err < IK_ROTATION_TOLERANCE:
                 return IKResult(q, pos_err, rot_err)
-            self._mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self._tcp)
-            J = np.vstack([self._jacp[:, self._dof], self._jacr[:, self._dof]])
+            mujoco.mj_jacSite(model, data, jacp, jacr, tcp)
+            J = np.vstack([jacp[:, dof], jacr[:, dof]])
             e = np.concatenate([e_p, 0.5 * e_r])
             JJt = J @ J.T + (IK_DAMPING**2) * np.eye(6)
             dq = J.T @ np.linalg.solve(JJt, e)
