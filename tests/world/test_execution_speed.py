@@ -33,6 +33,31 @@ def test_free_space_segments_take_the_time_their_speed_says():
     assert times[1.0] - hold == pytest.approx(expected / 2, rel=0.02)
 
 
+def test_fast_segments_home_runs_only_the_way_home_at_the_free_speed():
+    """execution.fast_segments = "home": the approach from home at half the limits, the way
+    home at free_speed_fraction; "free" both at free_speed_fraction."""
+    scene = load_scene(find_scene("C1"))
+    times = {}
+    for which in ("free", "home"):
+        with SimWorld(scene, np.random.default_rng(0), renderer="raycast",
+                      execution=ExecutionConfig(free_speed_fraction=1.0, fast_segments=which)
+                      ) as world:
+            arm = world.robot.arms[0]
+            start = world.joint_positions()[arm.name].copy()
+            goal = start + np.array([0.4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+            for label, q in (("approach-path", goal), ("return-home", start)):
+                before = world.sim_time_s
+                world.follow(arm.name, TrajectorySegment(np.array([q]), None, label))
+                times[which, label] = world.sim_time_s - before - 0.15  # less the hold
+    full = 0.4 / arm.speed_limits[0]
+    assert times["free", "approach-path"] == pytest.approx(full, rel=0.02)
+    assert times["home", "approach-path"] == pytest.approx(2 * full, rel=0.02)
+    assert times["free", "return-home"] == pytest.approx(full, rel=0.02)
+    assert times["home", "return-home"] == pytest.approx(full, rel=0.02)
+    with pytest.raises(ValueError, match="fast_segments 'fast'"):
+        ExecutionConfig(fast_segments="fast")
+
+
 def test_the_setting_is_checked_and_recorded():
     with pytest.raises(ConfigError, match="execution.free_speed_fraction"):
         with_settings(AgentConfig(), {"execution.free_speed_fraction": "0"}, "--set")
@@ -46,3 +71,4 @@ def test_the_setting_is_checked_and_recorded():
                              renderer="raycast", max_actions=1)
     assert record["free_speed_fraction"] == 0.75
     assert record["config"]["execution"]["free_speed_fraction"] == 0.75
+    assert record["fast_segments"] == record["config"]["execution"]["fast_segments"] == "free"

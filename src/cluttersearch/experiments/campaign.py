@@ -86,7 +86,8 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.shorten_pushes": False,
                                 "planner.start_clearance": "every",
                                 "execution.free_speed_fraction": 0.5,
-                                "execution.stall_checks": "waypoint"}
+                                "execution.stall_checks": "waypoint",
+                                "execution.fast_segments": "free"}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 

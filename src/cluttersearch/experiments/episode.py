@@ -231,7 +231,7 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
             **agent.describe(), "seed": seed, "robot": world.robot.name,
             "renderer": world.renderer.name, "physics": physics,
             "stall_guard": world.stall_guard, "free_speed_fraction": world.free_speed_fraction,
-            "stall_checks": world.stall_checks,
+            "stall_checks": world.stall_checks, "fast_segments": world.fast_segments,
             "version": __version__,
             "steps": [],
         }

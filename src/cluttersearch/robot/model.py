@@ -41,6 +41,8 @@ FREE_SPEED_FRACTION = 0.5
 """ExecutionConfig.free_speed_fraction's default."""
 STALL_CHECKS = ("waypoint", "segment")
 """ExecutionConfig.stall_checks' values (world.sim.SimWorld.follow)."""
+FAST_SEGMENTS = ("free", "home")
+"""ExecutionConfig.fast_segments' values."""
 
 
 @dataclass(frozen=True)
@@ -57,14 +59,19 @@ class ExecutionConfig:
     default) every 25 physics steps between two waypoints, never on a path whose waypoints
     lie closer; "segment" every 25 steps of the whole segment, with a lag threshold that
     grows with the speed tracked above half the limits. Recorded as `stall_checks`."""
+    fast_segments: str = "free"
+    """Which segments run at free_speed_fraction: "free" (the default) every segment in free
+    space (world.sim.FREE_SPACE_SEGMENTS), or "home" only the way home, the approach from
+    home at world.sim.SPEED_FRACTION as near objects. Recorded as `fast_segments`."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.free_speed_fraction <= 1.0:
             raise ValueError(f"ExecutionConfig.free_speed_fraction {self.free_speed_fraction!r}:"
                              " expected a share of the joint speed limits in (0, 1]")
-        if self.stall_checks not in STALL_CHECKS:
-            raise ValueError(f"ExecutionConfig.stall_checks {self.stall_checks!r}: expected "
-                             f"one of {', '.join(STALL_CHECKS)}")
+        for name, allowed in (("stall_checks", STALL_CHECKS), ("fast_segments", FAST_SEGMENTS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"ExecutionConfig.{name} {getattr(self, name)!r}: expected "
+                                 f"one of {', '.join(allowed)}")
 
 
 @dataclass(frozen=True)

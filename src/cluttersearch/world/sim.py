@@ -39,6 +39,8 @@ AFTER_ACTION_SETTLE_S = 1.5
 RUNAWAY_SPEED = 50.0  # m/s or rad/s in any joint: the simulation is unstable
 SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path near objects
 FREE_SPACE_SEGMENTS = ("approach-path", "approach", "return-home")
+FAST_SEGMENTS = {"free": FREE_SPACE_SEGMENTS, "home": ("return-home",)}
+"""The segments at ExecutionConfig.free_speed_fraction, by ExecutionConfig.fast_segments."""
 """The segments an arm moves in free space: the planned approach from home to above the
 object, and the way home after the retreat."""
 MIN_SEGMENT_S = 0.02
@@ -232,6 +234,7 @@ class SimWorld:
             raise ValueError(f"physics {physics!r}: expected one of {PHYSICS}")
         execution = execution or ExecutionConfig()
         self.stall_checks = execution.stall_checks
+        self.fast_segments = execution.fast_segments
         self.scene = scene
         self.physics = physics
         self.stall_guard = stall_guard
@@ -423,8 +426,8 @@ class SimWorld:
         current = self.data.ctrl[idx.act].copy()
         if self.stall_guard:  # from where the arm is: no lag left over from the last segment
             current = self.data.qpos[idx.qadr].copy()
-        fraction = (self.free_speed_fraction if segment.label in FREE_SPACE_SEGMENTS
-                    else SPEED_FRACTION)
+        fraction = (self.free_speed_fraction
+                    if segment.label in FAST_SEGMENTS[self.fast_segments] else SPEED_FRACTION)
         limits = self.robot.arm(arm).speed_limits * fraction
         act = idx.act  # a slice when the arm's servos are consecutive actuators (a faster write)
         if np.all(np.diff(act) == 1):
