@@ -73,6 +73,12 @@ class AgentConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     completion_model: str | None = None  # ONNX file; None = the shipped free-space model
     completion_threshold: float | None = None  # on the network output; None = infer.THRESHOLD
+    completion_obstacle_threshold: float | None = None
+    """On the network output: a completed voxel below it is *doubtful*
+    (Belief.doubtful): part of its object for shadows and prisms, but no obstacle to the
+    planner (its collision count, the start-pose check, the target's finger clearance).
+    None (the default): every completed voxel is an obstacle. The simulator's true shapes
+    (oracle-shape) are never doubtful."""
     memory: MemoryConfig = field(default_factory=MemoryConfig)  # agents with memory only
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     target_check: SphereCheck = field(default_factory=SphereCheck)
@@ -214,7 +220,8 @@ class Agent:
         self.grid = VoxelGrid.over_box(workspace.lower, workspace.upper, self.config.resolution)
         self.planner = ActionPlanner(robot, workspace, self.config.planner)
         self.completer = make_completer(spec.completion, CompleterSettings(
-            self.config.completion_model, self.config.completion_threshold))
+            self.config.completion_model, self.config.completion_threshold,
+            self.config.completion_obstacle_threshold))
         self._kinematics: dict = {}
         self.reset()
 

@@ -91,9 +91,15 @@ def object_inputs(belief: Belief, observation: Observation, segmentation: Segmen
 
 class BeliefCompleter:
     def __init__(self, model_path: str | Path = DEFAULT_MODEL, table_z: float = 0.0,
-                 threshold: float = THRESHOLD):
+                 threshold: float = THRESHOLD, obstacle_threshold: float | None = None):
+        """obstacle_threshold: on the network output, below which a completed voxel is
+        doubtful (Belief.doubtful; AgentConfig.completion_obstacle_threshold); None: never."""
+        if obstacle_threshold is not None and not threshold <= obstacle_threshold <= 1.0:
+            raise ValueError(f"completion obstacle threshold {obstacle_threshold!r}: expected "
+                             f"one in [{threshold}, 1] (the completion threshold to 1)")
         self.network = OnnxCompleter(model_path)
         self.threshold = threshold  # on the network output (see infer.calibrated_threshold)
+        self.obstacle_threshold = obstacle_threshold
         self.n = self.network.resolution
         self.table_z = table_z
         self.timings: dict[str, float] = {}
@@ -110,7 +116,14 @@ class BeliefCompleter:
         if inputs is None:
             return {}
         network_started = time.perf_counter()
-        completed = self.network.complete(inputs.partial, inputs.free, self.threshold)
+        sure = None
+        if self.obstacle_threshold is None:
+            completed = self.network.complete(inputs.partial, inputs.free, self.threshold)
+        else:
+            probabilities = self.network.probabilities(inputs.partial, inputs.free)
+            completed = enforce_constraints(probabilities >= self.threshold, inputs.partial,
+                                            inputs.free)
+            sure = completed & (probabilities >= self.obstacle_threshold)
         network_done = time.perf_counter()
         # never in known free space; another segment's voxel stays theirs; the object's own
         # voxels carry its label already (see mapping.belief.integrate)
@@ -125,11 +138,25 @@ class BeliefCompleter:
             belief.object_voxels[label] = np.vstack([belief.object_voxels[label], voxels])
             added[label] = int(count)
             start += count
+        if sure is not None and len(new):
+            confident = belief_flat_indices(sure & ~inputs.in_free, inputs.index,
+                                            inputs.axis_inside, g.shape)
+            belief.doubtful.reshape(-1)[new[~np.isin(new, confident)]] = True
         self.timings = {"grids": network_started - started,
                         "network": network_done - network_started,
                         "write": time.perf_counter() - network_done}
         return added
 
 
-__all__ = ["BeliefCompleter", "DEFAULT_MODEL", "ObjectInputs", "enforce_constraints",
-           "object_inputs"]
+def belief_flat_indices(mask: np.ndarray, index: np.ndarray, axis_inside: np.ndarray,
+                        shape: tuple[int, int, int]) -> np.ndarray:
+    """(M,) int64 flat indices of the belief voxels that hold a True voxel of the object grids
+    mask (B, n, n, n) bool (index, axis_inside: ObjectInputs'), those outside dropped."""
+    b, i, j, k = np.nonzero(mask)
+    inside = axis_inside[b, i, 0] & axis_inside[b, j, 1] & axis_inside[b, k, 2]
+    b, i, j, k = b[inside], i[inside], j[inside], k[inside]
+    return np.ravel_multi_index((index[b, i, 0], index[b, j, 1], index[b, k, 2]), shape)
+
+
+__all__ = ["BeliefCompleter", "DEFAULT_MODEL", "ObjectInputs", "belief_flat_indices",
+           "enforce_constraints", "object_inputs"]

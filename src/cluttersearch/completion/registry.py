@@ -29,16 +29,19 @@ class Completer(Protocol):
 class CompleterSettings:
     """What a completer may be built from (agent.AgentConfig's completion fields): model: an
     ONNX file or None for the shipped one; threshold: on the network output or None for
-    infer.THRESHOLD."""
+    infer.THRESHOLD; obstacle_threshold: below it a completed voxel is doubtful
+    (Belief.doubtful), None for never."""
 
     model: str | None = None
     threshold: float | None = None
+    obstacle_threshold: float | None = None
 
 
 def _network(settings: CompleterSettings) -> Completer:
     from .completer import BeliefCompleter
 
     kwargs = {} if settings.threshold is None else {"threshold": settings.threshold}
+    kwargs["obstacle_threshold"] = settings.obstacle_threshold
     if settings.model is None:
         return BeliefCompleter(**kwargs)
     return BeliefCompleter(settings.model, **kwargs)

@@ -85,6 +85,7 @@ record without one was made with this value (so that older campaigns stay reusab
 CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.shorten_pushes": False,
                                 "planner.start_clearance": "every",
+                                "completion_obstacle_threshold": None,
                                 "execution.free_speed_fraction": 0.5,
                                 "execution.stall_checks": "waypoint",
                                 "execution.fast_segments": "free"}

@@ -70,6 +70,9 @@ class Belief:
     labels: np.ndarray = field(init=False)
     completed: np.ndarray = field(init=False)
     """(nx, ny, nz) bool: voxels that shape completion (not the sensor) marks occupied."""
+    doubtful: np.ndarray = field(init=False)
+    """(nx, ny, nz) bool: completed voxels the completer is not sure of (below
+    AgentConfig.completion_obstacle_threshold): no obstacle to the planner's checks."""
     remembered: np.ndarray = field(init=False)
     """(nx, ny, nz) bool: occupied voxels that memory keeps although this frame did not
     confirm them (hidden, or moved with a grasped object); always False without memory."""
@@ -83,6 +86,7 @@ class Belief:
         self.observed = np.zeros(self.grid.shape, bool)
         self.labels = np.zeros(self.grid.shape, np.int32)
         self.completed = np.zeros(self.grid.shape, bool)
+        self.doubtful = np.zeros(self.grid.shape, bool)
         self.remembered = np.zeros(self.grid.shape, bool)
 
     def __repr__(self) -> str:
@@ -227,6 +231,7 @@ def integrate(belief: Belief, observation: Observation, segmentation: Segmentati
     apply_sensor(belief, rays)
     belief.labels[:] = frame_labels(belief.grid, rays, segmentation) if labels is None else labels
     belief.completed[:] = False
+    belief.doubtful[:] = False
     belief.remembered[:] = False
     index_objects(belief, segmentation.target_label)
     belief.segmentation_source = segmentation.source

@@ -101,6 +101,7 @@ class VolumetricMemory:
         b = self.belief
         update = MemoryUpdate()
         b.completed[:] = False
+        b.doubtful[:] = False
         if held is not None and self.config.positive:
             update.moved = move_object(b, held[0], held[1])
         before = b.sensed_occupied

@@ -794,6 +794,8 @@ class ActionPlanner:
                     else self._obstacles_except(belief, cand.label))
         if seen:
             return (occupied_all.astype(bool) & ~belief.completed).astype(np.uint8)
+        if belief.doubtful.any():
+            return (occupied_all.astype(bool) & ~belief.doubtful).astype(np.uint8)
         return occupied_all
 
     def _score(self, cand: Candidate, ctx, belief: Belief, arm: ArmPlanner | None,
@@ -843,10 +845,14 @@ class ActionPlanner:
         return self._seen[label]
 
     def _obstacles_except(self, belief: Belief, label: int) -> np.ndarray:
-        """reward.obstacles_except, computed once per label and belief."""
+        """reward.obstacles_except, computed once per label and belief, without the
+        completer's doubtful voxels (Belief.doubtful)."""
         self._reset_cache(belief)
         if label not in self._obstacles:
-            self._obstacles[label] = reward.obstacles_except(belief, label)
+            obstacles = reward.obstacles_except(belief, label)
+            if belief.doubtful.any():
+                obstacles[belief.doubtful] = 0
+            self._obstacles[label] = obstacles
         return self._obstacles[label]
 
     def _reset_cache(self, belief: Belief) -> None:
