@@ -75,10 +75,11 @@ class AgentConfig:
     completion_threshold: float | None = None  # on the network output; None = infer.THRESHOLD
     completion_obstacle_threshold: float | None = None
     """On the network output: a completed voxel below it is *doubtful*
-    (Belief.doubtful): part of its object for shadows and prisms, but no obstacle to the
-    planner (its collision count, the start-pose check, the target's finger clearance).
-    None (the default): every completed voxel is an obstacle. The simulator's true shapes
-    (oracle-shape) are never doubtful."""
+    (Belief.doubtful): it still leaves the shadows (the space the target may hide in), but
+    is not part of the object acted on (its prism, as planner.sensed_prisms for every
+    completed voxel) nor an obstacle to the planner (its collision count, the start-pose
+    check, the target's finger clearance). None (the default): every completed voxel is the
+    object. The simulator's true shapes (oracle-shape) are never doubtful."""
     memory: MemoryConfig = field(default_factory=MemoryConfig)  # agents with memory only
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     target_check: SphereCheck = field(default_factory=SphereCheck)

@@ -1,5 +1,6 @@
 """AgentConfig.completion_obstacle_threshold: completed voxels the network is not sure of are
-marked doubtful in the belief, and the planner does not count them as obstacles."""
+marked doubtful in the belief; the planner neither counts them as obstacles nor plans the
+primitives on them."""
 
 from __future__ import annotations
 
@@ -72,3 +73,18 @@ def test_the_planner_leaves_doubtful_voxels_out_of_its_obstacles():
     assert not obstacles[belief.doubtful].any()
     assert obstacles[belief.completed & ~belief.doubtful].all()
     assert obstacles[(belief.labels > 0) & ~belief.completed].all()
+
+
+def test_the_prisms_leave_doubtful_voxels_out():
+    from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.world.scene import Workspace
+
+    belief = _completed(0.95)
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig())
+    voxels = belief.object_voxels[1]
+    kept = planner._prism_voxels(belief, voxels)
+    assert len(kept) == len(voxels) - int(belief.doubtful[tuple(voxels.T)].sum()) < len(voxels)
+    plain = _completed(None)
+    assert len(planner._prism_voxels(plain, plain.object_voxels[1])) == len(
+        plain.object_voxels[1])

@@ -72,7 +72,8 @@ class Belief:
     """(nx, ny, nz) bool: voxels that shape completion (not the sensor) marks occupied."""
     doubtful: np.ndarray = field(init=False)
     """(nx, ny, nz) bool: completed voxels the completer is not sure of (below
-    AgentConfig.completion_obstacle_threshold): no obstacle to the planner's checks."""
+    AgentConfig.completion_obstacle_threshold): out of the shadows, but neither part of
+    the object acted on nor an obstacle to the planner."""
     remembered: np.ndarray = field(init=False)
     """(nx, ny, nz) bool: occupied voxels that memory keeps although this frame did not
     confirm them (hidden, or moved with a grasped object); always False without memory."""

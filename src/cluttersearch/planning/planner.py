@@ -327,11 +327,13 @@ class ActionPlanner:
         return self.config.finger_clearance and self._contact_checks
 
     def _prism_voxels(self, belief: Belief, voxels: np.ndarray) -> np.ndarray:
-        """(M, 3) the voxels an object's primitives are planned on (PlannerConfig.sensed_prisms)."""
-        if not self.config.sensed_prisms:
+        """(M, 3) the voxels an object's primitives are planned on (PlannerConfig.sensed_prisms;
+        never the completer's doubtful ones, Belief.doubtful)."""
+        drop = belief.completed if self.config.sensed_prisms else belief.doubtful
+        if not self.config.sensed_prisms and not drop.any():
             return voxels
-        sensed = voxels[~belief.completed[tuple(voxels.T)]]
-        return sensed if len(sensed) else voxels
+        kept = voxels[~drop[tuple(voxels.T)]]
+        return kept if len(kept) else voxels
 
     # ----------------------------------------------------------- planning
     def prisms(self, belief: Belief) -> dict[int, Prism]:
