@@ -402,7 +402,9 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
                                 "failure": None, "steps": [], "wall_time_s": 1.0}))
     # a value other than the old one, per key
     another = {"planner.target_clearance": "seen", "planner.shorten_pushes": True,
-               "execution.free_speed_fraction": 0.8, "execution.stall_checks": "segment"}
+               "planner.start_clearance": "seen", "completion_obstacle_threshold": 0.95,
+               "execution.free_speed_fraction": 0.8, "execution.stall_checks": "segment",
+               "execution.fast_segments": "home"}
     assert set(another) == set(CONFIG_ADDED)
     for key, before in CONFIG_ADDED.items():
         same = AgentConfig()
