@@ -26,7 +26,7 @@ demo: install
 
 test: install-test
 	$(BIN)/ruff check src tests benchmarks examples tools
-	$(BIN)/python -m pytest -q -n auto --durations=15
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup --durations=15
 
 bench: $(BIN)/activate
 	$(BIN)/pip install --quiet -e '.[bench]'

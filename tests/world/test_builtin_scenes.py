@@ -3,10 +3,14 @@ puts every object within reach of at least one arm, for every jitter seed 0-9.""
 
 from __future__ import annotations
 
+import functools
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from cluttersearch.robot.reach import ArmReach, reachable_from_above
+from cluttersearch.world.criteria import world_report
 from cluttersearch.world.generate import touching_objects
 from cluttersearch.world.scene import load_scene
 from cluttersearch.world.sim import SimWorld, scene_robot_hidden_share
@@ -16,21 +20,42 @@ JITTER_SEEDS = range(10)
 SCENE_NAMES = ["A", "B", "C1", "C2", "C3", "D1", "D2", "D3"]
 
 
-@pytest.mark.parametrize("name", SCENE_NAMES)
+def by_scene(names: list[str]) -> list:
+    """The names as parameters grouped by scene (`--dist loadgroup`): a scene's tests run
+    in one worker, so each settled world is built once there (`settled`)."""
+    return [pytest.param(name, marks=pytest.mark.xdist_group(name)) for name in names]
+
+
+@functools.cache
+def settled(name: str, seed: int) -> SimpleNamespace:
+    """What the tests read of a built-in scene settled under jitter seed `seed` (built once
+    per process): its first frame, the objects' states, which objects touch another within
+    3 mm (D scenes), and the sparse-clutter report (C scenes)."""
+    scene = load_scene(SCENES / f"{name}.toml")
+    with SimWorld(scene, np.random.default_rng(seed), depth_noise="none") as world:
+        obs = world.observe()
+        return SimpleNamespace(
+            scene=scene, target_label=world.target_label, n_objects=len(world.objects),
+            target_in_view=bool(np.any(obs.ground_truth_labels == world.target_label)),
+            depth_finite=bool(np.isfinite(obs.depth).all()), rgb_dtype=obs.rgb.dtype,
+            states=[(s.name, s.position.copy(), s.bottom_z) for s in world.object_states()],
+            touching=touching_objects(world, within=0.003) if name.startswith("D") else None,
+            report=world_report(world) if name.startswith("C") else None)
+
+
+@pytest.mark.parametrize("name", by_scene(SCENE_NAMES))
 def test_scene_settles_hides_the_target_and_is_reachable(name):
     scene = load_scene(SCENES / f"{name}.toml")
     robot = scene.robot.build()
     reaches = [ArmReach(robot, arm) for arm in robot.arms]
     for seed in JITTER_SEEDS:
-        world = SimWorld(scene, np.random.default_rng(seed), depth_noise="none")
-        obs = world.observe()
-        assert not np.any(obs.ground_truth_labels == world.target_label), (name, seed)
-        for state in world.object_states():
-            x, y = state.position[:2]
-            assert state.bottom_z > -0.01 and scene.workspace.contains_xy(x, y)
-            assert reachable_from_above(reaches, x, y), (name, seed, state.name)
-        assert np.isfinite(obs.depth).all() and obs.rgb.dtype == np.uint8
-        world.close()
+        world = settled(name, seed)
+        assert not world.target_in_view, (name, seed)
+        for state_name, position, bottom_z in world.states:
+            x, y = position[:2]
+            assert bottom_z > -0.01 and scene.workspace.contains_xy(x, y)
+            assert reachable_from_above(reaches, x, y), (name, seed, state_name)
+        assert world.depth_finite and world.rgb_dtype == np.uint8
 
 
 @pytest.mark.parametrize("name", SCENE_NAMES)
@@ -38,17 +63,14 @@ def test_the_parked_robot_leaves_the_table_in_view(name):
     assert scene_robot_hidden_share(load_scene(SCENES / f"{name}.toml")) <= 0.05
 
 
-def test_dense_scenes_are_dense():
+@pytest.mark.parametrize("name", by_scene(["D1", "D2", "D3"]))
+def test_dense_scenes_are_dense(name):
     """D scenes: after settling, most objects (more than half) touch another within 3 mm, the
     target among them, for every jitter seed 0-9."""
-    for name in ("D1", "D2", "D3"):
-        scene = load_scene(SCENES / f"{name}.toml")
-        for seed in JITTER_SEEDS:
-            world = SimWorld(scene, np.random.default_rng(seed), depth_noise="none")
-            touching = touching_objects(world, within=0.003)
-            assert len(touching) > len(world.objects) / 2, (name, seed, sorted(touching))
-            assert world.target_label in touching, (name, seed)
-            world.close()
+    for seed in JITTER_SEEDS:
+        world = settled(name, seed)
+        assert len(world.touching) > world.n_objects / 2, (name, seed, sorted(world.touching))
+        assert world.target_label in world.touching, (name, seed)
 
 
 def test_catalogue_shapes_settle(rng):
@@ -81,16 +103,20 @@ def test_an_object_off_the_table_is_a_scene_error(rng):
         world._check_on_table()
 
 
-@pytest.mark.parametrize("name", ["C1", "C2", "C3"])
+@pytest.mark.parametrize("name", by_scene(["C1", "C2", "C3"]))
 def test_the_c_scenes_are_arbitrary_sparse_clutter(name):
     """8-10 objects with space between them, at least three that could hide the ball, the
     target behind one that does not cast the largest shadow, for every jitter seed 0-9
     (world/criteria.py; the scenes were drawn by tools/make_c_scenes.py)."""
-    from cluttersearch.world.criteria import meets_sparse_clutter
-
-    scene = load_scene(SCENES / f"{name}.toml")
     for seed in JITTER_SEEDS:
-        assert meets_sparse_clutter(scene, seed) == [], (name, seed)
+        assert settled(name, seed).report.problems() == [], (name, seed)
+
+
+def test_the_criteria_of_a_built_world_are_those_of_the_scene():
+    """world_report on a world built as sparse_clutter_report builds it gives its report."""
+    from cluttersearch.world.criteria import sparse_clutter_report
+
+    assert sparse_clutter_report(settled("C2", 3).scene, 3) == settled("C2", 3).report
 
 
 def test_the_old_c1_fails_the_criteria_it_was_rebuilt_for(tmp_path):

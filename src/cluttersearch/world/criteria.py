@@ -95,48 +95,56 @@ def holds_ball(voxels: np.ndarray, ball: np.ndarray) -> bool:
 
 def sparse_clutter_report(scene, seed: int = 0) -> SparseClutterReport:
     """The first-frame measures of `scene` under jitter seed `seed` (module docstring)."""
+    from .sim import SimWorld
+
+    with SimWorld(scene, np.random.default_rng(seed), depth_noise="none") as world:
+        return world_report(world)
+
+
+def world_report(world) -> SparseClutterReport:
+    """`sparse_clutter_report` of a SimWorld as it stands (built with depth_noise="none"),
+    from its next frame."""
     from ..mapping.belief import Belief, integrate
     from ..mapping.grid import VoxelGrid
     from ..mapping.raycast import first_occupied_toward
     from ..mapping.shadows import compute_shadows
     from ..perception.segmenters import OracleSegmenter
-    from .sim import SimWorld
 
-    with SimWorld(scene, np.random.default_rng(seed), depth_noise="none") as world:
-        obs = world.observe()
-        grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
-        belief = integrate(Belief(grid), obs, OracleSegmenter().segment(obs))
-        shadows = compute_shadows(belief, obs)
-        names = {o.label: o.spec.name or f"object {o.label}" for o in world.objects}
-        target = world.target_label
-        target_pixels = int(np.count_nonzero(obs.ground_truth_labels == target))
-        z = grid.centers(shadows.voxels)[:, 2] if len(shadows.voxels) else np.zeros(0)
-        keep = z >= MIN_SHADOW_Z
-        counts: dict[str, int] = {}
-        can_hide = []
-        radius = int(round(HIDE_RADIUS / grid.resolution))
-        r = np.arange(-radius, radius + 1)
-        ball = (r[:, None, None] ** 2 + r[None, :, None] ** 2 + r[None, None, :] ** 2
-                <= radius ** 2)
-        for label, name in names.items():
-            if label == target:
-                continue
-            mine = shadows.voxels[keep & (shadows.occluders == label)]
-            counts[name] = int(len(mine))
-            if len(mine) == 0:
-                continue
-            if holds_ball(mine, ball):
-                can_hide.append(name)
-        points = world.target_points()
-        occupied = ((belief.labels > 0) & (belief.labels != target)).astype(np.uint8)
-        flat = first_occupied_toward(np.ascontiguousarray(points), obs.camera_position,
-                                     occupied, grid.origin, grid.resolution, grid.shape)
-        hiders = belief.labels.ravel()[flat[flat >= 0]]
-        hiders = hiders[hiders > 0]
-        behind = names[int(np.bincount(hiders).argmax())] if len(hiders) else None
-        largest = max(counts, key=counts.get) if counts else None
-        prints = [hull for obj, hull in world.footprints() if not obj.spec.is_target]
-        gaps = [_hull_gap(a, b) for i, a in enumerate(prints) for b in prints[i + 1:]]
+    scene = world.scene
+    obs = world.observe()
+    grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
+    belief = integrate(Belief(grid), obs, OracleSegmenter().segment(obs))
+    shadows = compute_shadows(belief, obs)
+    names = {o.label: o.spec.name or f"object {o.label}" for o in world.objects}
+    target = world.target_label
+    target_pixels = int(np.count_nonzero(obs.ground_truth_labels == target))
+    z = grid.centers(shadows.voxels)[:, 2] if len(shadows.voxels) else np.zeros(0)
+    keep = z >= MIN_SHADOW_Z
+    counts: dict[str, int] = {}
+    can_hide = []
+    radius = int(round(HIDE_RADIUS / grid.resolution))
+    r = np.arange(-radius, radius + 1)
+    ball = (r[:, None, None] ** 2 + r[None, :, None] ** 2 + r[None, None, :] ** 2
+            <= radius ** 2)
+    for label, name in names.items():
+        if label == target:
+            continue
+        mine = shadows.voxels[keep & (shadows.occluders == label)]
+        counts[name] = int(len(mine))
+        if len(mine) == 0:
+            continue
+        if holds_ball(mine, ball):
+            can_hide.append(name)
+    points = world.target_points()
+    occupied = ((belief.labels > 0) & (belief.labels != target)).astype(np.uint8)
+    flat = first_occupied_toward(np.ascontiguousarray(points), obs.camera_position,
+                                 occupied, grid.origin, grid.resolution, grid.shape)
+    hiders = belief.labels.ravel()[flat[flat >= 0]]
+    hiders = hiders[hiders > 0]
+    behind = names[int(np.bincount(hiders).argmax())] if len(hiders) else None
+    largest = max(counts, key=counts.get) if counts else None
+    prints = [hull for obj, hull in world.footprints() if not obj.spec.is_target]
+    gaps = [_hull_gap(a, b) for i, a in enumerate(prints) for b in prints[i + 1:]]
     return SparseClutterReport(len(prints), float(min(gaps)) if gaps else np.inf, counts,
                                can_hide, behind, behind is not None and behind == largest,
                                target_pixels)
