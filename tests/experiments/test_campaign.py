@@ -188,6 +188,7 @@ def _without_timings(record):
     return out
 
 
+@pytest.mark.xdist_group("ray")  # one Ray test at a time: the kill test kills a Ray worker
 def test_ray_and_the_local_pool_write_the_same_episode_records(tmp_path):
     pytest.importorskip("ray", reason="the Ray backend needs pip install "
                         "'cluttersearch[distributed]'")
@@ -258,6 +259,7 @@ def test_a_killed_worker_loses_nothing_and_its_episodes_are_not_counted(tmp_path
     assert summary["n"] == 4
 
 
+@pytest.mark.xdist_group("ray")
 def test_a_killed_ray_worker_loses_nothing_and_its_episode_is_not_counted(tmp_path):
     """kill -9 of the Ray worker running an episode of a real campaign on the Ray backend:
     the finished episodes stay, the killed one is not counted (Ray does not retry it), and the
@@ -275,7 +277,9 @@ def test_a_killed_ray_worker_loses_nothing_and_its_episode_is_not_counted(tmp_pa
     args = [sys.executable, "-m", "cluttersearch.cli", "experiment", "--agents", "baseline",
             "--scenes", "C1", "--seeds", "3", "--workers", "1", "--backend", "ray",
             "--out", str(out)]
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    token = f"CLUTTERSEARCH_TEST_RUN={os.getpid()}-{time.monotonic_ns()}"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
+           "CLUTTERSEARCH_TEST_RUN": token.split("=", 1)[1]}
     driver = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                               text=True, start_new_session=True)
     episodes = out / "baseline" / "C1"
@@ -288,9 +292,12 @@ def test_a_killed_ray_worker_loses_nothing_and_its_episode_is_not_counted(tmp_pa
                 for proc in Path("/proc").glob("[0-9]*"):
                     try:
                         title = (proc / "cmdline").read_text(errors="ignore")
+                        environ = (proc / "environ").read_bytes()
                     except OSError:
                         continue
-                    if title.startswith("ray::run_job"):  # the worker running an episode
+                    # the worker running an episode of this test's campaign (its environment
+                    # carries the token), not another Ray user's on the machine
+                    if title.startswith("ray::run_job") and token.encode() in environ:
                         os.kill(int(proc.name), signal.SIGKILL)
                         killed = True
                         break
