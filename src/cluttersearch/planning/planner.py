@@ -291,6 +291,7 @@ class ActionPlanner:
         self._obstacles: dict[int, np.ndarray] = {}
         self._collision: dict[int, np.ndarray] = {}  # _collision_obstacles, same belief
         self._seen: dict[int, np.ndarray] = {}  # _seen_obstacles_except, same belief
+        self._start_all: np.ndarray | None = None  # _start_obstacles of a whole object
         self._prisms_now: dict[int, Prism] | None = None  # this step's prisms (_plan)
         self._target_zone_for: Belief | None = None  # the belief _target_zone was made from
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
@@ -329,10 +330,11 @@ class ActionPlanner:
     def _prism_voxels(self, belief: Belief, voxels: np.ndarray) -> np.ndarray:
         """(M, 3) the voxels an object's primitives are planned on (PlannerConfig.sensed_prisms;
         never the completer's doubtful ones, Belief.doubtful)."""
-        drop = belief.completed if self.config.sensed_prisms else belief.doubtful
-        if not self.config.sensed_prisms and not drop.any():
+        drop = (belief.completed if self.config.sensed_prisms else belief.doubtful)[
+            tuple(voxels.T)]
+        if not drop.any():
             return voxels
-        kept = voxels[~drop[tuple(voxels.T)]]
+        kept = voxels[~drop]
         return kept if len(kept) else voxels
 
     # ----------------------------------------------------------- planning
@@ -794,11 +796,12 @@ class ActionPlanner:
         if cand.start_check_excludes_object:
             return (self._seen_obstacles_except(belief, cand.label) if seen
                     else self._obstacles_except(belief, cand.label))
-        if seen:
-            return (occupied_all.astype(bool) & ~belief.completed).astype(np.uint8)
-        if belief.doubtful.any():
-            return (occupied_all.astype(bool) & ~belief.doubtful).astype(np.uint8)
-        return occupied_all
+        self._reset_cache(belief)
+        if self._start_all is None:  # once per belief: the same for every candidate
+            drop = belief.completed if seen else belief.doubtful
+            self._start_all = ((occupied_all.astype(bool) & ~drop).astype(np.uint8)
+                               if seen or drop.any() else occupied_all)
+        return self._start_all
 
     def _score(self, cand: Candidate, ctx, belief: Belief, arm: ArmPlanner | None,
                joint_phases) -> RewardTerms:
@@ -862,6 +865,7 @@ class ActionPlanner:
         if self._obstacles_for is not belief:
             self._obstacles_for = belief
             self._obstacles, self._collision, self._seen = {}, {}, {}
+            self._start_all = None
 
     def _blockers(self, belief: Belief, prism: Prism, picks: list[Candidate]) -> dict[int, float]:
         """label -> (gripper poses it blocks + target voxels it hides)."""

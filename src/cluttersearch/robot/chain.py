@@ -289,11 +289,10 @@ class BodyTree:
     each body's fixed offset from its parent; kind (B,) int64: its joint (JOINT_FIXED,
     JOINT_HINGE, JOINT_SLIDE; one at most); axis, anchor (B, 3): the joint's axis and
     position in the body's frame; coordinate (B,) int64: the joint's index in the
-    configuration vector `tree_fk` takes (-1: none); ids (B,) int64: each body's id in the
-    model it was read from. Bodies come parents first; a body whose parent is the world has
-    parent -1 and its offset from the world frame. Metres, radians."""
+    configuration vector `tree_fk` takes (-1: none). Bodies come parents first; a body
+    whose parent is the world has parent -1 and its offset from the world frame. Metres,
+    radians."""
 
-    ids: np.ndarray
     parent: np.ndarray
     body_pos: np.ndarray
     body_rot: np.ndarray
@@ -342,20 +341,19 @@ class BodyTree:
                 out["axis"][i] = model.jnt_axis[j]
                 out["anchor"][i] = model.jnt_pos[j]
                 out["coordinate"][i] = coordinate[j]
-        return cls(ids=np.array(order, np.int64), **out)
+        return cls(**out)
 
     @classmethod
     def from_bodies(cls, bodies: list[dict], joints: list[str]) -> BodyTree:
         """From a body list as robot/iiwa7.py's `body_data` gives it (parents first), without
-        MuJoCo: every body; `joints` (names) give the configuration vector's order, and
-        ids are the bodies' indices in the list. A moving body's joint must be listed."""
+        MuJoCo: every body; `joints` (names) give the configuration vector's order. A moving
+        body's joint must be listed."""
         kinds = {"fixed": JOINT_FIXED, "hinge": JOINT_HINGE, "slide": JOINT_SLIDE}
         coordinate = {name: k for k, name in enumerate(joints)}
         for body in bodies:
             if body["joint"] != "fixed" and body["joint_name"] not in coordinate:
                 raise ValueError(f"joint {body['joint_name']!r} is not a listed hinge or slide")
-        return cls(ids=np.arange(len(bodies), dtype=np.int64),
-                   parent=np.array([b["parent"] for b in bodies], np.int64),
+        return cls(parent=np.array([b["parent"] for b in bodies], np.int64),
                    body_pos=np.array([b["pos"] for b in bodies], np.float64),
                    body_rot=np.array([b["rot"] for b in bodies], np.float64),
                    kind=np.array([kinds[b["joint"]] for b in bodies], np.int64),

@@ -138,10 +138,10 @@ def chain_data(base: tuple[float, float, float],
     link_pos[1:, 2] = [offset for offset, *_ in _LINKS[1:]]
     axes = np.array([[float(v) for v in axis.split()] for _, axis, *_ in _LINKS])
     return {"base_pos": np.asarray(base, np.float64) + rot @ np.array([0.0, 0.0, _LINKS[0][0]]),
-            "base_rot": rot @ np.eye(3), "link_pos": link_pos,
+            "base_rot": rot, "link_pos": link_pos,
             "link_rot": np.repeat(np.eye(3)[None], n, axis=0), "axis": axes,
             "anchor": np.zeros((n, 3)),
-            "tip_pos": np.array([0.0, 0.0, FLANGE_OFFSET]) + np.array([0.0, 0.0, TCP_OFFSET]),
+            "tip_pos": np.array([0.0, 0.0, FLANGE_OFFSET + TCP_OFFSET]),
             "tip_rot": np.eye(3)}
 
 

@@ -39,7 +39,7 @@ AFTER_ACTION_SETTLE_S = 1.5
 RUNAWAY_SPEED = 50.0  # m/s or rad/s in any joint: the simulation is unstable
 SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path near objects
 FREE_SPACE_SEGMENTS = ("approach-path", "approach", "return-home")
-FAST_SEGMENTS = {"free": FREE_SPACE_SEGMENTS, "home": ("return-home",)}
+SEGMENTS_AT_FREE_SPEED = {"free": FREE_SPACE_SEGMENTS, "home": ("return-home",)}
 """The segments at ExecutionConfig.free_speed_fraction, by ExecutionConfig.fast_segments."""
 """The segments an arm moves in free space: the planned approach from home to above the
 object, and the way home after the retreat."""
@@ -233,12 +233,10 @@ class SimWorld:
         if physics not in PHYSICS:
             raise ValueError(f"physics {physics!r}: expected one of {PHYSICS}")
         execution = execution or ExecutionConfig()
-        self.stall_checks = execution.stall_checks
-        self.fast_segments = execution.fast_segments
+        self.execution = execution
         self.scene = scene
         self.physics = physics
         self.stall_guard = stall_guard
-        self.free_speed_fraction = execution.free_speed_fraction  # of the limits, free space
         self.stalls: list[str] = []  # the labels of the segments the stall guard cut short
         self._kinematics: dict = {}  # arm name -> robot.kinematics.RobotKinematics, on a stall
         self.rng = rng
@@ -426,15 +424,17 @@ class SimWorld:
         current = self.data.ctrl[idx.act].copy()
         if self.stall_guard:  # from where the arm is: no lag left over from the last segment
             current = self.data.qpos[idx.qadr].copy()
-        fraction = (self.free_speed_fraction
-                    if segment.label in FAST_SEGMENTS[self.fast_segments] else SPEED_FRACTION)
+        run = self.execution
+        fraction = (run.free_speed_fraction
+                    if segment.label in SEGMENTS_AT_FREE_SPEED[run.fast_segments]
+                    else SPEED_FRACTION)
         limits = self.robot.arm(arm).speed_limits * fraction
         act = idx.act  # a slice when the arm's servos are consecutive actuators (a faster write)
         if np.all(np.diff(act) == 1):
             act = slice(int(act[0]), int(act[-1]) + 1)
         ctrl, model, data = self.data.ctrl, self.model, self.data
         qadr = idx.qadr
-        per_segment = self.stall_checks == "segment"
+        per_segment = run.stall_checks == "segment"
         stall_rad = stall_threshold(fraction) if per_segment else STALL_RAD
         stalled = False
         steps = 0  # of the whole segment ("segment" checks), or of the waypoint ("waypoint")
