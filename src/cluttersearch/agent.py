@@ -72,7 +72,11 @@ class AgentConfig:
     detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     completion_model: str | None = None  # ONNX file; None = the shipped free-space model
-    completion_threshold: float | None = None  # on the network output; None = infer.THRESHOLD
+    completion_threshold: float | None = None
+    """On the network output: a hidden voxel is completed occupied at or above it (higher
+    completes less). None: infer.AGENT_THRESHOLD, 0.95 (calibrated occupancy probability
+    0.77) since 0.10.0; before, 0.85 (infer.THRESHOLD, more likely occupied than not), with
+    which the completion agents lost more balls off the table on development scenes."""
     completion_obstacle_threshold: float | None = None
     """On the network output: a completed voxel below it is *doubtful*
     (Belief.doubtful): it still leaves the shadows (the space the target may hide in), but
@@ -114,9 +118,9 @@ class AgentConfig:
 
             self.completion_model = str(WEIGHTS_DIR / "c_free_occluded.onnx")
         if self.completion_threshold is None:
-            from .completion.infer import THRESHOLD
+            from .completion.infer import AGENT_THRESHOLD
 
-            self.completion_threshold = THRESHOLD
+            self.completion_threshold = AGENT_THRESHOLD
 
 
 def describe(spec: AgentSpec, config: AgentConfig) -> dict:

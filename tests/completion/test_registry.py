@@ -17,13 +17,13 @@ def test_the_agents_completer_names_are_the_registered_ones():
 
 def test_each_registered_completer_is_built_by_name():
     from cluttersearch.completion.completer import BeliefCompleter
-    from cluttersearch.completion.infer import THRESHOLD
+    from cluttersearch.completion.infer import AGENT_THRESHOLD
     from cluttersearch.completion.truth import TruthCompleter
 
     assert make_completer("none", CompleterSettings()) is None
     assert isinstance(make_completer("truth", CompleterSettings()), TruthCompleter)
     network = make_completer("network", CompleterSettings(threshold=0.7))
     assert isinstance(network, BeliefCompleter) and network.threshold == 0.7
-    assert make_completer("network", CompleterSettings()).threshold == THRESHOLD
+    assert make_completer("network", CompleterSettings()).threshold == AGENT_THRESHOLD
     with pytest.raises(ValueError, match="unknown completer 'voxnet'.*none, network, truth"):
         make_completer("voxnet", CompleterSettings())

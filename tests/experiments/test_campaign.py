@@ -101,22 +101,22 @@ def test_completion_episodes_are_rerun_for_other_weights_threshold_or_rays(tmp_p
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path, **quiet)
     assert len(ran) == 1  # same weights and threshold: read back
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path,
-                          AgentConfig(completion_threshold=0.95), **quiet)
-    assert len(ran) == 2 and ran[-1][1] == 0.95
+                          AgentConfig(completion_threshold=0.9), **quiet)
+    assert len(ran) == 2 and ran[-1][1] == 0.9
     from cluttersearch.completion import WEIGHTS_DIR
 
     other = tmp_path / "other.onnx"  # other (real) weights: the campaign loads them first
     other.write_bytes((WEIGHTS_DIR / "d_free_clutter.onnx").read_bytes())
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path,
-                          AgentConfig(completion_model=str(other), completion_threshold=0.95),
+                          AgentConfig(completion_model=str(other), completion_threshold=0.9),
                           **quiet)
     assert len(ran) == 3 and ran[-1][0] == str(other)
     campaign.run_campaign(["completion"], ["C1"], [0], tmp_path,
-                          AgentConfig(completion_model=str(other), completion_threshold=0.95,
+                          AgentConfig(completion_model=str(other), completion_threshold=0.9,
                                       sensor=SensorModel(rays="per-voxel")), **quiet)
     assert len(ran) == 4  # the other ray mode: another belief, run again
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["completion_threshold"] == 0.95
+    assert summary["completion_threshold"] == 0.9
 
 
 def test_progress_counts_done_and_successes_and_estimates_the_time_left():
@@ -396,7 +396,8 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
     from cluttersearch.experiments.campaign import CONFIG_ADDED, EpisodeJob, _finished
 
     path = tmp_path / "episode.json"
-    old = describe(check_agent_name("baseline"), AgentConfig())
+    made_with = with_settings(AgentConfig(), CONFIG_ADDED, "test")  # the old values
+    old = describe(check_agent_name("baseline"), made_with)
     for key in CONFIG_ADDED:  # the record was written before the key existed
         *parents, name = key.split(".")
         node = old["config"]
@@ -414,12 +415,12 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
                "execution.fast_segments": "home"}
     assert set(another) == set(CONFIG_ADDED)
     for key, before in CONFIG_ADDED.items():
-        same = AgentConfig()
+        same = with_settings(AgentConfig(), CONFIG_ADDED, "test")
         assert another[key] != before
         job = EpisodeJob("baseline", "A", "A", 0, tmp_path, same,
                          describe(check_agent_name("baseline"), same))
         assert _finished(path, job) is not None, key
-        changed = with_settings(AgentConfig(), {key: another[key]}, "test")
+        changed = with_settings(same, {key: another[key]}, "test")
         job = EpisodeJob("baseline", "A", "A", 0, tmp_path, changed,
                          describe(check_agent_name("baseline"), changed))
         assert _finished(path, job) is None, key

@@ -156,7 +156,7 @@ def test_completion_agent_retrieves_the_target_and_records_its_model(scene_a, tm
     default = WEIGHTS_DIR / "c_free_occluded.onnx"
     assert record["completion_model"] == "shipped:c_free_occluded.onnx"  # not the checkout
     assert record["completion_model_sha256"] == file_sha256(default)
-    assert record["completion_threshold"] == pytest.approx(0.85)
+    assert record["completion_threshold"] == pytest.approx(0.95)  # infer.AGENT_THRESHOLD
     assert all("complete" in step["timing_s"] for step in record["steps"])
     other = str(WEIGHTS_DIR / "b_recgan_occluded.onnx")
     record = run_sim_episode(scene_a, "completion", seed=0, max_actions=1,

@@ -23,7 +23,7 @@ from ..sensing.camera import backproject, valid_depth
 from ..types import Observation, Segmentation
 from . import WEIGHTS_DIR
 from .grid import ObjectGrid, grid_for_bounds
-from .infer import THRESHOLD, OnnxCompleter, enforce_constraints
+from .infer import AGENT_THRESHOLD, OnnxCompleter, enforce_constraints
 from .kernels import gather_free, slot_bounds, slot_occupancy, write_completed
 
 DEFAULT_MODEL = WEIGHTS_DIR / "c_free_occluded.onnx"
@@ -91,7 +91,7 @@ def object_inputs(belief: Belief, observation: Observation, segmentation: Segmen
 
 class BeliefCompleter:
     def __init__(self, model_path: str | Path = DEFAULT_MODEL, table_z: float = 0.0,
-                 threshold: float = THRESHOLD, obstacle_threshold: float | None = None):
+                 threshold: float = AGENT_THRESHOLD, obstacle_threshold: float | None = None):
         """obstacle_threshold: on the network output, below which a completed voxel is
         doubtful (Belief.doubtful; AgentConfig.completion_obstacle_threshold); None: never."""
         if obstacle_threshold is not None and not threshold <= obstacle_threshold <= 1.0:

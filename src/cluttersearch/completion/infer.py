@@ -33,6 +33,11 @@ def calibrated_threshold(occupancy_probability: float = 0.5,
 
 
 THRESHOLD = calibrated_threshold()  # 0.85: occupied when more likely than not
+AGENT_OCCUPANCY = 0.77  # the calibrated occupancy probability the agents complete at
+AGENT_THRESHOLD = round(calibrated_threshold(AGENT_OCCUPANCY), 2)
+"""0.95 on the network output: what the agents complete at (AgentConfig.completion_threshold)
+since 0.10.0, chosen on development scenes (docs/decision-layer.md, "How sure completion must
+be"); the completion's own quality figures use THRESHOLD."""
 RESOLUTIONS = (16, 32, 64)  # voxels per object-grid side the networks and grids are built for
 # (the shipped models: 32; 16 trains in seconds, for tests)
 log = logging.getLogger(__name__)

@@ -29,7 +29,7 @@ class Completer(Protocol):
 class CompleterSettings:
     """What a completer may be built from (agent.AgentConfig's completion fields): model: an
     ONNX file or None for the shipped one; threshold: on the network output or None for
-    infer.THRESHOLD; obstacle_threshold: below it a completed voxel is doubtful
+    infer.AGENT_THRESHOLD; obstacle_threshold: below it a completed voxel is doubtful
     (Belief.doubtful), None for never."""
 
     model: str | None = None

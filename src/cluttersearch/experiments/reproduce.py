@@ -252,9 +252,9 @@ Agents {', '.join(plan.paper_agents)} on scenes {', '.join(plan.paper_scenes)}, 
 
 ## Paired tests (pre-registered)
 
-The tests [preregistration.md](preregistration.md) wrote down before the campaign's seeds
-10-29 ran (`{out}/paper/paired.md`). Why each missed goal is missed, read from the episodes:
-[decision-layer.md](decision-layer.md), "Why the pre-registered goal is missed".
+The tests [preregistration.md](preregistration.md) wrote down before the campaign ran
+(`{out}/paper/paired.md`). Why each missed goal is missed, read from the episodes:
+[decision-layer.md](decision-layer.md).
 
 {paired}
 ## Hypotheses 3-6

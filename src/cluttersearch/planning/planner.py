@@ -131,14 +131,15 @@ class PlannerConfig:
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
     completed object is the object."""
-    shorten_pushes: bool = False
+    shorten_pushes: bool = True
     """A Push whose stroke or retreat leaves every arm's reach (IK fails there) is tried
     again cut short (ActionPlanner._shortened_push: ending before the farthest waypoint an
     arm reached, the hand leaving up and back along the stroke), at most
     MAX_PUSH_SHORTENINGS times, while it still moves the object MIN_SHORT_PUSH_M (its
-    reward scored anew, in the same best-first order). Off (the paper's): such a push is
-    infeasible; on development scenes the pushes of an object near the reach's edge all
-    failed so at waypoint 15-22 and the planner moved other objects."""
+    reward scored anew, in the same best-first order). On by default since 0.10.0. Off
+    (the paper's, and the default before): such a push is infeasible; on development scenes
+    the pushes of an object near the reach's edge all failed so at waypoint 15-22 and the
+    planner moved other objects."""
     target_clearance: str = "every"
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the
