@@ -101,8 +101,7 @@ class Action:
     """A chosen primitive with everything needed to execute it and to report it."""
 
     primitive: str
-    """"push", "slide" or "pick" (the planner's); "recover" only for `recovery()`, the
-    segments that follow a target Pick that did not lift the target."""
+    """"push", "slide" or "pick": what the planner chose (`recovery()` keeps its action's)."""
     object_label: int
     parameters: dict[str, Any]
     reward: RewardTerms
@@ -125,10 +124,12 @@ class Action:
                 f"{waypoints} waypoints)")
 
     def recovery(self) -> Action | None:
-        """The action that runs `recover` on the same arm, or None when there is none."""
+        """The same primitive on the same arm and object with `recover` as its segments
+        (what a world executes after a target Pick that did not lift the target), or None
+        when there is none."""
         if not self.recover:
             return None
-        return Action("recover", self.object_label, {}, self.reward, self.recover, False,
+        return Action(self.primitive, self.object_label, {}, self.reward, self.recover, False,
                       self.arm)
 
 

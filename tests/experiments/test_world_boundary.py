@@ -115,7 +115,8 @@ def test_a_target_pick_that_does_not_lift_it_is_followed_by_its_recovery():
     record = run_episode(world, PickingAgent(), CountingReferee(world, lift_after=3), None, 5,
                          {})
     # the first pick does not lift it (1 executed): recover; the second does (3 executed)
-    assert [a.primitive for a in world.executed] == ["pick", "recover", "pick"]
+    assert [a.primitive for a in world.executed] == ["pick", "pick", "pick"]
+    assert [seg.label for seg in world.executed[1].segments] == ["release"]  # the recovery
     assert record["success"] and record["actions"] == 2
     assert [s["recovered"] for s in record["steps"]] == [True, False]
     from cluttersearch.cli import _format_step
