@@ -63,13 +63,13 @@ def main() -> None:
     lo, hi = np.array(scene.workspace.lower), np.array(scene.workspace.upper)
     inside = np.all((points >= lo) & (points <= hi), axis=1)
     exact_free, exact_hit = carve_rays(origin, np.ascontiguousarray(points), grid.origin,
-                                       grid.resolution, grid.shape)
+                                       grid.voxel_size, grid.shape)
     exact = exact_free.astype(bool) & ~exact_hit.astype(bool)
     T = np.ascontiguousarray(obs.world_from_camera, dtype=np.float64)
     K = np.ascontiguousarray(obs.K, dtype=np.float64)
     valid_points, _ = backproject_valid(obs.depth, K, T)
     p_hit, p_carved = carve_projective(obs.depth, K, T, valid_points, grid.origin,
-                                       grid.resolution, grid.shape)
+                                       grid.voxel_size, grid.shape)
     print(f"every pixel's ray, projective against the voxel walk: hit voxels "
           f"{int(p_hit.sum())} and {int(exact_hit.sum())} ({int((p_hit != exact_hit).sum())} "
           f"differ), free {int(p_carved.sum())} and {int(exact.sum())} "
@@ -77,17 +77,17 @@ def main() -> None:
     walk_ms, projective_ms = [], []
     for _ in range(args.repeats):
         t = time.perf_counter()
-        carve_rays(origin, valid_points, grid.origin, grid.resolution, grid.shape)
+        carve_rays(origin, valid_points, grid.origin, grid.voxel_size, grid.shape)
         walk_ms.append((time.perf_counter() - t) * 1000)
         t = time.perf_counter()
-        carve_projective(obs.depth, K, T, valid_points, grid.origin, grid.resolution,
+        carve_projective(obs.depth, K, T, valid_points, grid.origin, grid.voxel_size,
                          grid.shape)
         projective_ms.append((time.perf_counter() - t) * 1000)
     print(f"    every point of the frame: carve_rays {np.median(walk_ms):.1f} ms, "
           f"carve_projective {np.median(projective_ms):.1f} ms, walk / projective = "
           f"{np.median(walk_ms) / np.median(projective_ms):.1f}x")
     _, carved = carve_voxel_rays(origin, np.ascontiguousarray(points), grid.origin,
-                                 grid.resolution, grid.shape)
+                                 grid.voxel_size, grid.shape)
     print(f"free voxels, one ray per point {exact.sum()}, one per voxel {carved.sum()}: "
           f"{(exact & ~carved).sum()} only the first, {(carved & ~exact).sum()} only the second")
     for label, cloud in (("all valid points", points), ("points inside the workspace box",
@@ -109,7 +109,7 @@ def main() -> None:
             times = []
             for _ in range(args.repeats):
                 t = time.perf_counter()
-                kernel(origin, cloud, grid.origin, grid.resolution, grid.shape)
+                kernel(origin, cloud, grid.origin, grid.voxel_size, grid.shape)
                 times.append(time.perf_counter() - t)
             kernel_ms[name] = np.median(times) * 1000
         per_point, per_voxel = (np.median(theirs[d]) for d in (False, True))

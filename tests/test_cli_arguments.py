@@ -72,7 +72,7 @@ def test_make_data_refuses_nothing_to_make_and_a_dataset_beyond_memory(tmp_path,
     assert main(["completion", "make-data", "--out", out, "--objects", "none"]) == 2
     assert "nothing to synthesize" in capsys.readouterr().err
     assert main(["completion", "make-data", "--out", out, "--objects", "none",
-                 "--catalogue", "1000000", "--resolution", "64"]) == 2
+                 "--catalogue", "1000000", "--side", "64"]) == 2
     assert "would take 786 GB" in capsys.readouterr().err
     assert not (tmp_path / "d.npz").exists()
 

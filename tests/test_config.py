@@ -159,10 +159,15 @@ def test_each_setting_option_is_its_set_key_and_overrides_the_file():
         assert _agent_config(args).completion_threshold == 0.7  # --set last
 
 
+def test_a_renamed_setting_is_refused_with_its_new_name():
+    with pytest.raises(ConfigError, match="no setting 'resolution' .did you mean voxel_size"):
+        with_settings(AgentConfig(), {"resolution": "0.02"}, "--set")
+
+
 @pytest.mark.parametrize("key, value", [("planner.push_samples", "1000000"),
                                         ("planner.motion.max_samples", "999999999"),
                                         ("planner.selection_rounds", "0"),
-                                        ("resolution", "0.001")])
+                                        ("voxel_size", "0.001")])
 def test_counts_and_the_voxel_size_are_bounded_so_no_setting_runs_without_end(key, value):
     with pytest.raises(ConfigError, match=f"{key} = .* must lie in"):
         with_settings(AgentConfig(), {key: value}, "--set")

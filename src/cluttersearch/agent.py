@@ -28,7 +28,7 @@ import numpy as np
 
 from .completion.registry import CompleterSettings, make_completer
 from .mapping.belief import (
-    BELIEF_RESOLUTION,
+    BELIEF_VOXEL_SIZE,
     Belief,
     SensorModel,
     cast_frame,
@@ -67,7 +67,7 @@ DISTURBED_WIDEN = 0.05  # metres: how far around its sweep an action may have mo
 class AgentConfig:
     segmenter: str = DEFAULT_SEGMENTER
     """"scenecut" (class-agnostic, the default) or "oracle" (the simulator's labels)."""
-    resolution: float = BELIEF_RESOLUTION  # metres, the authors' voxel size
+    voxel_size: float = BELIEF_VOXEL_SIZE  # metres: the belief's voxel edge, the authors'
     sensor: SensorModel = field(default_factory=SensorModel)
     detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
@@ -222,7 +222,7 @@ class Agent:
         self.robot = robot
         self.segmenter = make_segmenter(self.config.segmenter, SegmenterContext(
             workspace.lower, workspace.upper, robot))
-        self.grid = VoxelGrid.over_box(workspace.lower, workspace.upper, self.config.resolution)
+        self.grid = VoxelGrid.over_box(workspace.lower, workspace.upper, self.config.voxel_size)
         self.planner = ActionPlanner(robot, workspace, self.config.planner)
         self.completer = make_completer(spec.completion, CompleterSettings(
             self.config.completion_model, self.config.completion_threshold,

@@ -63,7 +63,7 @@ class Setting:
 
 
 BOUNDS: dict[str, tuple[float, float, str]] = {
-    "resolution": (0.005, 0.1, "metres"),
+    "voxel_size": (0.005, 0.1, "metres"),
     "planner.push_samples": (0, 1000, "closed"),
     "planner.slide_samples": (0, 1000, "closed"),
     "planner.pick_samples": (0, 100, "closed"),
@@ -222,10 +222,19 @@ def convert(setting: Setting, value: Any, where: str) -> Any:
     raise ConfigError(f"{where}: {key} ({_type_name(kind)}) cannot be set here")
 
 
+RENAMED: dict[str, str] = {"resolution": "voxel_size"}
+"""Settings renamed (old dotted key -> new, in the same table): `resolution`, the belief's voxel
+edge in metres, became `voxel_size` in 0.11.0 (the word also meant the completion grid's voxels
+per side and the camera's pixels). An old key given is refused with its new name; records
+written before are read with the new names (experiments/campaign.py)."""
+
+
 def _lookup(root: type, key: str, where: str) -> Setting:
     table = {s.key: s for s in settings(root)}
     if key not in table:
         close = [k for k in table if k.split(".")[-1] == key.split(".")[-1]]
+        if key in RENAMED:
+            close = [RENAMED[key]]
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise ConfigError(f"{where}: no setting {key!r}{hint}; `cluttersearch config` lists "
                           "them all")

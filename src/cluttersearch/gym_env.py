@@ -94,7 +94,7 @@ class ClutterSearchEnv(gym.Env):
         self.config = config or AgentConfig()
         self.renderer, self.depth_noise, self.render_mode = renderer, depth_noise, render_mode
         template = self._template_scene()
-        width, height = template.camera.resolution
+        width, height = template.camera.image_size
         self._arms = template.robot.build().arm_names
         ws = template.workspace
         self.observation_space = spaces.Dict({

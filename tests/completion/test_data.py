@@ -64,7 +64,7 @@ def test_clutter_neighbours_stand_on_the_table_beside_the_object(box):
 
 def test_clutter_examples_keep_the_constraints_and_the_table():
     rng = np.random.default_rng(5)
-    config = SynthesisConfig(resolution=24, occlusion="clutter")
+    config = SynthesisConfig(side=24, occlusion="clutter")
     mesh = build_shape("cylinder", {"radius": 0.04, "height": 0.15}).mesh
     free_clutter, free_alone, hidden = [], [], []
     for _ in range(6):
@@ -143,12 +143,12 @@ def test_partial_is_recentred_and_shifted_toward_the_camera():
 
 def test_dataset_is_reproducible_from_its_seed(box):
     objects = [("box", box)]
-    a = make_dataset(objects, 2, 2, SynthesisConfig(resolution=16), seed=7)
-    b = make_dataset(objects, 2, 2, SynthesisConfig(resolution=16), seed=7)
+    a = make_dataset(objects, 2, 2, SynthesisConfig(side=16), seed=7)
+    b = make_dataset(objects, 2, 2, SynthesisConfig(side=16), seed=7)
     for key in ("partial", "free", "gt"):
         assert np.array_equal(a[key], b[key])
     assert a["meta"] == b["meta"]
-    c = make_dataset(objects, 2, 2, SynthesisConfig(resolution=16), seed=8)
+    c = make_dataset(objects, 2, 2, SynthesisConfig(side=16), seed=8)
     assert not np.array_equal(a["gt"], c["gt"])
 
 
@@ -158,7 +158,7 @@ def test_make_data_command(tmp_path, box):
     out = tmp_path / "data.npz"
     assert main(["completion", "make-data", "--out", str(out), "--objects", "none", "--meshes",
                  str(mesh_path), "--examples", "3", "--catalogue", "2", "--occlusion",
-                 "quadrant", "--resolution", "16", "--seed", "3"]) == 0
+                 "quadrant", "--side", "16", "--seed", "3"]) == 0
     data = load_dataset(out)
     assert data["partial"].shape == (5, 16, 16, 16)
     assert data["meta"]["seed"] == 3 and data["meta"]["config"]["occlusion"] == "quadrant"
@@ -180,7 +180,7 @@ def test_a_bad_dataset_file_is_a_clear_error(tmp_path, box):
     np.savez(other, partial=np.zeros((1, 4, 4, 4), np.uint8))
     with pytest.raises(DatasetError, match="missing free, gt, meta"):
         load_dataset(other)
-    data = make_dataset([("box", box)], 2, 0, SynthesisConfig(resolution=8), seed=0)
+    data = make_dataset([("box", box)], 2, 0, SynthesisConfig(side=8), seed=0)
     data["gt"] = data["gt"][:1]
     with pytest.raises(DatasetError, match="inconsistent arrays"):
         load_dataset(save_dataset(tmp_path / "cut.npz", data))
@@ -193,7 +193,7 @@ def test_training_on_datasets_of_different_sizes_is_refused(tmp_path, box):
 
     paths = []
     for n in (8, 16):
-        data = make_dataset([("box", box)], 2, 0, SynthesisConfig(resolution=n), seed=0)
+        data = make_dataset([("box", box)], 2, 0, SynthesisConfig(side=n), seed=0)
         paths.append(str(save_dataset(tmp_path / f"d{n}.npz", data)))
     assert main(["completion", "train", "--data", *paths, "--out", str(tmp_path / "run"),
                  "--steps", "1", "--batch", "2"]) == 2

@@ -19,7 +19,7 @@ class GradedNetwork:
     first quarter."""
 
     def __init__(self, n):
-        self.resolution = n
+        self.side = n
 
     def probabilities(self, partial, free):
         out = np.zeros(partial.shape, np.float32)

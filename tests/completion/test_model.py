@@ -45,7 +45,7 @@ def test_weighted_bce_weights_occupied_voxels():
 def tiny_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("completion")
     box = build_shape("box", {"size": (0.06, 0.1, 0.14)}).mesh
-    data = make_dataset([("box", box)], 16, 16, SynthesisConfig(resolution=16), seed=0)
+    data = make_dataset([("box", box)], 16, 16, SynthesisConfig(side=16), seed=0)
     path = save_dataset(root / "train.npz", data)
     record = train(path, root / "run", TrainConfig(variant="free", steps=40, batch_size=8,
                                                     checkpoint_every=20, learning_rate=1e-3,

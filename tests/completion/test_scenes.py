@@ -11,7 +11,7 @@ from cluttersearch.world.scene import find_scene
 
 
 def test_scene_examples_are_the_agents_inputs_with_true_shapes():
-    data = scene_dataset([find_scene("A")], seeds=1, resolution=16)
+    data = scene_dataset([find_scene("A")], seeds=1, side=16)
     examples = data["meta"]["examples"]
     assert len(examples) == len(data["partial"]) >= 2  # scene A: the target and one other
     assert {e["scene"] for e in examples} == {"A"}
@@ -30,7 +30,7 @@ def test_scene_examples_are_the_agents_inputs_with_true_shapes():
 def test_scene_data_command_writes_an_evaluable_set(tmp_path):
     out = tmp_path / "scenes.npz"
     assert main(["completion", "scene-data", "--out", str(out), "--scenes", "A", "--seeds", "1",
-                 "--resolution", "16"]) == 0
+                 "--side", "16"]) == 0
     data = load_dataset(out)
     assert data["meta"]["seeds"] == 1 and len(data["meta"]["examples"]) == len(data["gt"])
     assert np.any(data["gt"])
@@ -49,7 +49,7 @@ def test_random_training_scenes_are_reproducible_and_hold_no_unseen_test_object(
     assert not any(f"ycb:{name}" in meshes for name in TEST_YCB)
     out = tmp_path / "train.npz"
     assert main(["completion", "scene-data", "--out", str(out), "--random", "2",
-                 "--random-seed", "5", "--seeds", "1", "--resolution", "16"]) == 0
+                 "--random-seed", "5", "--seeds", "1", "--side", "16"]) == 0
     meta = load_dataset(out)["meta"]
     assert {e["scene"] for e in meta["examples"]} <= {s.name for s in random_scenes(2, seed=5)}
     assert len(meta["scenes"]) == 2 and isinstance(meta["unsettled_scenes"], list)

@@ -42,7 +42,7 @@ def _model(path, n=32, output="probability", op="Sigmoid", out_shape=None, input
 def test_a_well_formed_model_of_ones_own_loads_with_a_warning(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger=infer.__name__):
         network = OnnxCompleter(_model(tmp_path / "mine.onnx"))
-    assert network.resolution == 32
+    assert network.side == 32
     assert "not one of the shipped completion models" in caplog.text
 
 
@@ -89,7 +89,7 @@ def test_a_changed_shipped_file_is_an_error(tmp_path, monkeypatch):
 def test_every_shipped_model_passes_its_checks():
     for path in sorted(WEIGHTS_DIR.glob("*.onnx")):
         network = OnnxCompleter(path)
-        assert network.resolution in infer.RESOLUTIONS
+        assert network.side in infer.SIDES
         assert np.isfinite(network._probe()).all()
 
 

@@ -389,6 +389,25 @@ def test_a_record_is_reused_wherever_the_checkout_lay_and_only_for_the_same_weig
     assert _finished(path, job) is None
 
 
+def test_a_record_written_before_a_setting_was_renamed_is_reused_under_its_new_name(tmp_path):
+    from cluttersearch.agent import AgentConfig, check_agent_name, describe
+    from cluttersearch.experiments.campaign import EpisodeJob, _finished
+
+    config = AgentConfig()
+    described = describe(check_agent_name("baseline"), config)
+    path = tmp_path / "episode.json"
+    old = json.loads(json.dumps(described))
+    old["config"]["resolution"] = old["config"].pop("voxel_size")  # as before 0.11.0
+    path.write_text(json.dumps({**old, "scene": "A", "seed": 0, "success": True, "actions": 1,
+                                "failure": None, "steps": [], "wall_time_s": 1.0}))
+    job = EpisodeJob("baseline", "A", "A", 0, tmp_path, config, described)
+    assert _finished(path, job) is not None
+    old["config"]["resolution"] = 0.02  # made with another voxel size: run again
+    path.write_text(json.dumps({**old, "scene": "A", "seed": 0, "success": True, "actions": 1,
+                                "failure": None, "steps": [], "wall_time_s": 1.0}))
+    assert _finished(path, job) is None
+
+
 def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings_old_value(
         tmp_path):
     from cluttersearch.agent import AgentConfig, check_agent_name, describe

@@ -81,7 +81,7 @@ def test_ray_modes_per_point_is_every_pixel_and_per_voxel_never_adds_free_space(
     fast = integrate(Belief(grid, SensorModel(rays="per-voxel")), obs, seg)
     points = backproject(obs.depth, obs.K, obs.world_from_camera)
     free, hit = carve_rays(obs.camera_position.astype(np.float64), points, grid.origin,
-                           grid.resolution, grid.shape)
+                           grid.voxel_size, grid.shape)
     assert np.array_equal(exact.observed, free.astype(bool) | hit.astype(bool))
     assert np.array_equal(exact.sensed_occupied, fast.sensed_occupied)  # the same hits
     assert not (fast.free & ~exact.free).any()

@@ -47,8 +47,8 @@ def reference_carve(origin, endpoints, grid: VoxelGrid):
         for idx in np.ndindex(*grid.shape):
             if end_inside and idx == end:
                 continue
-            lo = grid.origin + np.array(idx) * grid.resolution
-            if segment_hits_box(origin, e, lo, lo + grid.resolution):
+            lo = grid.origin + np.array(idx) * grid.voxel_size
+            if segment_hits_box(origin, e, lo, lo + grid.voxel_size):
                 # voxels beyond the end voxel along the ray are not passed
                 free[idx] = 1
     return free, hit
@@ -61,7 +61,7 @@ def test_carve_equals_reference_on_random_rays(seed):
     origin = np.array([0.3, 0.2, 0.25]) + rng.uniform(-0.02, 0.02, 3)
     endpoints = rng.uniform(grid.origin - 0.02, grid.upper + 0.02, size=(int(
         rng.integers(5, 17)), 3))
-    free, hit = carve_rays(origin, endpoints, grid.origin, grid.resolution, grid.shape)
+    free, hit = carve_rays(origin, endpoints, grid.origin, grid.voxel_size, grid.shape)
     ref_free, ref_hit = reference_carve(origin, endpoints, grid)
     assert np.array_equal(hit, ref_hit)
     # the kernel stops a ray at its end voxel; the reference segment also ends at the end point,
@@ -75,7 +75,7 @@ def test_first_occupied_matches_brute_force():
     occupied = (rng.random(grid.shape) < 0.08).astype(np.uint8)
     camera = np.array([0.3, 0.25, 0.3])
     sources = rng.uniform(0.0, 0.1, size=(40, 3))
-    got = first_occupied_toward(sources, camera, occupied, grid.origin, grid.resolution,
+    got = first_occupied_toward(sources, camera, occupied, grid.origin, grid.voxel_size,
                                 grid.shape)
     for s, flat in zip(sources, got, strict=True):
         own = tuple(grid.index_of(s[None])[0])
@@ -83,8 +83,8 @@ def test_first_occupied_matches_brute_force():
         for idx in zip(*np.nonzero(occupied), strict=True):
             if idx == own:
                 continue
-            lo = grid.origin + np.array(idx) * grid.resolution
-            hi = lo + grid.resolution
+            lo = grid.origin + np.array(idx) * grid.voxel_size
+            hi = lo + grid.voxel_size
             d = camera - s
             t0, t1 = 0.0, 1.0
             ok = True
@@ -138,12 +138,12 @@ def test_voxel_carve_equals_reference_one_ray_per_voxel(seed):
     inside = np.vstack([inside, inside[:5] + rng.uniform(-0.002, 0.002, (5, 3))])
     outside = rng.uniform(grid.origin - 0.1, grid.upper + 0.1, size=(20, 3))
     endpoints = rng.permutation(np.vstack([inside, outside]))
-    hit, carved = carve_voxel_rays(origin, endpoints, grid.origin, grid.resolution, grid.shape)
+    hit, carved = carve_voxel_rays(origin, endpoints, grid.origin, grid.voxel_size, grid.shape)
     ref_hit, ref_carved = reference_voxel_carve(origin, endpoints, grid)
     assert np.array_equal(hit, ref_hit)
     assert np.array_equal(carved, ref_carved)
     # the hit voxels are exactly those of one ray per point
-    _, exact_hit = carve_rays(origin, endpoints, grid.origin, grid.resolution, grid.shape)
+    _, exact_hit = carve_rays(origin, endpoints, grid.origin, grid.voxel_size, grid.shape)
     assert np.array_equal(hit, exact_hit.astype(bool))
 
 
@@ -154,9 +154,9 @@ def test_voxel_carve_is_close_to_one_ray_per_point():
     xs, ys = np.meshgrid(np.linspace(0.001, 0.199, 120), np.linspace(0.001, 0.199, 120))
     plane = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.015)])
     origin = np.array([0.5, 0.1, 0.6])
-    free, hit = carve_rays(origin, plane, grid.origin, grid.resolution, grid.shape)
+    free, hit = carve_rays(origin, plane, grid.origin, grid.voxel_size, grid.shape)
     exact = free.astype(bool) & ~hit.astype(bool)
-    _, carved = carve_voxel_rays(origin, plane, grid.origin, grid.resolution, grid.shape)
+    _, carved = carve_voxel_rays(origin, plane, grid.origin, grid.voxel_size, grid.shape)
     assert carved.sum() > 1000
     assert not (carved & ~exact).any()  # measured rays only: never more free space
     assert (exact & ~carved).sum() < 0.05 * exact.sum()
@@ -183,9 +183,9 @@ def _projective_against_rays(depth, K, world_from_camera, grid):
 
     T = np.ascontiguousarray(world_from_camera, dtype=np.float64)
     points, _ = backproject_valid(depth, K, T)
-    free, hit = carve_rays(T[:3, 3].copy(), points, grid.origin, grid.resolution, grid.shape)
+    free, hit = carve_rays(T[:3, 3].copy(), points, grid.origin, grid.voxel_size, grid.shape)
     exact = free.astype(bool) & ~hit.astype(bool)
-    p_hit, p_carved = carve_projective(depth, K, T, points, grid.origin, grid.resolution,
+    p_hit, p_carved = carve_projective(depth, K, T, points, grid.origin, grid.voxel_size,
                                        grid.shape)
     return hit.astype(bool), exact, p_hit, p_carved
 

@@ -14,7 +14,7 @@ GRID = VoxelGrid.over_box((-0.3, -0.3, 0.0), (0.3, 0.3, 0.2), 0.01)
 
 
 def _mark(mask, grid, xy):
-    ij = np.floor((xy - grid.origin[:2]) / grid.resolution).astype(np.int64)
+    ij = np.floor((xy - grid.origin[:2]) / grid.voxel_size).astype(np.int64)
     keep = np.all((ij >= 0) & (ij < np.asarray(grid.shape[:2])), axis=1)
     mask[ij[keep, 0], ij[keep, 1]] = True
 
@@ -40,13 +40,13 @@ def reference(grid, primitive, p, motion, voxels, widen, from_step=0, lifted_cle
         a = np.asarray(p["start"], float)[:2]
         t = np.deg2rad(p["direction_deg"])
         b = a + p["steps"] * p["step_m"] * np.array([np.cos(t), np.sin(t)])
-        n = max(2, int(np.ceil(np.linalg.norm(b - a) / grid.resolution)) + 1)
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / grid.voxel_size)) + 1)
         _mark(mask, grid, a + (b - a) * np.linspace(0, 1, n)[:, None])
     elif "grasp" in p and "goal" in p and not carried:
         a, b = np.asarray(p["grasp"], float)[:2], np.asarray(p["goal"], float)[:2]
-        n = max(2, int(np.ceil(np.linalg.norm(b - a) / grid.resolution)) + 1)
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / grid.voxel_size)) + 1)
         _mark(mask, grid, a + (b - a) * np.linspace(0, 1, n)[:, None])
-    r = int(np.ceil(widen / grid.resolution))
+    r = int(np.ceil(widen / grid.voxel_size))
     if r > 0 and mask.any():
         yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
         mask = ndimage.binary_dilation(mask, structure=(xx ** 2 + yy ** 2) <= r ** 2)

@@ -193,7 +193,7 @@ class HalfNetwork:
     """A stand-in network: every voxel with x index below n / 2 is occupied."""
 
     def __init__(self, n):
-        self.resolution = n
+        self.side = n
 
     def complete(self, partial, free, threshold):
         out = np.zeros_like(partial)

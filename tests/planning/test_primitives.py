@@ -40,7 +40,7 @@ def one_box_world(physics: str = "sleep"):
     shadows = compute_shadows(belief, obs)
     planner = ActionPlanner(scene.robot.build(), scene.workspace, PlannerConfig())
     label = world.target_label
-    prism = object_prism(grid.centers(belief.object_voxels[label]), grid.resolution)
+    prism = object_prism(grid.centers(belief.object_voxels[label]), grid.voxel_size)
     return scene, world, obs, belief, shadows, planner, label, prism
 
 
@@ -55,7 +55,7 @@ def run(world, planner, cand, belief, obs, shadows):
     terms = planner._score(cand, ctx, belief, arm, phases)
     g = belief.grid
     approach, why = arm.motion.plan(obs.joint_positions[arm.name], phases[0][0], occupied,
-                                    g.origin, g.resolution, np.random.default_rng(0))
+                                    g.origin, g.voxel_size, np.random.default_rng(0))
     assert approach is not None, why
     action = planner._action(cand, terms, arm, approach, phases, belief)
     world.execute(action)
@@ -112,7 +112,7 @@ def test_agent_config_defaults_are_the_papers():
     assert cfg.planner.push_samples == 25 and cfg.planner.slide_samples == 25
     assert cfg.planner.tau_greedy == 0.9 and cfg.detector.tau_target == 0.5
     assert cfg.planner.weights == (1 / 2000, 1.0, 3.0, -5.0)
-    assert cfg.resolution == 0.01
+    assert cfg.voxel_size == 0.01
 
 
 def test_a_target_pick_recovers_by_letting_go_and_going_home():

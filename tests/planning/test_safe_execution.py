@@ -123,7 +123,7 @@ def test_the_way_home_goes_around_the_belief_not_through_it():
     inside = np.all((wall >= 0) & (wall < np.array(GRID.shape)), axis=1)
     belief = belief_of({1: wall[inside]})
     assert not all(arm.motion.config_valid(q, (belief.labels > 0).astype(np.uint8), GRID.origin,
-                                           GRID.resolution) for q in line)
+                                           GRID.voxel_size) for q in line)
     action = Action("push", 2, {}, RewardTerms(0, 0, 0, 0, 0),
                     [TrajectorySegment(np.array([start, parked]), None, "return-home")],
                     arm=arm.name)
@@ -134,7 +134,7 @@ def test_the_way_home_goes_around_the_belief_not_through_it():
     path = action.segments[0].joint_path
     assert np.allclose(path[0], start) and np.allclose(path[-1], parked) and len(path) > 2
     occupied = (belief.labels > 0).astype(np.uint8)
-    assert all(arm.motion.config_valid(q, occupied, GRID.origin, GRID.resolution)
+    assert all(arm.motion.config_valid(q, occupied, GRID.origin, GRID.voxel_size)
                for q in path[1:])
 
 

@@ -179,7 +179,7 @@ def test_sensed_prisms_plan_grasps_on_what_the_camera_saw():
     assert {tuple(v) for v in only_seen} == {tuple(v) for v in seen}
 
     def depth_along_x(voxels):
-        lo, hi = object_prism(grid.centers(voxels), grid.resolution).extent_along(
+        lo, hi = object_prism(grid.centers(voxels), grid.voxel_size).extent_along(
             np.array([1.0, 0.0]))
         return hi - lo
 

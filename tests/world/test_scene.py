@@ -16,7 +16,7 @@ def problems(data) -> list[str]:
 
 def test_minimal_scene_parses_with_documented_defaults():
     scene = parse_scene(scene_dict(), "ok.toml")
-    assert scene.camera.resolution == (640, 480)
+    assert scene.camera.image_size == (640, 480)
     assert scene.robot.base == (0.5, 0.0, 0.0)
     assert scene.target.is_target and scene.max_actions == 0
 

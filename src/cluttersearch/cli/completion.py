@@ -29,21 +29,21 @@ def cmd_make_data(args) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     total = args.examples * len(objects) + args.catalogue
-    grids = total * args.resolution ** 3 * 3  # bytes: partial, free and truth grids
+    grids = total * args.side ** 3 * 3  # bytes: partial, free and truth grids
     if total == 0:
         print("error: nothing to synthesize: --objects none, no --meshes and --catalogue 0",
               file=sys.stderr)
         return 2
     if grids > MAX_DATASET_BYTES:
-        print(f"error: {total} examples of {args.resolution}^3 would take {grids / 1e9:.0f} GB "
+        print(f"error: {total} examples of {args.side}^3 would take {grids / 1e9:.0f} GB "
               f"(at most {MAX_DATASET_BYTES / 1e9:.0f} GB): fewer --examples, --catalogue or "
-              "a lower --resolution", file=sys.stderr)
+              "a lower --side", file=sys.stderr)
         return 2
-    config = SynthesisConfig(resolution=args.resolution, occlusion=args.occlusion)
+    config = SynthesisConfig(side=args.side, occlusion=args.occlusion)
     data = make_dataset(objects, args.examples, args.catalogue, config, args.seed,
                         progress=print)
     path = save_dataset(args.out, data)
-    print(f"wrote {len(data['partial'])} examples ({args.resolution}^3, occlusion "
+    print(f"wrote {len(data['partial'])} examples ({args.side}^3, occlusion "
           f"{args.occlusion}, seed {args.seed}) to {path}")
     return 0
 
@@ -59,7 +59,7 @@ def cmd_scene_data(args) -> int:
     try:
         scenes = [find_scene(name) for name in names]
         scenes += random_scenes(args.random, args.random_seed)
-        data = scene_dataset(scenes, args.seeds, args.resolution, args.segmenter,
+        data = scene_dataset(scenes, args.seeds, args.side, args.segmenter,
                              progress=print)
     except (SceneError, MeshLoadError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -113,9 +113,9 @@ def cmd_completion_eval(args) -> int:
         except ValueError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        resolution = (OnnxCompleter(args.model[0][1]).resolution if args.model else 32)
+        side = (OnnxCompleter(args.model[0][1]).side if args.model else 32)
         data = make_dataset(meshes, args.examples, 0,
-                            SynthesisConfig(resolution=resolution, occlusion="quadrant"),
+                            SynthesisConfig(side=side, occlusion="quadrant"),
                             args.seed)
         sets["objects"] = str(save_dataset(Path(tempfile.mkdtemp()) / "objects.npz", data))
     if not sets:

@@ -368,7 +368,8 @@ def _add_completion_commands(sub) -> None:
                       help="random masks (training), one quadrant (benchmark), none "
                            "(unoccluded baseline), clutter (random neighbouring objects on a "
                            "table, as the agent sees them)")
-    make.add_argument("--resolution", type=at_least(8, 256), default=32)
+    make.add_argument("--side", type=at_least(8, 256), default=32,
+                      help="voxels per side of each example's grid (side^3)")
     make.add_argument("--seed", type=nonnegative, default=0)
     tr = completion_sub.add_parser("train", help="train a completion network (needs [train])")
     tr.add_argument("--data", type=Path, nargs="+", required=True,
@@ -411,7 +412,8 @@ def _add_completion_commands(sub) -> None:
                     help="also N random clutter scenes (alternately dense and sparse; no unseen "
                     "test object), for training data")
     sd.add_argument("--random-seed", type=nonnegative, default=0, help="seed of the random scenes")
-    sd.add_argument("--resolution", type=at_least(8, 256), default=32)
+    sd.add_argument("--side", type=at_least(8, 256), default=32,
+                    help="voxels per side of each example's grid (side^3)")
     sd.add_argument("--segmenter", default="scenecut", choices=("scenecut", "oracle"))
     sh = completion_sub.add_parser(
         "ship", help="copy trained runs into the package's weights, with model card and "

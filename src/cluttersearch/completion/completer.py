@@ -4,7 +4,7 @@ For every object segment: its depth points (as in synthesis: the visible surface
 partial grid, in the grid of `grid_for_partial`; the belief's free voxels, and everything
 below the table top, sampled at the grid's voxel centres, give the free grid. All objects of a
 frame run through the network in one batch (onnxruntime, no PyTorch). The completed voxels go
-back into the belief at its resolution, with the paper's constraints: every observed voxel stays
+back into the belief at its voxel size, with the paper's constraints: every observed voxel stays
 occupied and no completed voxel lies in known free space. They join the object's voxels (so
 collision checks and grasps use them), and the agent removes them from the shadow set, as the
 authors' code does.
@@ -79,7 +79,7 @@ def object_inputs(belief: Belief, observation: Observation, segmentation: Segmen
     # a grid's voxel centres are separable: belief index per axis, (B, n) for x, y and z
     axis = (np.arange(n) + 0.5)[None, :, None] * pitches[:, None, None]
     centres = origins[:, None, :] + axis  # (B, n, 3): centre coordinate of index i per axis
-    index = np.floor((centres - g.origin) / g.resolution).astype(np.int64)
+    index = np.floor((centres - g.origin) / g.voxel_size).astype(np.int64)
     shape = np.asarray(g.shape, np.int64)
     axis_inside = (index >= 0) & (index < shape)  # (B, n, 3)
     np.clip(index, 0, shape - 1, out=index)
@@ -100,7 +100,7 @@ class BeliefCompleter:
         self.network = OnnxCompleter(model_path)
         self.threshold = threshold  # on the network output (see infer.calibrated_threshold)
         self.obstacle_threshold = obstacle_threshold
-        self.n = self.network.resolution
+        self.n = self.network.side
         self.table_z = table_z
         self.timings: dict[str, float] = {}
         """seconds of the latest call: grids (build the inputs), network, write (belief)."""

@@ -1,7 +1,7 @@
 """The reconstruction grid around one object, built the same way in synthesis and at run time.
 
 The authors used a 64^3 grid over the object's bounding cube enlarged by a fifth of its edge on
-every side; this project's default resolution is 32^3. The cube is that of the *observed*
+every side; this project's default side is 32 voxels (32^3). The cube is that of the *observed*
 (partial) voxels, since the true extent is unknown at run time. The observed voxels are centred
 in the grid and then shifted toward the camera by CAMERA_SHIFT of the grid edge (paper section
 4.2), leaving more room behind them for the hidden part.
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-DEFAULT_RESOLUTION = 32
+DEFAULT_SIDE = 32
 ENLARGE = 0.2  # of the cube's edge, on every side
 CAMERA_SHIFT = 0.125  # of the grid's edge, toward the camera
 MIN_EDGE = 0.04  # metres: the smallest cube, for tiny partial views
@@ -56,14 +56,14 @@ class ObjectGrid:
 
 
 def grid_for_partial(partial_points: np.ndarray, camera_position: np.ndarray,
-                     n: int = DEFAULT_RESOLUTION) -> ObjectGrid:
+                     n: int = DEFAULT_SIDE) -> ObjectGrid:
     """The grid for an object seen as partial_points ((N, 3) metres, world frame)."""
     return grid_for_bounds(partial_points.min(axis=0), partial_points.max(axis=0),
                            camera_position, n)
 
 
 def grid_for_bounds(lo: np.ndarray, hi: np.ndarray, camera_position: np.ndarray,
-                    n: int = DEFAULT_RESOLUTION) -> ObjectGrid:
+                    n: int = DEFAULT_SIDE) -> ObjectGrid:
     """The grid for an object whose partial points span lo..hi ((3,) metres, world frame)."""
     cube = max(float(np.max(hi - lo)), MIN_EDGE)
     edge = cube * (1 + 2 * ENLARGE)

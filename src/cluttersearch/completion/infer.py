@@ -4,7 +4,7 @@ lies in known free space.
 
 A model is checked when it is loaded (`OnnxCompleter`), before any episode uses it: an input
 `occupied` (and, for the free-space network, `free`) of shape (B, 1, n, n, n) with n one of
-RESOLUTIONS, an output `probability` of the same shape, and a finite output in [0, 1] on a
+SIDES, an output `probability` of the same shape, and a finite output in [0, 1] on a
 probe input. A shipped model (in completion/weights/) must have the SHA-256 its model card
 records (a changed shipped file is an error); a model of one's own is used with a warning
 that it is not a shipped one.
@@ -38,7 +38,7 @@ AGENT_THRESHOLD = round(calibrated_threshold(AGENT_OCCUPANCY), 2)
 """0.95 on the network output: what the agents complete at (AgentConfig.completion_threshold)
 since 0.10.0, chosen on development scenes (docs/decision-layer.md, "How sure completion must
 be"); the completion's own quality figures use THRESHOLD."""
-RESOLUTIONS = (16, 32, 64)  # voxels per object-grid side the networks and grids are built for
+SIDES = (16, 32, 64)  # voxels per object-grid side the networks and grids are built for
 # (the shipped models: 32; 16 trains in seconds, for tests)
 log = logging.getLogger(__name__)
 
@@ -87,7 +87,7 @@ class OnnxCompleter:
         # networks without the free-space encoder export without the (unused) free input
         self.path = path
         self.inputs = {i.name for i in self.session.get_inputs()}
-        self.resolution = _check_signature(path, self.session)
+        self.side = _check_signature(path, self.session)
         _check_shipped(path)
         probe = self._probe()
         if not np.all(np.isfinite(probe)) or probe.min() < 0.0 or probe.max() > 1.0:
@@ -99,7 +99,7 @@ class OnnxCompleter:
 
     def _probe(self) -> np.ndarray:
         """The output on a fixed input: a 6-voxel cube seen, free space in front of it."""
-        n = self.resolution
+        n = self.side
         partial = np.zeros((1, n, n, n), bool)
         free = np.zeros((1, n, n, n), bool)
         c = n // 2
@@ -135,9 +135,9 @@ def _check_signature(path: Path, session) -> int:
         raise WeightsUnreadable(f"{path}: not a completion model (expects an input 'occupied' "
                                 f"of shape {expect}; found {inputs})")
     n = int(shape[-1])
-    if n not in RESOLUTIONS:
+    if n not in SIDES:
         raise WeightsUnreadable(f"{path}: a {n}^3 grid; the pipeline takes "
-                                f"{' or '.join(f'{r}^3' for r in RESOLUTIONS)}")
+                                f"{' or '.join(f'{r}^3' for r in SIDES)}")
     unknown = set(inputs) - {"occupied", "free"}
     if unknown or ("free" in inputs and list(inputs["free"])[1:] != list(shape[1:])):
         raise WeightsUnreadable(f"{path}: inputs {inputs}; expected 'occupied' and optionally "

@@ -94,10 +94,20 @@ were written: a record whose tree lacks one was made with this value."""
 
 
 def _with_added(tree: Any) -> Any:
-    """A recorded config tree with every CONFIG_ADDED key it lacks filled in."""
+    """A recorded config tree with its renamed keys under their new names (config.RENAMED)
+    and every CONFIG_ADDED key it lacks filled in."""
     if not isinstance(tree, dict):
         return tree
+    from ..config import RENAMED
+
     out = copy.deepcopy(tree)
+    for old, new in RENAMED.items():
+        *parents, name = old.split(".")
+        node = out
+        for part in parents:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and name in node:
+            node[new.split(".")[-1]] = node.pop(name)
     for key, value in CONFIG_ADDED.items():
         *parents, name = key.split(".")
         node = out

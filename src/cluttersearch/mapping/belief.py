@@ -28,7 +28,7 @@ from .raycast import (
 )
 
 RAY_MODES = ("per-point", "per-voxel")
-BELIEF_RESOLUTION = 0.01  # metres: the belief's voxel edge, the authors' voxel size
+BELIEF_VOXEL_SIZE = 0.01  # metres: the belief's voxel edge, the authors' voxel size
 
 
 def logit(p: float) -> float:
@@ -94,7 +94,7 @@ class Belief:
         """One line: the grid, voxel counts by state, objects and the target."""
         occupied = int(self.occupied.sum())
         return (f"Belief({'x'.join(map(str, self.grid.shape))} voxels of "
-                f"{self.grid.resolution * 100:g} cm: {occupied} occupied "
+                f"{self.grid.voxel_size * 100:g} cm: {occupied} occupied "
                 f"({int(self.completed.sum())} completed, {int(self.remembered.sum())} "
                 f"remembered), {int(self.free.sum())} free, {int(self.unknown.sum())} unknown; "
                 f"{len(self.object_voxels)} objects, target "
@@ -156,9 +156,9 @@ def cast_frame(grid: VoxelGrid, observation: Observation, rays: str = "per-point
                                        np.ascontiguousarray(observation.K, dtype=np.float64),
                                        np.ascontiguousarray(observation.world_from_camera,
                                                             dtype=np.float64),
-                                       points, grid.origin, grid.resolution, grid.shape)
+                                       points, grid.origin, grid.voxel_size, grid.shape)
     elif rays == "per-voxel":
-        hit, carved = carve_voxel_rays(camera, points, grid.origin, grid.resolution, grid.shape)
+        hit, carved = carve_voxel_rays(camera, points, grid.origin, grid.voxel_size, grid.shape)
     else:
         raise ValueError(f"rays {rays!r}: expected one of {RAY_MODES}")
     return FrameRays(points, valid, hit, carved, camera)
@@ -191,7 +191,7 @@ def frame_labels(grid: VoxelGrid, rays: FrameRays, segmentation: Segmentation) -
     labels = np.zeros(grid.shape, np.int32)
     pixel_labels = np.ascontiguousarray(segmentation.labels[rays.valid], dtype=np.int32)
     label_points(np.ascontiguousarray(rays.points), pixel_labels, grid.origin,
-                 grid.resolution, labels)
+                 grid.voxel_size, labels)
     return labels
 
 

@@ -6,7 +6,7 @@
   network, 2 remembered), and the shadow (hidden) voxels with the object blamed for each.
   Any point-cloud tool reads them (CloudCompare, Open3D, meshlab, PCL).
 - `write_octomap`: the belief's occupied and free voxels as an OctoMap OcTree at the
-  belief's resolution, written with OctoMap's own `writeBinary` through pyoctomap (the
+  belief's voxel size, written with OctoMap's own `writeBinary` through pyoctomap (the
   `bench` extra: pip install 'cluttersearch[bench]'); octovis, ROS's octomap_server and
   pyoctomap read it back. Unknown voxels are simply absent, as in OctoMap.
 - `save_belief`: both for one step into a folder (`run --save-belief DIR`).
@@ -99,7 +99,7 @@ def write_octomap(path: str | Path, belief: Belief) -> Path:
         raise MissingExtra("OctoMap files need pyoctomap: pip install 'cluttersearch[bench]'"
                            ) from exc
     grid = belief.grid
-    tree = pyoctomap.OcTree(float(grid.resolution))
+    tree = pyoctomap.OcTree(float(grid.voxel_size))
     free = grid.centers(np.argwhere(belief.free))
     occupied = grid.centers(np.argwhere(belief.occupied))
     if len(free):

@@ -54,7 +54,7 @@ def compute_shadows(belief: Belief, observation: Observation, table_z: float = 0
     unknown, centres = unknown[visible], centres[visible]
     occupied = (belief.occupied & ~belief.remembered).astype(np.uint8)
     flat = first_occupied_toward(np.ascontiguousarray(centres), belief.camera_position,
-                                 occupied, grid.origin, grid.resolution, grid.shape)
+                                 occupied, grid.origin, grid.voxel_size, grid.shape)
     labels_flat = belief.labels.ravel()
     occluders = np.where(flat >= 0, labels_flat[np.maximum(flat, 0)], 0).astype(np.int32)
     return Shadows(unknown, occluders)

@@ -23,20 +23,20 @@ SWEEP_STEPS = 8
 
 def _columns(grid: VoxelGrid, xy: np.ndarray) -> np.ndarray:
     """(K, 2) int64 distinct grid columns holding the (N, 2) points (metres), inside only."""
-    ij = np.floor((xy - grid.origin[:2]) / grid.resolution).astype(np.int64)
+    ij = np.floor((xy - grid.origin[:2]) / grid.voxel_size).astype(np.int64)
     keep = np.all((ij >= 0) & (ij < np.asarray(grid.shape[:2])), axis=1)
     return ij[keep]
 
 
 def _segment(grid: VoxelGrid, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(N, 2) points every voxel along the segment a -> b ((2,) metres, table frame)."""
-    n = max(2, int(np.ceil(np.linalg.norm(b - a) / grid.resolution)) + 1)
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / grid.voxel_size)) + 1)
     return a + (b - a) * np.linspace(0.0, 1.0, n)[:, None]
 
 
 def disc(grid: VoxelGrid, widen: float) -> np.ndarray:
     """(D, 2) int64 column offsets within `widen` metres (a disc of whole voxels)."""
-    radius = int(np.ceil(widen / grid.resolution))
+    radius = int(np.ceil(widen / grid.voxel_size))
     if radius <= 0:
         return np.zeros((1, 2), np.int64)
     yy, xx = np.mgrid[-radius:radius + 1, -radius:radius + 1]
@@ -89,7 +89,7 @@ class Footprint:
         ny = grid.shape[1]
         flat = np.unique(object_voxels[:, 0] * ny + object_voxels[:, 1])
         columns = np.column_stack([flat // ny, flat % ny])
-        return Footprint(grid.origin[:2] + (columns + 0.5) * grid.resolution,
+        return Footprint(grid.origin[:2] + (columns + 0.5) * grid.voxel_size,
                          grid.centers(object_voxels)[:, :2].mean(axis=0))
 
 

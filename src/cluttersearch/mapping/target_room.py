@@ -39,7 +39,7 @@ def target_room(belief: Belief, radius: float, core: float, table_z: float = 0.0
     (radius * core, 0 < core <= 1) fits in unobserved, uncompleted space, the centre at
     table_z + radius (world frame, metres)."""
     grid = belief.grid
-    res = grid.resolution
+    res = grid.voxel_size
     open_space = ~belief.observed & ~belief.completed
     centre_z = table_z + radius
     kc = int(np.floor((centre_z - grid.origin[2]) / res))
@@ -86,7 +86,7 @@ def target_room_reference(belief: Belief, radius: float, core: float, table_z: f
     sides, lies within its core's disk at its height; the room is every voxel whose centre
     lies within `radius` of a centre that fits."""
     grid = belief.grid
-    res = grid.resolution
+    res = grid.voxel_size
     nx, ny, nz = grid.shape
     open_space = ~belief.observed & ~belief.completed
     centre_z = table_z + radius

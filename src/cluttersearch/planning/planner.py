@@ -192,7 +192,7 @@ def fingers_collide(grasp: Grasp, opening: float, obstacles: np.ndarray, grid,
     it) dip below the table top or overlap an obstacle voxel (uint8 grid on `grid`)."""
     fingers = open_finger_spheres(grasp, opening, descent)
     return bool(np.any(fingers[:, 2] - fingers[:, 3] < 0.0) or np.any(
-        spheres_hit_voxels(fingers, obstacles, grid.origin, grid.resolution)))
+        spheres_hit_voxels(fingers, obstacles, grid.origin, grid.voxel_size)))
 
 
 def finger_spheres(grasp: Grasp, opening: float) -> np.ndarray:
@@ -270,7 +270,7 @@ class ArmPlanner:
                 return None, (f"{self.name} arm: waypoint {k} hits the table, the frame or "
                               "the other arm")
             if objects is not None and np.any(spheres_hit_voxels(
-                    spheres[links], objects, grid.origin, grid.resolution)):
+                    spheres[links], objects, grid.origin, grid.voxel_size)):
                 return None, f"{self.name} arm: its links hit an object at waypoint {k}"
         out, k = [], 0
         for phase in candidate.phases:
@@ -349,7 +349,7 @@ class ActionPlanner:
             current = v[~belief.remembered[tuple(v.T)]]
             if len(current):
                 out[k] = object_prism(belief.grid.centers(self._prism_voxels(belief, current)),
-                                      belief.grid.resolution)
+                                      belief.grid.voxel_size)
         return out
 
     def target_picks(self, belief: Belief, prisms: dict[int, Prism], rng: np.random.Generator,
@@ -480,9 +480,9 @@ class ActionPlanner:
                 path, how = None, "straight: no collision-free path found"
                 for obstacles, name in ((hidden, "around objects and hidden space"),
                                         (occupied, "around objects")):
-                    if not arm.motion.config_valid(start, obstacles, g.origin, g.resolution):
+                    if not arm.motion.config_valid(start, obstacles, g.origin, g.voxel_size):
                         continue
-                    path, _ = arm.motion.plan(start, goal, obstacles, g.origin, g.resolution,
+                    path, _ = arm.motion.plan(start, goal, obstacles, g.origin, g.voxel_size,
                                               rng)
                     if path is not None:
                         how = name
@@ -706,7 +706,7 @@ class ActionPlanner:
                 continue
             arm, joint_phases = arm_plan
             approach, why = arm.motion.plan(current[arm.name], joint_phases[0][0], occupied_all,
-                                            grid.origin, grid.resolution, motion_rng)
+                                            grid.origin, grid.voxel_size, motion_rng)
             if approach is None:
                 result.notes.append(f"{cand.primitive} on {cand.label} ({arm.name} arm): {why}")
                 continue
@@ -728,7 +728,7 @@ class ActionPlanner:
         whys = []
         for terms, arm, joint_phases in scored:
             approach, why = arm.motion.plan(current[arm.name], joint_phases[0][0], occupied_all,
-                                            g.origin, g.resolution, motion_rng)
+                                            g.origin, g.voxel_size, motion_rng)
             if approach is not None:
                 return self._action(cand, terms, arm, approach, joint_phases, belief), ""
             whys.append(f"{arm.name} arm: {why}")
@@ -771,7 +771,7 @@ class ActionPlanner:
         obstacles = self._start_obstacles(cand, belief, occupied_all)
         start = self.hand_spheres(cand.start_check)
         if np.any(start[:, 2] - start[:, 3] < 0.0) or np.any(
-                spheres_hit_voxels(start, obstacles, g.origin, g.resolution)):
+                spheres_hit_voxels(start, obstacles, g.origin, g.voxel_size)):
             return [], "start hand pose collides"
         fingers = self._fingers_checked() and cand.grasp is not None
         links = self.config.arm_clearance and self._contact_checks
@@ -880,12 +880,12 @@ class ActionPlanner:
                         if label == belief.target_label:
                             continue
                         obs = (belief.labels == label).astype(np.uint8)
-                        if np.any(spheres_hit_voxels(s, obs, g.origin, g.resolution)):
+                        if np.any(spheres_hit_voxels(s, obs, g.origin, g.voxel_size)):
                             weights[label] = weights.get(label, 0.0) + 1.0
         target_vox = belief.object_voxels[belief.target_label]
         occupied = ((belief.labels > 0) & (belief.labels != belief.target_label)).astype(np.uint8)
         flat = first_occupied_toward(g.centers(target_vox), belief.camera_position, occupied,
-                                     g.origin, g.resolution, g.shape)
+                                     g.origin, g.voxel_size, g.shape)
         hiders = belief.labels.ravel()[flat[flat >= 0]]
         for label in hiders[hiders > 0]:
             weights[int(label)] = weights.get(int(label), 0.0) + 1.0

@@ -47,9 +47,9 @@ class Grasp:
     edge_length: float
 
 
-def object_prism(voxel_centres: np.ndarray, resolution: float) -> Prism:
+def object_prism(voxel_centres: np.ndarray, voxel_size: float) -> Prism:
     """voxel_centres: (M, 3) metres -> the prism around their voxel footprints."""
-    half = resolution / 2
+    half = voxel_size / 2
     xy = voxel_centres[:, :2]
     corners = np.vstack([xy + [sx * half, sy * half] for sx in (-1, 1) for sy in (-1, 1)])
     try:

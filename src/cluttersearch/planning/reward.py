@@ -5,7 +5,7 @@
   on its pixel), or, for voxels the moved object itself occludes, when its moved copy would be
   (the hidden voxels may belong to the object and move with it, paper section 4.5). Voxels
   already in front in the current z-buffer are not counted. Visibility is tested in a
-  low-resolution z-buffer of the occupied voxels (ZBUFFER_SCALE of the camera resolution).
+  low-resolution z-buffer of the occupied voxels (ZBUFFER_SCALE of the camera image size).
   The buffer of the voxels that stay, and which shadow voxels it shows, are made once per
   object and step; a candidate draws only its moved object, and only the shadow voxels on the
   pixels it covers can change (a z-buffer of a union is the minimum of theirs:
@@ -107,7 +107,7 @@ def _to_camera(ctx: SceneContext, points: np.ndarray) -> np.ndarray:
 def _zbuffer(ctx: SceneContext, points: np.ndarray) -> np.ndarray:
     K = ctx.K
     return splat_zbuffer(_to_camera(ctx, points), K[0, 0], K[1, 1], K[0, 2], K[1, 2],
-                         ctx.width, ctx.height, ctx.belief.grid.resolution / 2)
+                         ctx.width, ctx.height, ctx.belief.grid.voxel_size / 2)
 
 
 def _pixels(ctx: SceneContext, points: np.ndarray) -> tuple:
@@ -119,7 +119,7 @@ def _pixels(ctx: SceneContext, points: np.ndarray) -> tuple:
         u = np.floor(ctx.K[0, 0] * p[:, 0] / z + ctx.K[0, 2] + 0.5)
         v = np.floor(ctx.K[1, 1] * p[:, 1] / z + ctx.K[1, 2] + 0.5)
     inside = (z > 0) & (u >= 0) & (u < ctx.width) & (v >= 0) & (v < ctx.height)
-    half = ctx.belief.grid.resolution / 2
+    half = ctx.belief.grid.voxel_size / 2
     return (inside, v[inside].astype(np.int64), u[inside].astype(np.int64),
             z[inside] - half)
 
@@ -146,7 +146,7 @@ def _static_zbuffer(ctx: SceneContext, label: int) -> np.ndarray:
         K = ctx.K
         z = np.full((ctx.height, ctx.width), np.inf)
         splat_into(z, np.ascontiguousarray(ctx.occupied_camera[ctx.occupied_labels != label]),
-                   K[0, 0], K[1, 1], K[0, 2], K[1, 2], ctx.belief.grid.resolution / 2)
+                   K[0, 0], K[1, 1], K[0, 2], K[1, 2], ctx.belief.grid.voxel_size / 2)
         ctx.static_zbuffers[label] = z
     return ctx.static_zbuffers[label]
 
@@ -219,7 +219,7 @@ def information(ctx: SceneContext, candidate: Candidate) -> int:
     order, start = _shadows_by_pixel(ctx)
     moved = np.full((ctx.height, ctx.width), np.inf)
     splat_into(moved, _to_camera(ctx, _apply(candidate.motion, moving)), K[0, 0], K[1, 1],
-               K[0, 2], K[1, 2], ctx.belief.grid.resolution / 2)
+               K[0, 2], K[1, 2], ctx.belief.grid.voxel_size / 2)
     inside, v, u, front = _pixels(ctx, _apply(candidate.motion, own_centres))
     return int(_revealed_count(_static_zbuffer(ctx, candidate.label), moved, order, start,
                                shown, shown_count, ctx.shadow_fronts, ctx.hidden_now, own,
@@ -278,14 +278,14 @@ def count_colliding(sphere_sets: np.ndarray | list[np.ndarray], obstacles: np.nd
         return 0
     g = belief.grid
     sets = np.ascontiguousarray(np.asarray(sphere_sets, dtype=np.float64))
-    return int(sets_hitting_voxels(sets, obstacles, g.origin, g.resolution))
+    return int(sets_hitting_voxels(sets, obstacles, g.origin, g.voxel_size))
 
 
 def count_colliding_reference(sphere_sets: list[np.ndarray], obstacles: np.ndarray,
                               belief: Belief) -> int:
     """`count_colliding` one waypoint at a time (the direct form, kept for the tests)."""
     g = belief.grid
-    return sum(bool(np.any(spheres_hit_voxels(s, obstacles, g.origin, g.resolution)))
+    return sum(bool(np.any(spheres_hit_voxels(s, obstacles, g.origin, g.voxel_size)))
                for s in sphere_sets)
 
 

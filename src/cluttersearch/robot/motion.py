@@ -40,17 +40,17 @@ class JointSpacePlanner:
         return not bool(np.any(spheres[:, 2] - spheres[:, 3] < self.table_z + TABLE_CLEARANCE))
 
     def config_valid(self, q: np.ndarray, obstacles: np.ndarray, grid_origin: np.ndarray,
-                     resolution: float) -> bool:
+                     voxel_size: float) -> bool:
         s = self.spheres.at(q)
         if not self.static_valid(s):
             return False
-        return not bool(np.any(spheres_hit_voxels(s, obstacles, grid_origin, resolution)))
+        return not bool(np.any(spheres_hit_voxels(s, obstacles, grid_origin, voxel_size)))
 
     def plan(self, start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
-             grid_origin: np.ndarray, resolution: float, rng: np.random.Generator
+             grid_origin: np.ndarray, voxel_size: float, rng: np.random.Generator
              ) -> tuple[np.ndarray | None, str]:
         """-> ((N, 7) path from start to goal, "") or (None, reason). obstacles: uint8
-        voxel grid with its origin (world frame, metres) and resolution (metres)."""
+        voxel grid with its origin (world frame, metres) and voxel_size (metres)."""
 
         obstacles = np.ascontiguousarray(obstacles, np.uint8)
         grid_origin = np.asarray(grid_origin, np.float64)
@@ -59,7 +59,7 @@ class JointSpacePlanner:
         def valid(q: np.ndarray) -> bool:
             s = self.spheres.at(q)
             return self.static_valid(s) and bool(
-                spheres_clear_of_voxels(s, obstacles, sums, grid_origin, resolution))
+                spheres_clear_of_voxels(s, obstacles, sums, grid_origin, voxel_size))
 
         if not valid(goal):
             return None, "goal configuration collides with the belief or table"

@@ -37,7 +37,7 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from ..completion.grid import DEFAULT_RESOLUTION, ObjectGrid, grid_for_partial
+from ..completion.grid import DEFAULT_SIDE, ObjectGrid, grid_for_partial
 from ..mapping.raycast import carve_rays
 
 CAMERA_DISTANCE = 0.8  # metres
@@ -58,7 +58,7 @@ CLUTTER_FRONT_DEG = 60.0  # the first neighbour stands within this azimuth of th
 
 @dataclass(frozen=True)
 class SynthesisConfig:
-    resolution: int = DEFAULT_RESOLUTION
+    side: int = DEFAULT_SIDE
     occlusion: str = "random"  # "random" (training), "quadrant" (benchmark), "none", "clutter"
     camera_distance: float = CAMERA_DISTANCE
     camera_elevation_deg: float = CAMERA_ELEVATION_DEG
@@ -209,8 +209,8 @@ def synthesize_example(mesh: trimesh.Trimesh, rotation: np.ndarray,
     if len(locations) < MIN_PARTIAL_POINTS:
         return None
     sample_seed = int(rng.integers(2**31)) if rng is not None else 0
-    grid = grid_for_partial(locations, camera, config.resolution)
-    n = config.resolution
+    grid = grid_for_partial(locations, camera, config.side)
+    n = config.side
     gt = solid_grid(posed, grid, sample_seed) | grid.occupancy(locations)
     partial = grid.occupancy(locations)
     far = camera + ray_dirs * (config.camera_distance + 2 * radius + grid.edge)

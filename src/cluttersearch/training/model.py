@@ -1,7 +1,7 @@
 """The shape-completion networks (paper section 4.2, figure 4): 3D-RecGAN and the variant with
 a known-free-space encoder. Needs PyTorch: `pip install 'cluttersearch[train]'`.
 
-Generator at resolution n (32 by default, 64 supported): one encoder per input grid (occupied;
+Generator for n^3 grids (n = 32 by default, 64 supported): one encoder per input grid (occupied;
 and, with use_free, free), each five 3-D convolutions (four of kernel 4, stride 2, halving the
 grid down to n/16, and one of kernel 3 at that size), LeakyReLU 0.2; the bottlenecks are
 concatenated; the decoder has one convolution of kernel 3 and four up-convolutions of kernel 4,

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from ..completion.completer import object_inputs
-from ..completion.grid import DEFAULT_RESOLUTION
-from ..mapping.belief import BELIEF_RESOLUTION, Belief, SensorModel, integrate
+from ..completion.grid import DEFAULT_SIDE
+from ..mapping.belief import BELIEF_VOXEL_SIZE, Belief, SensorModel, integrate
 from ..mapping.grid import VoxelGrid
 from ..perception.segmenters import DEFAULT_SEGMENTER, SegmenterContext, make_segmenter
 from ..world.random_scenes import random_scenes as world_random_scenes
@@ -44,19 +44,19 @@ def random_scenes(count: int, seed: int) -> list[Scene]:
                                f"random{seed}-" + "{i:04d}-{kind}")
 
 
-def scene_dataset(scenes: list[Path | Scene], seeds: int, resolution: int = DEFAULT_RESOLUTION,
+def scene_dataset(scenes: list[Path | Scene], seeds: int, side: int = DEFAULT_SIDE,
                   segmenter: str = DEFAULT_SEGMENTER, progress=None) -> dict[str, Any]:
     """Examples from the first frame of each scene (a file or a Scene) with jitter seeds
     0..seeds-1. A scene that does not settle is left out and counted (meta
     `unsettled_scenes`)."""
     partial, free, gt, records, skipped = [], [], [], [], 0
     unsettled: list[str] = []
-    sensor = SensorModel()  # the agent's default sensor model, at its BELIEF_RESOLUTION
+    sensor = SensorModel()  # the agent's default sensor model, at its BELIEF_VOXEL_SIZE
     for ref in scenes:
         scene = ref if isinstance(ref, Scene) else load_scene(ref)
         ws = scene.workspace
         seg = make_segmenter(segmenter, SegmenterContext(ws.lower, ws.upper, scene.robot.build()))
-        grid = VoxelGrid.over_box(ws.lower, ws.upper, BELIEF_RESOLUTION)
+        grid = VoxelGrid.over_box(ws.lower, ws.upper, BELIEF_VOXEL_SIZE)
         for seed in range(seeds):
             try:
                 world = SimWorld(scene, np.random.default_rng(seed))
@@ -69,7 +69,7 @@ def scene_dataset(scenes: list[Path | Scene], seeds: int, resolution: int = DEFA
                 obs = world.observe()
                 segmentation = seg.segment(obs)
                 belief = integrate(Belief(grid, sensor), obs, segmentation)
-                inputs = object_inputs(belief, obs, segmentation, resolution, TABLE_Z)
+                inputs = object_inputs(belief, obs, segmentation, side, TABLE_Z)
                 if inputs is None:
                     continue
                 truth_labels = obs.ground_truth_labels
@@ -108,7 +108,7 @@ def scene_dataset(scenes: list[Path | Scene], seeds: int, resolution: int = DEFA
                 progress(f"{scene.name} seed {seed}: {len(records)} examples so far")
     if not records:
         raise ValueError("no object of these scenes gave an example")
-    config = asdict(SynthesisConfig(resolution=resolution, occlusion="scenes"))
+    config = asdict(SynthesisConfig(side=side, occlusion="scenes"))
     return {"partial": np.array(partial, np.uint8), "free": np.array(free, np.uint8),
             "gt": np.array(gt, np.uint8),
             "meta": {"seed": None, "config": config,

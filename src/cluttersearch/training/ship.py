@@ -52,7 +52,7 @@ def ship(runs: dict[str, Path], reference_data: Path, weights_dir: Path = WEIGHT
             "threads": config.get("threads"), "learning_rate": config["learning_rate"],
             "seed": config["seed"],
             "final_reconstruction_loss": round(float(record["final_reconstruction"]), 2),
-            "resolution": OnnxCompleter(onnx).resolution,
+            "resolution": OnnxCompleter(onnx).side,  # the model card's key
             "sha256": hashlib.sha256(onnx.read_bytes()).hexdigest()}
     card_path.write_text(json.dumps(card, indent=1) + "\n")
     data = load_dataset(reference_data)

@@ -56,7 +56,7 @@ def _batches(n: int, batch: int, rng: np.random.Generator):
 
 
 def _load_datasets(paths: list[Path]) -> dict[str, np.ndarray]:
-    """The examples of several make-data files, concatenated (same resolution)."""
+    """The examples of several make-data files, concatenated (same grid side)."""
     parts = [load_dataset(p) for p in paths]
     shapes = {p: d["partial"].shape[1:] for p, d in zip(paths, parts, strict=True)}
     if len(set(shapes.values())) > 1:
@@ -176,15 +176,16 @@ def train(data_path: str | Path | list, out_dir: str | Path, config: TrainConfig
     return record
 
 
-def export(generator: CompletionNet, out: Path, resolution: int) -> None:
-    """Write model.safetensors and model.onnx (inputs occupied, free; output probability)."""
+def export(generator: CompletionNet, out: Path, side: int) -> None:
+    """Write model.safetensors and model.onnx (inputs occupied, free; output probability) for
+    grids of side^3 voxels (stored in the safetensors metadata as "resolution")."""
     from safetensors.torch import save_file
 
     generator.eval()
     save_file({k: v.contiguous() for k, v in generator.state_dict().items()},
               out / "model.safetensors", metadata={"use_free": str(generator.use_free),
-                                                   "resolution": str(resolution)})
-    dummy = torch.zeros(1, 1, resolution, resolution, resolution)
+                                                   "resolution": str(side)})
+    dummy = torch.zeros(1, 1, side, side, side)
 
     class Both(torch.nn.Module):
         def __init__(self, net):

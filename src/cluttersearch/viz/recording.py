@@ -122,7 +122,7 @@ class EpisodeRecording:
     def _belief(self, belief, shadows) -> None:
         rr, rec = self._rr, self._rec
         grid = belief.grid
-        half = [grid.resolution / 2] * 3
+        half = [grid.voxel_size / 2] * 3
         labelled = belief.labels > 0
         groups = {
             "seen": labelled & ~belief.completed & ~belief.remembered,
@@ -142,7 +142,7 @@ class EpisodeRecording:
                 fill_mode="solid"))
         rec.log("world/belief/shadows", rr.Points3D(
             grid.centers(shadows.voxels), colors=SHADOW_COLOUR,
-            radii=grid.resolution * 0.25))
+            radii=grid.voxel_size * 0.25))
 
     def _plan(self, decision) -> None:
         rr, rec = self._rr, self._rec

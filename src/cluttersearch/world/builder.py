@@ -139,7 +139,7 @@ def build_mjcf(scene: Scene, placed: list[PlacedObject], robot: RobotModel,
     world_from_camera = look_at(cam.position, cam.look_at)
     right, down = world_from_camera[:3, 0], world_from_camera[:3, 1]
     up = -down
-    width, height = cam.resolution
+    width, height = cam.image_size
     xml = f"""<mujoco model="cluttersearch_{scene.name}">
   <compiler angle="degree" inertiafromgeom="false" autolimits="true"/>
   <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="5"

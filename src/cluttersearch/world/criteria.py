@@ -122,7 +122,7 @@ def world_report(world) -> SparseClutterReport:
     keep = z >= MIN_SHADOW_Z
     counts: dict[str, int] = {}
     can_hide = []
-    radius = int(round(HIDE_RADIUS / grid.resolution))
+    radius = int(round(HIDE_RADIUS / grid.voxel_size))
     r = np.arange(-radius, radius + 1)
     ball = (r[:, None, None] ** 2 + r[None, :, None] ** 2 + r[None, None, :] ** 2
             <= radius ** 2)
@@ -138,7 +138,7 @@ def world_report(world) -> SparseClutterReport:
     points = world.target_points()
     occupied = ((belief.labels > 0) & (belief.labels != target)).astype(np.uint8)
     flat = first_occupied_toward(np.ascontiguousarray(points), obs.camera_position,
-                                 occupied, grid.origin, grid.resolution, grid.shape)
+                                 occupied, grid.origin, grid.voxel_size, grid.shape)
     hiders = belief.labels.ravel()[flat[flat >= 0]]
     hiders = hiders[hiders > 0]
     behind = names[int(np.bincount(hiders).argmax())] if len(hiders) else None

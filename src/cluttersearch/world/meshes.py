@@ -11,7 +11,7 @@ convex parts for contact:
   are cached under the user cache directory ($XDG_CACHE_HOME or ~/.cache)/cluttersearch/convex,
   keyed by the SHA-256 of the mesh's vertices and faces and the decomposition parameters.
 
-A loaded object is also kept in memory (MEMO_SIZE objects, keyed by the mesh name, the
+A loaded object is also cached in RAM (MEMO_SIZE objects, keyed by the mesh name, the
 scale and the source files' size and modification time), because the hull test alone costs
 about 0.2 s a mesh and a campaign builds the same scene for every episode; each call returns
 its own copy.
@@ -33,7 +33,7 @@ from .shapes import ShapeMesh, rest_on_origin
 log = logging.getLogger(__name__)
 
 CONVEX_TOLERANCE = 0.05  # hull-to-mesh distance / bounding-box diagonal below which hull is used
-MEMO_SIZE = 64  # loaded mesh objects kept in memory per process
+MEMO_SIZE = 64  # loaded mesh objects cached in RAM per process
 HULL_SAMPLES = 600
 DECOMPOSE_FACES = 1500
 COACD_PARAMS = dict(threshold=0.08, max_convex_hull=12, preprocess_resolution=30,
@@ -171,7 +171,7 @@ def _memo_key(mesh: str, mesh_path: Path | None,
 def load_mesh_object(mesh: str, mesh_path: Path | None,
                      scale: tuple[float, float, float] | None = None) -> ShapeMesh:
     """Load a scene object's mesh: "ycb:NAME", a file, or a pybullet-object-models folder
-    (kept in memory once loaded: module docstring)."""
+    (cached in RAM once loaded: module docstring)."""
     key = _memo_key(mesh, mesh_path, scale)
     shape = _memo.get(key) if key is not None else None
     if shape is None:

@@ -74,7 +74,7 @@ MESH_ONLY_KEYS = {"scale"}
 DEFAULT_WORKSPACE = ((-0.4, 0.4), (-0.6, 0.6), (-0.02, 0.5))
 DEFAULT_CAMERA_POSITION = (0.85, 0.0, 0.75)
 DEFAULT_CAMERA_LOOK_AT = (0.0, 0.0, 0.0)
-DEFAULT_RESOLUTION = (640, 480)
+DEFAULT_IMAGE_SIZE = (640, 480)  # pixels, width x height
 DEFAULT_FOV_Y = 45.0
 DEPTH_NOISE_MODELS = ("kinect", "none")
 ROBOT_MODELS = ("dual-iiwa7", "iiwa7")  # robot/model.py; the first is the default
@@ -113,7 +113,8 @@ class Workspace:
 class CameraSpec:
     position: tuple[float, float, float] = DEFAULT_CAMERA_POSITION
     look_at: tuple[float, float, float] = DEFAULT_CAMERA_LOOK_AT
-    resolution: tuple[int, int] = DEFAULT_RESOLUTION  # width, height
+    image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE
+    """(width, height) pixels; the scene file's `camera.resolution`."""
     fov_y: float = DEFAULT_FOV_Y
     depth_noise: str = "kinect"
 
@@ -525,13 +526,13 @@ def _parse_workspace(check: _Checker, table: dict[str, Any]) -> Workspace:
 def _parse_camera(check: _Checker, cam: dict[str, Any]) -> CameraSpec:
     check.unknown_keys(cam, {"position", "look_at", "resolution", "fov_y", "depth_noise"},
                        "camera.")
-    resolution = DEFAULT_RESOLUTION
+    image_size = DEFAULT_IMAGE_SIZE
     if "resolution" in cam:
         value = cam["resolution"]
         if (isinstance(value, list) and len(value) == 2
                 and all(isinstance(v, int) and not isinstance(v, bool) and 16 <= v <= 4096
                         for v in value)):
-            resolution = (value[0], value[1])
+            image_size = (value[0], value[1])
         else:
             check.error("camera.resolution", f"expected [width, height] integers in 16-4096, got "
                         f"{value!r}")
@@ -540,7 +541,7 @@ def _parse_camera(check: _Checker, cam: dict[str, Any]) -> CameraSpec:
                               limit=CAMERA_LIMIT),
         look_at=check.vector(cam, "look_at", "camera.", (3,), DEFAULT_CAMERA_LOOK_AT,
                              limit=CAMERA_LIMIT),
-        resolution=resolution,
+        image_size=image_size,
         fov_y=check.number(cam, "fov_y", "camera.", DEFAULT_FOV_Y, lo=1.0, hi=170.0),
         depth_noise=check.string(cam, "depth_noise", "camera.", "kinect",
                                  choices=DEPTH_NOISE_MODELS),

@@ -209,7 +209,7 @@ def scene_robot_hidden_share(scene: Scene) -> float:
     mujoco.mj_forward(model, data)
     cam = scene.camera
     return hidden_share(model, data, look_at(cam.position, cam.look_at),
-                        intrinsics_from_fov(*cam.resolution, cam.fov_y), cam.resolution)
+                        intrinsics_from_fov(*cam.image_size, cam.fov_y), cam.image_size)
 
 
 class SimWorld:
@@ -271,7 +271,7 @@ class SimWorld:
         self._collision_vertices = [np.vstack([p.vertices for p in o.shape.convex_parts])
                                     for o in self.objects]
         cam = scene.camera
-        self.width, self.height = cam.resolution
+        self.width, self.height = cam.image_size
         self.K = intrinsics_from_fov(self.width, self.height, cam.fov_y)
         self.world_from_camera = look_at(cam.position, cam.look_at)
         self.renderer = make_renderer(m, CAMERA_NAME, self.width, self.height, self.K,
