@@ -58,7 +58,8 @@ class SensorModel:
 
 @dataclass
 class Belief:
-    """log_odds: (nx, ny, nz) float32; observed: (nx, ny, nz) bool (ever updated);
+    """Both layers of mapping.layers.BeliefLayers in one object, as mapping and memory build
+    them. log_odds: (nx, ny, nz) float32; observed: (nx, ny, nz) bool (ever updated);
     labels: (nx, ny, nz) int32 segment of each occupied voxel from the latest frame (0 none);
     object_voxels: segment label -> (M, 3) int64 voxel indices; target_label: 0 when unseen;
     camera_position: (3,) metres, world frame, of the latest frame."""
@@ -111,11 +112,15 @@ class Belief:
         return self.observed & (self.log_odds > logit(self.sensor.occupancy_threshold))
 
     @property
+    def sensed_free(self) -> np.ndarray:
+        """(nx, ny, nz) bool: observed and at or below the occupancy threshold."""
+        return self.observed & (self.log_odds <= logit(self.sensor.occupancy_threshold))
+
+    @property
     def free(self) -> np.ndarray:
-        """(nx, ny, nz) bool: observed, below the occupancy threshold, and not completed
-        (completion overrides remembered free space where it says occupied)."""
-        return (self.observed & (self.log_odds <= logit(self.sensor.occupancy_threshold))
-                & ~self.completed)
+        """(nx, ny, nz) bool: sensed free and not completed (completion overrides remembered
+        free space where it says occupied)."""
+        return self.sensed_free & ~self.completed
 
     @property
     def unknown(self) -> np.ndarray:

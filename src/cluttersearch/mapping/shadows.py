@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..types import Observation
-from .belief import Belief
+from .layers import BeliefLayers
 from .raycast import first_occupied_toward
 
 
@@ -43,7 +43,8 @@ def in_view(points: np.ndarray, K: np.ndarray, world_from_camera: np.ndarray, wi
     return (z > 0) & (u >= -0.5) & (u < width - 0.5) & (v >= -0.5) & (v < height - 0.5)
 
 
-def compute_shadows(belief: Belief, observation: Observation, table_z: float = 0.0) -> Shadows:
+def compute_shadows(belief: BeliefLayers, observation: Observation, table_z: float = 0.0
+                    ) -> Shadows:
     grid = belief.grid
     unknown = np.argwhere(belief.unknown)
     centres = grid.centers(unknown)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from .belief import Belief
+from .layers import BeliefLayers
 from .shadows import Shadows
 
 
@@ -33,7 +33,7 @@ def room_radius(radius: float | None, extents: tuple[float, float, float]) -> fl
     return float(radius) if radius else float(min(extents)) / 2
 
 
-def target_room(belief: Belief, radius: float, core: float, table_z: float = 0.0
+def target_room(belief: BeliefLayers, radius: float, core: float, table_z: float = 0.0
                 ) -> np.ndarray:
     """(nx, ny, nz) bool: voxels within `radius` (metres) of a place where the target's core
     (radius * core, 0 < core <= 1) fits in unobserved, uncompleted space, the centre at
@@ -79,7 +79,7 @@ def in_room(shadows: Shadows, room: np.ndarray) -> Shadows:
     return Shadows(shadows.voxels[keep], shadows.occluders[keep])
 
 
-def target_room_reference(belief: Belief, radius: float, core: float, table_z: float = 0.0
+def target_room_reference(belief: BeliefLayers, radius: float, core: float, table_z: float = 0.0
                           ) -> np.ndarray:
     """The same as `target_room`, by brute force (slow; for the tests): a column's centre
     fits when no blocked voxel centre, nor one of the ring of voxels just outside the grid's

@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..mapping.belief import Belief
 from ..mapping.grid import VoxelGrid
+from ..mapping.layers import BeliefLayers
 from ..mapping.raycast import first_occupied_toward
 from ..mapping.shadows import Shadows
 from ..mapping.sweep import dilate, footprint, swept_columns
@@ -288,13 +288,13 @@ class ActionPlanner:
         self.workspace = workspace
         self.config = config
         self.max_opening = min(a.max_opening for a in robot.arms)
-        self._obstacles_for: Belief | None = None  # the belief _obstacles was built from
+        self._obstacles_for: BeliefLayers | None = None  # the belief _obstacles was built from
         self._obstacles: dict[int, np.ndarray] = {}
         self._collision: dict[int, np.ndarray] = {}  # _collision_obstacles, same belief
         self._seen: dict[int, np.ndarray] = {}  # _seen_obstacles_except, same belief
         self._start_all: np.ndarray | None = None  # _start_obstacles of a whole object
         self._prisms_now: dict[int, Prism] | None = None  # this step's prisms (_plan)
-        self._target_zone_for: Belief | None = None  # the belief _target_zone was made from
+        self._target_zone_for: BeliefLayers | None = None  # the belief _target_zone was made from
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
         self._contact_checks = True  # off while `plan` tries again without them
         self._futile = np.zeros((0, 3))  # `plan`'s futile_grasps
@@ -328,9 +328,9 @@ class ActionPlanner:
         `plan` is trying again without the contact checks)."""
         return self.config.finger_clearance and self._contact_checks
 
-    def _prism_voxels(self, belief: Belief, voxels: np.ndarray) -> np.ndarray:
+    def _prism_voxels(self, belief: BeliefLayers, voxels: np.ndarray) -> np.ndarray:
         """(M, 3) the voxels an object's primitives are planned on (PlannerConfig.sensed_prisms;
-        never the completer's doubtful ones, Belief.doubtful)."""
+        never the completer's doubtful ones, BeliefLayers.doubtful)."""
         drop = (belief.completed if self.config.sensed_prisms else belief.doubtful)[
             tuple(voxels.T)]
         if not drop.any():
@@ -339,7 +339,7 @@ class ActionPlanner:
         return kept if len(kept) else voxels
 
     # ----------------------------------------------------------- planning
-    def prisms(self, belief: Belief) -> dict[int, Prism]:
+    def prisms(self, belief: BeliefLayers) -> dict[int, Prism]:
         """Segment label -> the convex prism the primitives are built on, for the objects
         this frame shows: an object is what the current frame confirms of it, plus its
         completion (remembered voxels are space, not part of the object acted on, as the
@@ -352,7 +352,7 @@ class ActionPlanner:
                                       belief.grid.voxel_size)
         return out
 
-    def target_picks(self, belief: Belief, prisms: dict[int, Prism], rng: np.random.Generator,
+    def target_picks(self, belief: BeliefLayers, prisms: dict[int, Prism], rng: np.random.Generator,
                      target_grasps: list[Grasp] | None, notes: list[str] | None = None
                      ) -> list[Candidate]:
         """The target's Pick candidates: on `target_grasps` (the known shape fitted to the
@@ -375,7 +375,7 @@ class ActionPlanner:
         return [make_pick(target, prisms[target], grasp, self.workspace, rng, True)
                 for grasp in clear]
 
-    def scored_candidates(self, belief: Belief, shadows: Shadows, observation: Observation,
+    def scored_candidates(self, belief: BeliefLayers, shadows: Shadows, observation: Observation,
                           rng: np.random.Generator, target_grasps: list[Grasp] | None = None
                           ) -> list[ScoredCandidate]:
         """One round of the planner's candidates (the target's picks when it is seen, then
@@ -397,14 +397,14 @@ class ActionPlanner:
                   for c in candidates]
         return sorted(scored, key=lambda s: -s.reward.total)
 
-    def exact(self, candidate: Candidate, belief: Belief, shadows: Shadows,
+    def exact(self, candidate: Candidate, belief: BeliefLayers, shadows: Shadows,
               observation: Observation, rng: np.random.Generator
               ) -> tuple[Action | None, str]:
         """(the executable action for one candidate, "") when an arm can run it and reach its
         start, else (None, why not); its reward is exact for that arm's path."""
         return next(self.exact_each([candidate], belief, shadows, observation, rng))
 
-    def exact_each(self, candidates: list[Candidate], belief: Belief, shadows: Shadows,
+    def exact_each(self, candidates: list[Candidate], belief: BeliefLayers, shadows: Shadows,
                    observation: Observation, rng: np.random.Generator):
         """`exact` for each candidate in turn, lazily, with the reward context and obstacle
         grid of the belief made once: yields (action or None, why not)."""
@@ -415,7 +415,7 @@ class ActionPlanner:
                                   observation.joint_positions, PlanResult(None, ""),
                                   rng.spawn(1)[0])
 
-    def plan(self, belief: Belief, shadows: Shadows, observation: Observation,
+    def plan(self, belief: BeliefLayers, shadows: Shadows, observation: Observation,
              rng: np.random.Generator, target_grasps: list[Grasp] | None = None,
              futile_grasps: np.ndarray | None = None) -> PlanResult:
         """The action for this belief (module docstring), with its way home planned
@@ -442,7 +442,7 @@ class ActionPlanner:
             self.plan_home(result.action, belief, shadows, rng.spawn(1)[0])
         return result
 
-    def _home_obstacles(self, belief: Belief, shadows: Shadows, action: Action
+    def _home_obstacles(self, belief: BeliefLayers, shadows: Shadows, action: Action
                         ) -> tuple[np.ndarray, np.ndarray]:
         """(occupied, occupied and hidden): uint8 (nx, ny, nz) grids of the belief after the
         action, its object's voxels moved by the predicted motion (a target Pick that did not
@@ -462,7 +462,7 @@ class ActionPlanner:
             hidden[tuple(shadows.voxels.T)] = True
         return occupied.astype(np.uint8), hidden.astype(np.uint8)
 
-    def plan_home(self, action: Action, belief: Belief, shadows: Shadows,
+    def plan_home(self, action: Action, belief: BeliefLayers, shadows: Shadows,
                   rng: np.random.Generator) -> str:
         """Replace the action's return-home segment (and its recovery's) by a path planned
         around the belief after the action (_home_obstacles: first with its hidden space,
@@ -493,7 +493,7 @@ class ActionPlanner:
         action.parameters["home_path"] = how
         return how
 
-    def _plan(self, belief: Belief, shadows: Shadows, observation: Observation,
+    def _plan(self, belief: BeliefLayers, shadows: Shadows, observation: Observation,
               rng: np.random.Generator, target_grasps: list[Grasp] | None = None) -> PlanResult:
         """`plan` without the way home."""
         cfg = self.config
@@ -554,7 +554,7 @@ class ActionPlanner:
                           f"({result.checked} checked) on objects {sorted(excluded - unseen)}",
                           result.scored, result.checked, result.notes, result.candidates)
 
-    def _plan_target(self, target: int, belief: Belief, prisms: dict[int, Prism], ctx,
+    def _plan_target(self, target: int, belief: BeliefLayers, prisms: dict[int, Prism], ctx,
                      occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
                      rng: np.random.Generator, motion_rng: np.random.Generator,
                      target_grasps: list[Grasp] | None
@@ -586,7 +586,7 @@ class ActionPlanner:
         result.notes.append(f"target visible but not graspable; blockers {blockers}")
         return None, blockers
 
-    def _sparing(self, candidates: list, belief: Belief, target: int, notes: list[str]
+    def _sparing(self, candidates: list, belief: BeliefLayers, target: int, notes: list[str]
                  ) -> list:
         """The candidates that do not sweep the visible target (all when none does)."""
         kept = [c for c in candidates if self._spares(c, belief, target)]
@@ -598,7 +598,7 @@ class ActionPlanner:
             notes.append("no candidate spares the visible target; all kept")
         return candidates
 
-    def _push_within_reach(self, target: int, prism: Prism, ctx, belief: Belief,
+    def _push_within_reach(self, target: int, prism: Prism, ctx, belief: BeliefLayers,
                            occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
                            motion_rng: np.random.Generator) -> Action | None:
         """The first feasible of the short pushes (PUSH_STEPS[0] steps) of the target toward
@@ -619,7 +619,7 @@ class ActionPlanner:
         result.notes.append("the target is out of reach and no push brings it nearer")
         return None
 
-    def _spares(self, cand: Candidate, belief: Belief, target: int) -> bool:
+    def _spares(self, cand: Candidate, belief: BeliefLayers, target: int) -> bool:
         """Whether a push or slide of another object keeps its hand and its object out of the
         visible target's columns (widened by SPARE_MARGIN)."""
         g = belief.grid
@@ -674,7 +674,7 @@ class ActionPlanner:
         return bool(len(self._futile) and np.min(np.linalg.norm(
             self._futile - grasp.position, axis=1)) < FUTILE_GRASP_RADIUS)
 
-    def _best_feasible(self, candidates: list[Candidate], ctx, belief: Belief,
+    def _best_feasible(self, candidates: list[Candidate], ctx, belief: BeliefLayers,
                        occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
                        check_budget: int, motion_rng: np.random.Generator) -> Action | None:
         """Lazy best-first feasibility over the candidates (IK checks until result.checked
@@ -763,7 +763,7 @@ class ActionPlanner:
         short.parameters["shortened"] = params.get("shortened", 0) + 1
         return short
 
-    def _feasible(self, cand: Candidate, belief: Belief, occupied_all: np.ndarray
+    def _feasible(self, cand: Candidate, belief: BeliefLayers, occupied_all: np.ndarray
                   ) -> tuple[list[tuple[ArmPlanner, list[np.ndarray]]], str]:
         """Every arm that can run the candidate with its joint paths, and why the others
         cannot ("; "-joined)."""
@@ -789,7 +789,7 @@ class ActionPlanner:
                 feasible.append((arm, phases))
         return feasible, "; ".join(whys)
 
-    def _start_obstacles(self, cand: Candidate, belief: Belief, occupied_all: np.ndarray
+    def _start_obstacles(self, cand: Candidate, belief: BeliefLayers, occupied_all: np.ndarray
                          ) -> np.ndarray:
         """The uint8 voxels the hand at the candidate's start pose must clear
         (PlannerConfig.start_clearance): a grasp's own object left out."""
@@ -804,7 +804,7 @@ class ActionPlanner:
                                if seen or drop.any() else occupied_all)
         return self._start_all
 
-    def _score(self, cand: Candidate, ctx, belief: Belief, arm: ArmPlanner | None,
+    def _score(self, cand: Candidate, ctx, belief: BeliefLayers, arm: ArmPlanner | None,
                joint_phases) -> RewardTerms:
         """The candidate's reward. The collision term counts the waypoints at which the hand
         (as the authors: the gripper only; the arm's clearance is feasibility's job) overlaps
@@ -832,7 +832,7 @@ class ActionPlanner:
             return (cfg.information_share / max(1, shadow_voxels), *cfg.weights[1:])
         return tuple(cfg.weights)
 
-    def _collision_obstacles(self, belief: Belief, label: int) -> np.ndarray:
+    def _collision_obstacles(self, belief: BeliefLayers, label: int) -> np.ndarray:
         """The collision term's obstacles: other objects' voxels this frame confirms."""
         self._reset_cache(belief)
         if label not in self._collision:
@@ -840,7 +840,7 @@ class ActionPlanner:
                                       & ~belief.remembered).astype(np.uint8)
         return self._collision[label]
 
-    def _seen_obstacles_except(self, belief: Belief, label: int) -> np.ndarray:
+    def _seen_obstacles_except(self, belief: BeliefLayers, label: int) -> np.ndarray:
         """The open-finger and arm-link checks' obstacles: other objects' voxels the sensor
         saw (completion's guesses left out: on the development set, checking them too cost
         the completion agent 1.6 actions an episode, docs/decision-layer.md)."""
@@ -850,9 +850,9 @@ class ActionPlanner:
                                  & ~belief.completed).astype(np.uint8)
         return self._seen[label]
 
-    def _obstacles_except(self, belief: Belief, label: int) -> np.ndarray:
+    def _obstacles_except(self, belief: BeliefLayers, label: int) -> np.ndarray:
         """reward.obstacles_except, computed once per label and belief, without the
-        completer's doubtful voxels (Belief.doubtful)."""
+        completer's doubtful voxels (BeliefLayers.doubtful)."""
         self._reset_cache(belief)
         if label not in self._obstacles:
             obstacles = reward.obstacles_except(belief, label)
@@ -861,14 +861,15 @@ class ActionPlanner:
             self._obstacles[label] = obstacles
         return self._obstacles[label]
 
-    def _reset_cache(self, belief: Belief) -> None:
+    def _reset_cache(self, belief: BeliefLayers) -> None:
         """Forget the obstacle grids of another belief."""
         if self._obstacles_for is not belief:
             self._obstacles_for = belief
             self._obstacles, self._collision, self._seen = {}, {}, {}
             self._start_all = None
 
-    def _blockers(self, belief: Belief, prism: Prism, picks: list[Candidate]) -> dict[int, float]:
+    def _blockers(self, belief: BeliefLayers, prism: Prism, picks: list[Candidate]
+                  ) -> dict[int, float]:
         """label -> (gripper poses it blocks + target voxels it hides)."""
         g = belief.grid
         weights: dict[int, float] = {}
@@ -892,7 +893,8 @@ class ActionPlanner:
         return weights
 
     def _action(self, cand: Candidate, terms: RewardTerms, arm: ArmPlanner,
-                approach: np.ndarray, joint_phases: list[np.ndarray], belief: Belief) -> Action:
+                approach: np.ndarray, joint_phases: list[np.ndarray], belief: BeliefLayers
+                ) -> Action:
         first_opening = cand.phases[0].gripper_opening
         segments = [TrajectorySegment(approach, first_opening, "approach-path")]
         for phase, q in zip(cand.phases, joint_phases, strict=True):

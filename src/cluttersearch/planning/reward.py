@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from ..mapping.belief import Belief
+from ..mapping.layers import BeliefLayers, ObjectLayer
 from ..mapping.raycast import splat_into, splat_zbuffer
 from ..mapping.shadows import Shadows
 from ..mapping.sweep import Footprint, dilate, footprint, swept_columns
@@ -51,7 +51,7 @@ OWN_DEPTH = 0.05  # metres: the moved object's own shadow this close to it is it
 class SceneContext:
     """Precomputed arrays shared by every candidate of one planning step."""
 
-    belief: Belief
+    belief: BeliefLayers
     shadows: Shadows
     camera_from_world: np.ndarray
     K: np.ndarray  # scaled to the z-buffer
@@ -74,7 +74,8 @@ class SceneContext:
     per_label: dict[int, tuple] = field(default_factory=dict)  # see _label_terms
 
 
-def build_context(belief: Belief, shadows: Shadows, observation: Observation) -> SceneContext:
+def build_context(belief: BeliefLayers, shadows: Shadows, observation: Observation
+                  ) -> SceneContext:
     grid = belief.grid
     occ = np.argwhere(belief.occupied)
     h, w = observation.depth.shape
@@ -265,13 +266,13 @@ def direction(ctx: SceneContext, candidate: Candidate) -> float:
     return float(displacement @ (offset / norm))
 
 
-def obstacles_except(belief: Belief, label: int) -> np.ndarray:
+def obstacles_except(belief: ObjectLayer, label: int) -> np.ndarray:
     """(nx, ny, nz) uint8 voxels of every segment other than `label`."""
     return ((belief.labels > 0) & (belief.labels != label)).astype(np.uint8)
 
 
 def count_colliding(sphere_sets: np.ndarray | list[np.ndarray], obstacles: np.ndarray,
-                    belief: Belief) -> int:
+                    belief: BeliefLayers) -> int:
     """Number of sphere sets ((W, S, 4), or W arrays (S, 4): one per waypoint) overlapping an
     obstacle voxel."""
     if len(sphere_sets) == 0:
@@ -282,7 +283,7 @@ def count_colliding(sphere_sets: np.ndarray | list[np.ndarray], obstacles: np.nd
 
 
 def count_colliding_reference(sphere_sets: list[np.ndarray], obstacles: np.ndarray,
-                              belief: Belief) -> int:
+                              belief: BeliefLayers) -> int:
     """`count_colliding` one waypoint at a time (the direct form, kept for the tests)."""
     g = belief.grid
     return sum(bool(np.any(spheres_hit_voxels(s, obstacles, g.origin, g.voxel_size)))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mapping.belief import Belief
+from ..mapping.layers import ObjectLayer
 from ..mapping.shadows import Shadows
 
 MIN_SHADOW_Z = 0.05  # metres
@@ -22,7 +22,7 @@ MIN_SHADOW_Z = 0.05  # metres
 
 @dataclass
 class ObjectSelector:
-    belief: Belief
+    belief: ObjectLayer
     shadows: Shadows
     tau_greedy: float = 0.9
     blockers: dict[int, float] | None = None  # label -> weight, when the target is blocked
