@@ -62,6 +62,7 @@ def main() -> None:
                                "hide the ball, the target behind one that does not cast the "
                                f"largest shadow (tools/make_c_scenes.py, seed {seed}).")
         path = args.out / f"{name}.toml"
+        path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text("# drawn by tools/make_c_scenes.py; an ordinary scene file\n"
                         + tomli_w.dumps(data))
         print(f"{path}: seed {seed}, {len(data['objects'])} objects", flush=True)
