@@ -84,6 +84,11 @@ class AgentConfig:
     completed voxel) nor an obstacle to the planner (its collision count, the start-pose
     check, the target's finger clearance). None (the default): every completed voxel is the
     object. The simulator's true shapes (oracle-shape) are never doubtful."""
+    completion_max_depth: float | None = None
+    """Metres: the network's completed voxels farther than this from every seen voxel of
+    their object are left out, so that they stay hidden space where the target may be
+    (completion.completer.within_depth). None (the default): the network's whole output,
+    within the constraints. The simulator's true shapes (oracle-shape) are never cut."""
     memory: MemoryConfig = field(default_factory=MemoryConfig)  # agents with memory only
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     target_check: SphereCheck = field(default_factory=SphereCheck)
@@ -226,7 +231,7 @@ class Agent:
         self.planner = ActionPlanner(robot, workspace, self.config.planner)
         self.completer = make_completer(spec.completion, CompleterSettings(
             self.config.completion_model, self.config.completion_threshold,
-            self.config.completion_obstacle_threshold))
+            self.config.completion_obstacle_threshold, self.config.completion_max_depth))
         self._kinematics: dict = {}
         self.reset()
 

@@ -75,6 +75,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "target_check.min_points": (0, 1000000, "closed"),
     "completion_threshold": (0.0, 1.0, "open"),
     "completion_obstacle_threshold": (0.0, 1.0, "open"),
+    "completion_max_depth": (0.0, 1.0, "open"),
     "target_room": (0.0, 1.0, "closed"),
     "failed_pick_radius": (0.0, 1.0, "closed"),
     "failed_pick_yaw": (0.0, 180.0, "closed"),

@@ -430,6 +430,7 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
     # a value other than the old one, per key
     another = {"planner.target_clearance": "seen", "planner.shorten_pushes": True,
                "planner.start_clearance": "seen", "completion_obstacle_threshold": 0.95,
+               "completion_max_depth": 0.1,
                "execution.free_speed_fraction": 0.8, "execution.stall_checks": "segment",
                "execution.fast_segments": "home"}
     assert set(another) == set(CONFIG_ADDED)

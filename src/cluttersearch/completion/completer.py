@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
 
 from ..mapping.belief import Belief
 from ..sensing.camera import backproject, valid_depth
@@ -89,17 +90,36 @@ def object_inputs(belief: Belief, observation: Observation, segmentation: Segmen
     return ObjectInputs(labels, grids, partial, free, in_free, index, axis_inside)
 
 
+def within_depth(completed: np.ndarray, partial: np.ndarray, pitches: list[float],
+                 max_depth: float) -> np.ndarray:
+    """completed, partial: (B, n, n, n) bool object grids; pitches: (B,) metres per grid
+    voxel -> (B, n, n, n) bool, the completed voxels whose centre lies within max_depth
+    metres of one of the same grid's partial (seen) voxels; a grid without one keeps none."""
+    out = np.zeros_like(completed)
+    for b, pitch in enumerate(pitches):
+        if partial[b].any():
+            depth = ndimage.distance_transform_edt(~partial[b]) * pitch
+            out[b] = completed[b] & (depth <= max_depth)
+    return out
+
+
 class BeliefCompleter:
     def __init__(self, model_path: str | Path = DEFAULT_MODEL, table_z: float = 0.0,
-                 threshold: float = AGENT_THRESHOLD, obstacle_threshold: float | None = None):
+                 threshold: float = AGENT_THRESHOLD, obstacle_threshold: float | None = None,
+                 max_depth: float | None = None):
         """obstacle_threshold: on the network output, below which a completed voxel is
-        doubtful (Belief.doubtful; AgentConfig.completion_obstacle_threshold); None: never."""
+        doubtful (Belief.doubtful; AgentConfig.completion_obstacle_threshold); None: never.
+        max_depth: metres; completed voxels farther than it from every seen voxel of their
+        object are left out (AgentConfig.completion_max_depth); None: none is."""
         if obstacle_threshold is not None and not threshold <= obstacle_threshold <= 1.0:
             raise ValueError(f"completion obstacle threshold {obstacle_threshold!r}: expected "
                              f"one in [{threshold}, 1] (the completion threshold to 1)")
+        if max_depth is not None and not max_depth > 0:
+            raise ValueError(f"completion max depth {max_depth!r}: expected metres above 0")
         self.network = OnnxCompleter(model_path)
         self.threshold = threshold  # on the network output (see infer.calibrated_threshold)
         self.obstacle_threshold = obstacle_threshold
+        self.max_depth = max_depth
         self.n = self.network.side
         self.table_z = table_z
         self.timings: dict[str, float] = {}
@@ -123,6 +143,10 @@ class BeliefCompleter:
             probabilities = self.network.probabilities(inputs.partial, inputs.free)
             completed = enforce_constraints(probabilities >= self.threshold, inputs.partial,
                                             inputs.free)
+        if self.max_depth is not None:
+            completed = within_depth(completed, inputs.partial,
+                                     [grid.pitch for grid in inputs.grids], self.max_depth)
+        if self.obstacle_threshold is not None:
             sure = completed & (probabilities >= self.obstacle_threshold)
         network_done = time.perf_counter()
         # never in known free space; another segment's voxel stays theirs; the object's own

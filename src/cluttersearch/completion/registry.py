@@ -30,11 +30,13 @@ class CompleterSettings:
     """What a completer may be built from (agent.AgentConfig's completion fields): model: an
     ONNX file or None for the shipped one; threshold: on the network output or None for
     infer.AGENT_THRESHOLD; obstacle_threshold: below it a completed voxel is doubtful
-    (Belief.doubtful), None for never."""
+    (Belief.doubtful), None for never; max_depth: metres, completed voxels farther from their
+    object's seen voxels are left out, None for none."""
 
     model: str | None = None
     threshold: float | None = None
     obstacle_threshold: float | None = None
+    max_depth: float | None = None
 
 
 def _network(settings: CompleterSettings) -> Completer:
@@ -42,6 +44,7 @@ def _network(settings: CompleterSettings) -> Completer:
 
     kwargs = {} if settings.threshold is None else {"threshold": settings.threshold}
     kwargs["obstacle_threshold"] = settings.obstacle_threshold
+    kwargs["max_depth"] = settings.max_depth
     if settings.model is None:
         return BeliefCompleter(**kwargs)
     return BeliefCompleter(settings.model, **kwargs)

@@ -86,6 +86,7 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.shorten_pushes": False,
                                 "planner.start_clearance": "every",
                                 "completion_obstacle_threshold": None,
+                                "completion_max_depth": None,
                                 "execution.free_speed_fraction": 0.5,
                                 "execution.stall_checks": "waypoint",
                                 "execution.fast_segments": "free"}
