@@ -11,7 +11,7 @@ import pytest
 
 from cluttersearch.agent import AGENT_SPECS, AGENTS
 from cluttersearch.experiments.episode import public, run_sim_episode
-from cluttersearch.world.scene import load_scene
+from cluttersearch.world.scene import builtin_scene_dir, load_scene
 from tests.conftest import SCENES
 
 STEP_KEYS = {"index", "primitive", "object", "object_is_target", "arm", "reward", "parameters",
@@ -22,7 +22,7 @@ QUICK_LIMIT = 2  # actions: enough to check every stage; whole episodes are meas
 
 
 @pytest.mark.parametrize("agent", AGENTS)
-@pytest.mark.parametrize("name", ["A", "B", "C1", "C2", "C3", "D1", "D2", "D3"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in builtin_scene_dir().glob("*.toml")))
 def test_episode_conforms(name, agent):
     scene = load_scene(SCENES / f"{name}.toml")
     seen = []

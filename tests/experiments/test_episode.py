@@ -64,6 +64,14 @@ def test_same_seed_same_episode(scene_a):
     assert without_timings(first) == without_timings(second)  # rewards, sim time, outcome
 
 
+@pytest.mark.parametrize("agent", [a for a in AGENT_SPECS if a != "baseline"])
+def test_every_agent_gives_the_same_episode_for_the_same_seed(scene_a, agent):
+    first = run_sim_episode(scene_a, agent, seed=3, max_actions=2)
+    second = run_sim_episode(scene_a, agent, seed=3, max_actions=2)
+    assert first["steps"] and actions_of(first) == actions_of(second)
+    assert without_timings(first) == without_timings(second)
+
+
 def test_agents_are_composed_from_their_stages():
     stages = {name: (spec.completion, spec.memory, spec.target_oracle,
                      spec.uses_simulator_truth) for name, spec in AGENT_SPECS.items()}

@@ -1,0 +1,84 @@
+"""Compiled kernels against slow, obviously-correct references on random inputs of uneven
+sizes: the point labelling of the belief, the z-buffer splat of the information term, and the
+robot-point test of segmentation. (The other kernels are held to their references beside
+their modules' tests.)"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cluttersearch.mapping.raycast import label_points, splat_zbuffer
+from cluttersearch.perception.geometry import points_in_spheres
+
+
+def label_points_reference(points, point_labels, origin, voxel_size, shape):
+    """One point at a time, in order: the last labelled point in a voxel wins."""
+    labels = np.zeros(shape, np.int32)
+    for point, label in zip(points, point_labels, strict=True):
+        index = tuple(int(v) for v in np.floor((point - origin) / voxel_size))
+        if label > 0 and all(0 <= i < n for i, n in zip(index, shape, strict=True)):
+            labels[index] = label
+    return labels
+
+
+@pytest.mark.parametrize("count", [0, 1, 37, 500])
+def test_label_points_equals_its_reference(count):
+    rng = np.random.default_rng(count)
+    origin, voxel_size, shape = np.array([-0.1, -0.2, 0.0]), 0.02, (11, 17, 6)
+    points = rng.uniform([-0.15, -0.25, -0.05], [0.15, 0.2, 0.15], (count, 3))
+    point_labels = rng.integers(-1, 5, count).astype(np.int32)  # 0 and -1: no label
+    labels = np.zeros(shape, np.int32)
+    label_points(np.ascontiguousarray(points), point_labels, origin, voxel_size, labels)
+    assert np.array_equal(labels, label_points_reference(points, point_labels, origin,
+                                                         voxel_size, shape))
+    assert labels.any() or count < 37  # the larger sets do label voxels
+
+
+def splat_zbuffer_reference(points_cam, fx, fy, cx, cy, width, height, half_size):
+    """Pixel by pixel: the nearest voxel front whose projected square covers the pixel."""
+    z = np.full((height, width), np.inf)
+    for px, py, pz in points_cam:
+        if pz <= 1e-3:
+            continue
+        u, v = fx * px / pz + cx, fy * py / pz + cy
+        ru, rv = fx * half_size / pz, fy * half_size / pz
+        for row in range(height):
+            for col in range(width):
+                inside_u = np.floor(u - ru + 0.5) <= col <= np.floor(u + ru + 0.5)
+                inside_v = np.floor(v - rv + 0.5) <= row <= np.floor(v + rv + 0.5)
+                if inside_u and inside_v:
+                    z[row, col] = min(z[row, col], pz - half_size)
+    return z
+
+
+@pytest.mark.parametrize("count", [0, 1, 23, 120])
+def test_splat_zbuffer_equals_its_reference(count):
+    rng = np.random.default_rng(10 + count)
+    points = rng.uniform([-0.3, -0.2, -0.1], [0.3, 0.2, 1.2], (count, 3))  # some behind
+    args = (60.0, 55.0, 20.5, 14.5, 41, 29, 0.01)
+    z = splat_zbuffer(np.ascontiguousarray(points), *args)
+    assert np.array_equal(z, splat_zbuffer_reference(points, *args))
+    assert np.isfinite(z).any() or count < 23  # the larger sets do draw
+
+
+def points_in_spheres_reference(points, spheres, margin):
+    out = np.zeros(len(points), bool)
+    for i, point in enumerate(points):
+        for sphere in spheres:
+            if np.sum((point - sphere[:3]) ** 2) < (sphere[3] + margin) ** 2:
+                out[i] = True
+    return out
+
+
+@pytest.mark.parametrize("count, spheres", [(0, 3), (1, 1), (300, 0), (257, 13)])
+def test_points_in_spheres_equals_its_reference(count, spheres):
+    rng = np.random.default_rng(100 + count)
+    points = rng.uniform(-0.5, 0.5, (count, 3))
+    balls = np.concatenate([rng.uniform(-0.5, 0.5, (spheres, 3)),
+                            rng.uniform(0.01, 0.2, (spheres, 1))], axis=1)
+    for margin in (0.0, 0.03):
+        inside = points_in_spheres(points, balls, margin)
+        assert np.array_equal(inside, points_in_spheres_reference(points, balls, margin))
+    if count > 1 and spheres > 1:  # some points inside, some not
+        assert inside.any() and not inside.all()
