@@ -55,8 +55,8 @@ from .registry import (  # noqa: F401  (re-exported: the registry's home is regi
     AgentSpec,
     check_agent_name,
 )
-from .robot.model import ExecutionConfig
-from .types import Action, Observation, Segmentation
+from .robot.model import ExecutionConfig, RobotModel
+from .types import Action, Observation, Segmentation, Workspace
 
 FUTILE_STILL_SHARE = 0.7  # of a slid object's seen voxels still occupied: it did not move
 DISTURBED_WIDEN = 0.05  # metres: how far around its sweep an action may have moved things,
@@ -215,8 +215,8 @@ class Agent:
     it assumes the action it returned last was executed (the episode loop does so); call
     `reset` before reusing it."""
 
-    def __init__(self, spec: AgentSpec, workspace, robot, config: AgentConfig | None = None,
-                 target_shape: TargetShape | None = None):
+    def __init__(self, spec: AgentSpec, workspace: Workspace, robot: RobotModel,
+                 config: AgentConfig | None = None, target_shape: TargetShape | None = None):
         """target_shape: what the target is (from the scene); None: the colour test alone
         decides, and the target's grasps are planned on the prism of its voxels."""
         self.spec = spec
@@ -474,8 +474,9 @@ def target_shadows(shadows: Shadows, belief: Belief, observation: Observation) -
     return Shadows(shadows.voxels[keep], shadows.occluders[keep])
 
 
-def make_agent(name: str, workspace, robot, config: AgentConfig | None = None,
-               target_shape: TargetShape | None = None) -> Agent:
+def make_agent(name: str, workspace: Workspace, robot: RobotModel,
+               config: AgentConfig | None = None, target_shape: TargetShape | None = None
+               ) -> Agent:
     """The agent registered as `name` (AGENT_SPECS) for a workspace and a RobotModel;
     target_shape: what the scene says the target is (None: the colour test alone)."""
     return Agent(check_agent_name(name), workspace, robot, config, target_shape)

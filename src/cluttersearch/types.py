@@ -12,6 +12,28 @@ from typing import Any, Protocol
 
 import numpy as np
 
+DEFAULT_WORKSPACE = ((-0.4, 0.4), (-0.6, 0.6), (-0.02, 0.5))  # metres, the table frame
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Axis-aligned box in the table frame, metres: ((xmin, xmax), (ymin, ymax), (zmin, zmax))."""
+
+    x: tuple[float, float] = DEFAULT_WORKSPACE[0]
+    y: tuple[float, float] = DEFAULT_WORKSPACE[1]
+    z: tuple[float, float] = DEFAULT_WORKSPACE[2]
+
+    def contains_xy(self, x: float, y: float) -> bool:
+        return self.x[0] <= x <= self.x[1] and self.y[0] <= y <= self.y[1]
+
+    @property
+    def lower(self) -> tuple[float, float, float]:
+        return (self.x[0], self.y[0], self.z[0])
+
+    @property
+    def upper(self) -> tuple[float, float, float]:
+        return (self.x[1], self.y[1], self.z[1])
+
 
 @dataclass(frozen=True)
 class Observation:

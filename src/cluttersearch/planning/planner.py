@@ -35,7 +35,7 @@ from ..robot.model import ArmSpec, RobotModel
 from ..robot.motion import JointSpacePlanner
 from ..robot.reach import ArmReach
 from ..robot.rrt import RRTConfig
-from ..types import Action, Observation, RewardTerms, TrajectorySegment
+from ..types import Action, Observation, RewardTerms, TrajectorySegment, Workspace
 from . import reward
 from .primitives import (
     APPROACH_HEIGHT,
@@ -282,7 +282,7 @@ class ArmPlanner:
 class ActionPlanner:
     """Plans one action for a robot (every arm is tried) in a workspace."""
 
-    def __init__(self, robot: RobotModel, workspace, config: PlannerConfig):
+    def __init__(self, robot: RobotModel, workspace: Workspace, config: PlannerConfig):
         self.robot = robot
         self.arms = [ArmPlanner(robot, arm, config.motion) for arm in robot.arms]
         self.workspace = workspace

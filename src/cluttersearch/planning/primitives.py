@@ -16,6 +16,7 @@ import numpy as np
 
 from ..robot.iiwa7 import MAX_OPENING
 from ..robot.poses import tool_pose_down, tool_poses_down
+from ..types import Workspace
 from .prism import GRASP_MARGIN, Grasp, Prism
 
 PUSH_STEP = 0.015
@@ -155,7 +156,7 @@ def push_candidate(label: int, prism: Prism, angle: float, steps: int,
                      tool_pose_down(start, yaw), False, start_xy)
 
 
-def sample_table_goal(workspace, rng: np.random.Generator) -> np.ndarray:
+def sample_table_goal(workspace: Workspace, rng: np.random.Generator) -> np.ndarray:
     """(2,) a goal drawn uniformly on the table with SLIDE_BORDER metres of border."""
     x = rng.uniform(workspace.x[0] + SLIDE_BORDER, workspace.x[1] - SLIDE_BORDER)
     y = rng.uniform(workspace.y[0] + SLIDE_BORDER, workspace.y[1] - SLIDE_BORDER)
@@ -180,8 +181,8 @@ def _grasp_phases(grasp: Grasp) -> tuple[list[Phase], float]:
     return phases, opening
 
 
-def make_slide(label: int, prism: Prism, grasp: Grasp, workspace, rng: np.random.Generator
-               ) -> Candidate:
+def make_slide(label: int, prism: Prism, grasp: Grasp, workspace: Workspace,
+               rng: np.random.Generator) -> Candidate:
     """A slide to a goal drawn on the table (sample_table_goal) with a yaw drawn uniformly."""
     goal_xy = sample_table_goal(workspace, rng)
     dyaw = float(rng.uniform(-SLIDE_MAX_YAW, SLIDE_MAX_YAW))
@@ -214,8 +215,8 @@ def slide_candidate(label: int, prism: Prism, grasp: Grasp, goal_xy: np.ndarray,
                      tool_pose_down(g, grasp.yaw), True, prism.centroid_xy, grasp)
 
 
-def make_pick(label: int, prism: Prism, grasp: Grasp, workspace, rng: np.random.Generator,
-              is_target: bool) -> Candidate:
+def make_pick(label: int, prism: Prism, grasp: Grasp, workspace: Workspace,
+              rng: np.random.Generator, is_target: bool) -> Candidate:
     phases, opening = _grasp_phases(grasp)
     g = grasp.position
     top = g + [0, 0, TARGET_PICK_LIFT if is_target else PICK_LIFT]

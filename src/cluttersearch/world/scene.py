@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..types import DEFAULT_WORKSPACE, Workspace  # noqa: F401  (the scene's workspace type)
+
 SHAPE_KEYS: dict[str, dict[str, str]] = {
     # shape -> {key: kind}; kinds: "length", "vec3", "vec2", "bool"
     "box": {"size": "vec3"},
@@ -71,7 +73,6 @@ SCENE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 COMMON_OBJECT_KEYS = {"name", "shape", "mesh", "color", "position", "yaw", "roll", "pitch", "mass"}
 MESH_ONLY_KEYS = {"scale"}
 
-DEFAULT_WORKSPACE = ((-0.4, 0.4), (-0.6, 0.6), (-0.02, 0.5))
 DEFAULT_CAMERA_POSITION = (0.85, 0.0, 0.75)
 DEFAULT_CAMERA_LOOK_AT = (0.0, 0.0, 0.0)
 DEFAULT_IMAGE_SIZE = (640, 480)  # pixels, width x height
@@ -87,26 +88,6 @@ class SceneError(ValueError):
     def __init__(self, problems: list[str]):
         self.problems = problems
         super().__init__("\n".join(problems))
-
-
-@dataclass(frozen=True)
-class Workspace:
-    """Axis-aligned box in the table frame, metres: ((xmin, xmax), (ymin, ymax), (zmin, zmax))."""
-
-    x: tuple[float, float] = DEFAULT_WORKSPACE[0]
-    y: tuple[float, float] = DEFAULT_WORKSPACE[1]
-    z: tuple[float, float] = DEFAULT_WORKSPACE[2]
-
-    def contains_xy(self, x: float, y: float) -> bool:
-        return self.x[0] <= x <= self.x[1] and self.y[0] <= y <= self.y[1]
-
-    @property
-    def lower(self) -> tuple[float, float, float]:
-        return (self.x[0], self.y[0], self.z[0])
-
-    @property
-    def upper(self) -> tuple[float, float, float]:
-        return (self.x[1], self.y[1], self.z[1])
 
 
 @dataclass(frozen=True)
