@@ -233,9 +233,8 @@ written before are read with the new names (experiments/campaign.py)."""
 def _lookup(root: type, key: str, where: str) -> Setting:
     table = {s.key: s for s in settings(root)}
     if key not in table:
-        close = [k for k in table if k.split(".")[-1] == key.split(".")[-1]]
-        if key in RENAMED:
-            close = [RENAMED[key]]
+        close = ([RENAMED[key]] if key in RENAMED
+                 else [k for k in table if k.split(".")[-1] == key.split(".")[-1]])
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise ConfigError(f"{where}: no setting {key!r}{hint}; `cluttersearch config` lists "
                           "them all")

@@ -96,6 +96,7 @@ def cmd_train(args) -> int:
 def cmd_completion_eval(args) -> int:
     import tempfile
 
+    from ..completion.grid import DEFAULT_SIDE
     from ..completion.infer import OnnxCompleter, WeightsMissing, WeightsUnreadable
     from ..training.data import (
         DatasetError,
@@ -113,7 +114,7 @@ def cmd_completion_eval(args) -> int:
         except ValueError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        side = (OnnxCompleter(args.model[0][1]).side if args.model else 32)
+        side = OnnxCompleter(args.model[0][1]).side if args.model else DEFAULT_SIDE
         data = make_dataset(meshes, args.examples, 0,
                             SynthesisConfig(side=side, occlusion="quadrant"),
                             args.seed)

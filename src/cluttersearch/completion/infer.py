@@ -33,11 +33,11 @@ def calibrated_threshold(occupancy_probability: float = 0.5,
 
 
 THRESHOLD = calibrated_threshold()  # 0.85: occupied when more likely than not
-AGENT_OCCUPANCY = 0.77  # the calibrated occupancy probability the agents complete at
-AGENT_THRESHOLD = round(calibrated_threshold(AGENT_OCCUPANCY), 2)
-"""0.95 on the network output: what the agents complete at (AgentConfig.completion_threshold)
-since 0.10.0, chosen on development scenes (docs/decision-layer.md, "How sure completion must
-be"); the completion's own quality figures use THRESHOLD."""
+AGENT_THRESHOLD = 0.95
+"""On the network output (calibrated occupancy probability 0.77: calibrated_threshold(0.77) is
+0.9499): what the agents complete at (AgentConfig.completion_threshold) since 0.10.0, chosen
+on development scenes (docs/decision-layer.md, "How sure completion must be"); the
+completion's own quality figures use THRESHOLD."""
 SIDES = (16, 32, 64)  # voxels per object-grid side the networks and grids are built for
 # (the shipped models: 32; 16 trains in seconds, for tests)
 log = logging.getLogger(__name__)

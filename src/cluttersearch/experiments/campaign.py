@@ -94,6 +94,17 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
 were written: a record whose tree lacks one was made with this value."""
 
 
+def _table(tree: dict[str, Any], key: str, create: bool) -> tuple[dict[str, Any] | None, str]:
+    """The table of a config tree that holds the dotted `key` (its missing parents made when
+    `create`; None when a parent is missing or not a table) and the key's last name."""
+    *parents, name = key.split(".")
+    node: Any = tree
+    for part in parents:
+        node = (node.setdefault(part, {}) if create else node.get(part)) if isinstance(
+            node, dict) else None
+    return (node if isinstance(node, dict) else None), name
+
+
 def _with_added(tree: Any) -> Any:
     """A recorded config tree with its renamed keys under their new names (config.RENAMED)
     and every CONFIG_ADDED key it lacks filled in."""
@@ -103,19 +114,13 @@ def _with_added(tree: Any) -> Any:
 
     out = copy.deepcopy(tree)
     for old, new in RENAMED.items():
-        *parents, name = old.split(".")
-        node = out
-        for part in parents:
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict) and name in node:
-            node[new.split(".")[-1]] = node.pop(name)
+        table, name = _table(out, old, create=False)
+        if table is not None and name in table:
+            table[new.split(".")[-1]] = table.pop(name)
     for key, value in CONFIG_ADDED.items():
-        *parents, name = key.split(".")
-        node = out
-        for part in parents:
-            node = node.setdefault(part, {}) if isinstance(node, dict) else None
-        if isinstance(node, dict):
-            node.setdefault(name, value)
+        table, name = _table(out, key, create=True)
+        if table is not None:
+            table.setdefault(name, value)
     return out
 
 
