@@ -19,12 +19,19 @@ import mujoco
 import numpy as np
 
 from cluttersearch.world.builder import build_mjcf, place_objects
-from cluttersearch.world.scene import load_scene
+from cluttersearch.world.scene import Scene, load_scene
 
 
 def pack(path: Path, overlap: float, step: float) -> dict[str, tuple[float, float]]:
     """New x, y (metres, world frame) of every non-target object of the scene at `path`."""
     scene = load_scene(path)
+    return {o.name: xy for o, xy in zip(scene.objects, pack_scene(scene, overlap, step),
+                                        strict=True)}
+
+
+def pack_scene(scene: Scene, overlap: float = 0.001,
+               step: float = 0.0005) -> list[tuple[float, float]]:
+    """New x, y (metres, world frame) of each of `scene.objects` (the target's stays)."""
     placed = place_objects(scene, None)
     xml, assets = build_mjcf(scene, placed, scene.robot.build())
     model = mujoco.MjModel.from_xml_string(xml, assets)
@@ -67,8 +74,8 @@ def pack(path: Path, overlap: float, step: float) -> dict[str, tuple[float, floa
                 moved = True
         if not moved:
             break
-    return {o.spec.name: (float(data.qpos[qadr[i]]), float(data.qpos[qadr[i] + 1]))
-            for i, o in enumerate(placed) if i > 0}
+    return [(float(data.qpos[qadr[i]]), float(data.qpos[qadr[i] + 1]))
+            for i in range(1, len(placed))]
 
 
 def rewrite(path: Path, positions: dict[str, tuple[float, float]]) -> None:

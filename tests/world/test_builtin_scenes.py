@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cluttersearch.robot.reach import ArmReach, reachable_from_above
-from cluttersearch.world.criteria import world_report
+from cluttersearch.world.criteria import MIN_NEIGHBOURS, target_neighbours, world_report
 from cluttersearch.world.generate import touching_objects
 from cluttersearch.world.scene import load_scene
 from cluttersearch.world.sim import SimWorld, scene_robot_hidden_share
@@ -30,7 +30,7 @@ def by_scene(names: list[str]) -> list:
 def settled(name: str, seed: int) -> SimpleNamespace:
     """What the tests read of a built-in scene settled under jitter seed `seed` (built once
     per process): its first frame, the objects' states, which objects touch another within
-    3 mm (D scenes), and the sparse-clutter report (C scenes)."""
+    3 mm and the objects near the target (D scenes), and the sparse-clutter report (C scenes)."""
     scene = load_scene(SCENES / f"{name}.toml")
     with SimWorld(scene, np.random.default_rng(seed), depth_noise="none") as world:
         obs = world.observe()
@@ -40,6 +40,7 @@ def settled(name: str, seed: int) -> SimpleNamespace:
             depth_finite=bool(np.isfinite(obs.depth).all()), rgb_dtype=obs.rgb.dtype,
             states=[(s.name, s.position.copy(), s.bottom_z) for s in world.object_states()],
             touching=touching_objects(world, within=0.003) if name.startswith("D") else None,
+            neighbours=target_neighbours(world) if name.startswith("D") else None,
             report=world_report(world) if name.startswith("C") else None)
 
 
@@ -71,6 +72,15 @@ def test_dense_scenes_are_dense(name):
         world = settled(name, seed)
         assert len(world.touching) > world.n_objects / 2, (name, seed, sorted(world.touching))
         assert world.target_label in world.touching, (name, seed)
+
+
+@pytest.mark.parametrize("name", by_scene(["D1", "D2", "D3"]))
+def test_dense_scenes_box_the_target_in(name):
+    """D scenes: at least MIN_NEIGHBOURS objects within 1 cm of the target for every jitter
+    seed 0-9 (world/criteria.py `target_neighbours`; tools/make_d_scenes.py draws others)."""
+    for seed in JITTER_SEEDS:
+        near = settled(name, seed).neighbours
+        assert len(near) >= MIN_NEIGHBOURS, (name, seed, near)
 
 
 def test_catalogue_shapes_settle(rng):

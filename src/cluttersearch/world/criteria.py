@@ -13,6 +13,10 @@ simulator's own segmentation (so the measure does not depend on a segmenter) and
 `meets_sparse_clutter` checks the C scenes' promise: the target out of view, OBJECTS objects
 with at least MIN_GAP between footprints, at least MIN_HIDERS of them able to hide the ball,
 and the target behind one that does not cast the largest shadow.
+
+`target_neighbours` measures the D scenes' promise, the target boxed in: the objects whose
+collision shapes come within BOXED_WITHIN of the target's (D1-D3 have 2-4 for jitter seeds
+0-1; a `scene generate --density dense` scene has 0-1, its ball behind the cluster, not in it).
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ MIN_GAP = 0.02  # metres between footprints: space between the objects
 MIN_HIDERS = 3
 HIDE_RADIUS = 0.04  # metres: a ball this size fits in the shadow (the target's is 0.0475)
 MIN_SHADOW_Z = 0.05  # metres, as planning.selection
+BOXED_WITHIN = 0.01  # metres: a neighbour this near boxes the target in
+MIN_NEIGHBOURS = 2
 
 
 @dataclass
@@ -153,3 +159,26 @@ def world_report(world) -> SparseClutterReport:
 def meets_sparse_clutter(scene, seed: int = 0) -> list[str]:
     """The problems of `sparse_clutter_report(scene, seed)` (empty: the scene qualifies)."""
     return sparse_clutter_report(scene, seed).problems()
+
+
+def target_neighbours(world, within: float = BOXED_WITHIN) -> dict[str, float]:
+    """{name: distance (metres)} of the objects of a SimWorld whose collision shapes come
+    within `within` of the target's, as the world stands."""
+    import mujoco
+
+    m, d = world.model, world.data
+    body = {int(b): o for o, b in zip(world.objects, world._body_ids, strict=True)}
+    target = [g for g in range(m.ngeom) if m.geom_contype[g]
+              and int(m.geom_bodyid[g]) in body and body[int(m.geom_bodyid[g])].spec.is_target]
+    near: dict[str, float] = {}
+    fromto = np.zeros(6)
+    for g in range(m.ngeom):
+        obj = body.get(int(m.geom_bodyid[g]))
+        if obj is None or obj.spec.is_target or not m.geom_contype[g]:
+            continue
+        for a in target:
+            dist = float(mujoco.mj_geomDistance(m, d, a, g, within, fromto))
+            name = obj.spec.name or f"object {obj.label}"
+            if dist < within and dist < near.get(name, np.inf):
+                near[name] = dist
+    return near
