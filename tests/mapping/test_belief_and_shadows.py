@@ -67,6 +67,36 @@ def test_two_box_shadows_match_hand_computation():
     assert belief.unknown[tuple(shadows.voxels.T)].all()
 
 
+def test_the_kept_view_mask_gives_the_shadow_voxels_of_each_steps_projection():
+    """compute_shadows filters the unknown voxels by a view mask computed once per grid and
+    camera; the reference projects each step's unknown centres, as before 0.12.0."""
+    from cluttersearch.mapping.raycast import first_occupied_toward
+    from cluttersearch.mapping.shadows import in_view, view_mask
+
+    near = ((0.05, -0.03, 0.0), (0.09, 0.03, 0.12))
+    far = ((-0.15, 0.08, 0.0), (-0.11, 0.12, 0.04))
+    obs, seg = box_scene_observation([near, far], width=64, height=48)  # a narrow view
+    grid = VoxelGrid.over_box((-0.4, -0.4, -0.02), (0.4, 0.4, 0.3), 0.01)
+    belief = integrate(Belief(grid), obs, seg)
+    unknown = np.argwhere(belief.unknown)
+    centres = grid.centers(unknown)
+    keep = centres[:, 2] > 0.0
+    unknown, centres = unknown[keep], centres[keep]
+    keep = in_view(centres, obs.K, obs.world_from_camera, 64, 48)
+    unknown, centres = unknown[keep], centres[keep]
+    occupied = (belief.occupied & ~belief.remembered).astype(np.uint8)
+    flat = first_occupied_toward(np.ascontiguousarray(centres), belief.camera_position,
+                                 occupied, grid.origin, grid.voxel_size, grid.shape)
+    occluders = np.where(flat >= 0, belief.labels.ravel()[np.maximum(flat, 0)], 0)
+    mask = view_mask(grid, obs.K, obs.world_from_camera, 64, 48)
+    assert 0 < np.count_nonzero(mask) < mask.size  # some voxels are out of view
+    for _ in range(2):  # computed, then kept
+        shadows = compute_shadows(belief, obs)
+        assert np.array_equal(shadows.voxels, unknown)
+        assert np.array_equal(shadows.occluders, occluders)
+    assert view_mask(grid, obs.K, obs.world_from_camera, 64, 48) is mask
+
+
 def test_ray_modes_per_point_is_every_pixel_and_per_voxel_never_adds_free_space():
     import pytest
 

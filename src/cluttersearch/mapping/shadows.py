@@ -43,16 +43,40 @@ def in_view(points: np.ndarray, K: np.ndarray, world_from_camera: np.ndarray, wi
     return (z > 0) & (u >= -0.5) & (u < width - 0.5) & (v >= -0.5) & (v < height - 0.5)
 
 
+_VIEW_MASKS: dict[tuple, np.ndarray] = {}
+VIEW_MASKS_KEPT = 4  # grids and cameras whose masks are kept (an episode uses one)
+
+
+def view_mask(grid, K: np.ndarray, world_from_camera: np.ndarray, width: int, height: int,
+              table_z: float = 0.0) -> np.ndarray:
+    """(nx, ny, nz) bool: voxels whose centre is above table_z (metres, world) and in view of
+    the camera (`in_view`). Computed once per grid and camera (the head camera does not move
+    within an episode) and kept for the last VIEW_MASKS_KEPT of them; the same voxels as
+    `in_view` on each step's centres (tests/mapping/test_shadows.py)."""
+    key = (grid.origin.tobytes(), float(grid.voxel_size), tuple(grid.shape),
+           np.asarray(K, np.float64).tobytes(),
+           np.asarray(world_from_camera, np.float64).tobytes(), width, height, table_z)
+    mask = _VIEW_MASKS.get(key)
+    if mask is None:
+        every = np.argwhere(np.ones(grid.shape, bool))
+        centres = grid.centers(every)
+        mask = ((centres[:, 2] > table_z)
+                & in_view(centres, K, world_from_camera, width, height)).reshape(grid.shape)
+        if len(_VIEW_MASKS) >= VIEW_MASKS_KEPT:
+            _VIEW_MASKS.pop(next(iter(_VIEW_MASKS)))
+        _VIEW_MASKS[key] = mask
+    return mask
+
+
 def compute_shadows(belief: BeliefLayers, observation: Observation, table_z: float = 0.0
                     ) -> Shadows:
+    """The shadows of `belief` seen from `observation`'s camera (module docstring)."""
     grid = belief.grid
-    unknown = np.argwhere(belief.unknown)
-    centres = grid.centers(unknown)
-    above = centres[:, 2] > table_z
-    unknown, centres = unknown[above], centres[above]
     height, width = observation.depth.shape
-    visible = in_view(centres, observation.K, observation.world_from_camera, width, height)
-    unknown, centres = unknown[visible], centres[visible]
+    seen = view_mask(grid, observation.K, observation.world_from_camera, width, height,
+                     table_z)
+    unknown = np.argwhere(belief.unknown & seen)
+    centres = grid.centers(unknown)
     occupied = (belief.occupied & ~belief.remembered).astype(np.uint8)
     flat = first_occupied_toward(np.ascontiguousarray(centres), belief.camera_position,
                                  occupied, grid.origin, grid.voxel_size, grid.shape)
