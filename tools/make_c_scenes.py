@@ -14,6 +14,7 @@ runs here: the rule, not any agent's figures, picks the scenes.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -41,32 +42,40 @@ def try_seed(seed: int, name: str) -> tuple[dict | None, str]:
     return data, ""
 
 
-def main() -> None:
+def write_drawn(try_seed: Callable[[int, str], tuple[dict | None, str]], first_seed: int,
+                out: Path, names: list[str], describe: Callable[[dict, int], str],
+                tool: str) -> None:
+    """For each name, the first seed from first_seed on whose draw passes (`try_seed`),
+    written to OUT/NAME.toml with `describe(data, seed)` as its description."""
     import tomli_w
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--first-seed", type=int, default=9000)
-    parser.add_argument("--out", type=Path, default=Path("src/cluttersearch/scenes"))
-    parser.add_argument("--names", nargs="+", default=["C1", "C2", "C3"])
-    args = parser.parse_args()
-    seed = args.first_seed
-    for name in args.names:
+    seed = first_seed
+    for name in names:
         while True:
             data, why = try_seed(seed, name)
             if data is not None:
                 break
             print(f"seed {seed}: {why}", flush=True)
             seed += 1
-        data["description"] = (f"Arbitrary sparse clutter: {len(data['objects'])} objects "
-                               "with space between them, at least three whose shadows could "
-                               "hide the ball, the target behind one that does not cast the "
-                               f"largest shadow (tools/make_c_scenes.py, seed {seed}).")
-        path = args.out / f"{name}.toml"
+        data["description"] = describe(data, seed)
+        path = out / f"{name}.toml"
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text("# drawn by tools/make_c_scenes.py; an ordinary scene file\n"
-                        + tomli_w.dumps(data))
+        path.write_text(f"# drawn by {tool}; an ordinary scene file\n" + tomli_w.dumps(data))
         print(f"{path}: seed {seed}, {len(data['objects'])} objects", flush=True)
         seed += 1
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--first-seed", type=int, default=9000)
+    parser.add_argument("--out", type=Path, default=Path("src/cluttersearch/scenes"))
+    parser.add_argument("--names", nargs="+", default=["C1", "C2", "C3"])
+    args = parser.parse_args()
+    write_drawn(try_seed, args.first_seed, args.out, args.names, lambda data, seed: (
+        f"Arbitrary sparse clutter: {len(data['objects'])} objects with space between them, "
+        "at least three whose shadows could hide the ball, the target behind one that does "
+        f"not cast the largest shadow (tools/make_c_scenes.py, seed {seed})."),
+        "tools/make_c_scenes.py")
 
 
 if __name__ == "__main__":

@@ -46,6 +46,7 @@ from cluttersearch.world.scene import DEFAULT_CAMERA_POSITION, parse_scene
 from cluttersearch.world.sim import SimulationUnstable, SimWorld
 
 sys.path.insert(0, str(Path(__file__).parent))
+from make_c_scenes import write_drawn  # noqa: E402
 from pack_scene import pack_scene  # noqa: E402
 
 JITTER = {"position": 0.003, "yaw": 3.0}  # as D1-D3
@@ -128,30 +129,15 @@ def try_seed(seed: int, name: str) -> tuple[dict | None, str]:
 
 
 def main() -> None:
-    import tomli_w
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--first-seed", type=int, default=29000)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--names", nargs="+", required=True)
     args = parser.parse_args()
-    seed = args.first_seed
-    for name in args.names:
-        while True:
-            data, why = try_seed(seed, name)
-            if data is not None:
-                break
-            print(f"seed {seed}: {why}", flush=True)
-            seed += 1
-        data["description"] = (f"Dense clutter, {len(data['objects'])} objects packed toward "
-                               "the target, which is hidden and boxed in "
-                               f"(tools/make_d_scenes.py, seed {seed}).")
-        path = args.out / f"{name}.toml"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text("# drawn by tools/make_d_scenes.py; an ordinary scene file\n"
-                        + tomli_w.dumps(data))
-        print(f"{path}: seed {seed}, {len(data['objects'])} objects", flush=True)
-        seed += 1
+    write_drawn(try_seed, args.first_seed, args.out, args.names, lambda data, seed: (
+        f"Dense clutter, {len(data['objects'])} objects packed toward the target, which is "
+        f"hidden and boxed in (tools/make_d_scenes.py, seed {seed})."),
+        "tools/make_d_scenes.py")
 
 
 if __name__ == "__main__":
