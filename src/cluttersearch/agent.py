@@ -126,6 +126,10 @@ class AgentConfig:
             from .completion.infer import AGENT_THRESHOLD
 
             self.completion_threshold = AGENT_THRESHOLD
+        if self.execution.fast_segments == "clear" and self.planner.clear_margin is None:
+            raise ValueError("execution.fast_segments 'clear' runs the part of the approach "
+                             "the planner marks clear: set planner.clear_margin (metres, "
+                             "e.g. 0.05) too")
 
 
 def describe(spec: AgentSpec, config: AgentConfig) -> dict:

@@ -91,6 +91,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "detector.min_value": (0.0, 1.0, "closed"),
     "detector.tau_target": (0.0, 1.0, "closed"),
     "execution.free_speed_fraction": (0.05, 1.0, "closed"),
+    "planner.clear_margin": (0.0, 0.5, "metres"),
 }
 """Numeric settings with a range (low, high, "open" or "closed"; "metres" is closed); other
 integers must be at least 0 and other numbers finite. The ranges of the counts and of the

@@ -116,6 +116,11 @@ class TrajectorySegment:
     label: str = ""
     hold_s: float = 0.0
     """Seconds to hold the last waypoint after the path (lets the gripper close)."""
+    clear_until: int | None = None
+    """Index of a waypoint up to which the path, edges included, keeps the planner's
+    `clear_margin` from every occupied or hidden voxel of the belief (planner
+    `clear_approach`); a driver may run that part at its free-space speed
+    (ExecutionConfig.fast_segments "clear"). None: not marked."""
 
 
 @dataclass

@@ -72,3 +72,38 @@ def test_the_setting_is_checked_and_recorded():
     assert record["free_speed_fraction"] == 0.75
     assert record["config"]["execution"]["free_speed_fraction"] == 0.75
     assert record["fast_segments"] == record["config"]["execution"]["fast_segments"] == "free"
+
+
+def test_fast_segments_clear_runs_the_marked_part_of_the_approach_at_the_free_speed():
+    """execution.fast_segments = "clear": waypoints up to the segment's clear_until at
+    free_speed_fraction, the rest at half the limits; unmarked, the whole approach slow."""
+    scene = load_scene(find_scene("C1"))
+    with SimWorld(scene, np.random.default_rng(0), renderer="raycast",
+                  execution=ExecutionConfig(free_speed_fraction=1.0, fast_segments="clear",
+                                            stall_checks="segment")) as world:
+        arm = world.robot.arms[0]
+        start = world.joint_positions()[arm.name].copy()
+        step = np.array([0.4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        times = {}
+        for clear_until in (None, 0, 1):
+            world.follow(arm.name, TrajectorySegment(np.array([start]), None, "return-home"))
+            before = world.sim_time_s
+            world.follow(arm.name, TrajectorySegment(
+                np.array([start + step, start + 2 * step]), None, "approach-path",
+                clear_until=clear_until))
+            times[clear_until] = world.sim_time_s - before - 0.15  # less the hold
+            assert np.allclose(world.joint_positions()[arm.name], start + 2 * step, atol=0.05)
+    full = 0.4 / arm.speed_limits[0]
+    assert times[None] == pytest.approx(4 * full, rel=0.03)  # both edges at half speed
+    assert times[0] == pytest.approx(3 * full, rel=0.03)  # the first edge at full speed
+    assert times[1] == pytest.approx(2 * full, rel=0.03)  # both at full speed
+
+
+def test_fast_segments_clear_needs_the_planner_to_mark_the_approach():
+    with pytest.raises(ValueError, match="planner.clear_margin"):
+        with_settings(AgentConfig(), {"execution.fast_segments": "clear"}, "--set")
+    config = with_settings(AgentConfig(), {"execution.fast_segments": "clear",
+                                           "planner.clear_margin": "0.05"}, "--set")
+    assert config.planner.clear_margin == 0.05
+    with pytest.raises(ConfigError, match="planner.clear_margin"):
+        with_settings(AgentConfig(), {"planner.clear_margin": "-0.1"}, "--set")

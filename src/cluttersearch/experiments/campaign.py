@@ -89,7 +89,8 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "completion_max_depth": None,
                                 "execution.free_speed_fraction": 0.5,
                                 "execution.stall_checks": "waypoint",
-                                "execution.fast_segments": "free"}
+                                "execution.fast_segments": "free",
+                                "planner.clear_margin": None}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 

@@ -37,6 +37,7 @@ from ..robot.reach import ArmReach
 from ..robot.rrt import RRTConfig
 from ..types import Action, Observation, RewardTerms, TrajectorySegment, Workspace
 from . import reward
+from .clear import NEAR_TABLE_Z, clear_approach
 from .primitives import (
     APPROACH_HEIGHT,
     PUSH_STEPS,
@@ -105,6 +106,12 @@ class PlannerConfig:
     hidden space when the hand starts inside it); a straight joint-space line only when no
     path is found. Off (before 0.5.0): always the straight line, which swept clutter and the
     hidden ball off the table on development scenes."""
+    clear_margin: float | None = None
+    """Metres: when set, the approach path from home is marked clear up to where the arm,
+    its spheres grown by this much, first meets an occupied or hidden voxel of the belief
+    above the table (`clear_approach`; a waypoint is inserted there), so that the robot may
+    run that part at its free-space speed (execution.fast_segments "clear" needs it). None
+    (the default): not marked, the path as planned."""
     push_turn_deg: float = 45.0
     """When no candidate of a selection round is feasible, the round is drawn again with its
     sideways pushes turned away from the camera (toward pushing the object along the viewing
@@ -861,6 +868,12 @@ class ActionPlanner:
             self._obstacles[label] = obstacles
         return self._obstacles[label]
 
+    def _near_grid(self, belief: BeliefLayers) -> np.ndarray:
+        """(nx, ny, nz) uint8: occupied or hidden voxels whose centre is above the table."""
+        g = belief.grid
+        above = g.origin[2] + (np.arange(g.shape[2]) + 0.5) * g.voxel_size > NEAR_TABLE_Z
+        return ((belief.occupied | belief.unknown) & above[None, None, :]).astype(np.uint8)
+
     def _reset_cache(self, belief: BeliefLayers) -> None:
         """Forget the obstacle grids of another belief."""
         if self._obstacles_for is not belief:
@@ -896,7 +909,13 @@ class ActionPlanner:
                 approach: np.ndarray, joint_phases: list[np.ndarray], belief: BeliefLayers
                 ) -> Action:
         first_opening = cand.phases[0].gripper_opening
-        segments = [TrajectorySegment(approach, first_opening, "approach-path")]
+        clear_until = None
+        if self.config.clear_margin is not None:
+            approach, clear_until = clear_approach(
+                approach, lambda q: arm.spheres.at(q, first_opening or 0.0),
+                self._near_grid(belief), belief.grid, self.config.clear_margin)
+        segments = [TrajectorySegment(approach, first_opening, "approach-path",
+                                      clear_until=clear_until)]
         for phase, q in zip(cand.phases, joint_phases, strict=True):
             segments.append(TrajectorySegment(q, phase.gripper_opening, phase.label, phase.hold_s))
         is_target = cand.label == belief.target_label and cand.primitive == "pick"

@@ -41,7 +41,7 @@ FREE_SPEED_FRACTION = 0.5
 """ExecutionConfig.free_speed_fraction's default."""
 STALL_CHECKS = ("waypoint", "segment")
 """ExecutionConfig.stall_checks' values (world.sim.SimWorld.follow)."""
-FAST_SEGMENTS = ("free", "home")
+FAST_SEGMENTS = ("free", "home", "clear")
 """ExecutionConfig.fast_segments' values."""
 
 
@@ -61,8 +61,11 @@ class ExecutionConfig:
     grows with the speed tracked above half the limits. Recorded as `stall_checks`."""
     fast_segments: str = "free"
     """Which segments run at free_speed_fraction: "free" (the default) every segment in free
-    space (world.sim.FREE_SPACE_SEGMENTS), or "home" only the way home, the approach from
-    home at world.sim.SPEED_FRACTION as near objects. Recorded as `fast_segments`."""
+    space (world.sim.FREE_SPACE_SEGMENTS), "home" only the way home, the approach from
+    home at world.sim.SPEED_FRACTION as near objects, or "clear" the way home and the
+    approach's part the planner marked clear of the belief's occupied and hidden space
+    (TrajectorySegment.clear_until; needs planner.clear_margin), the rest of it at
+    world.sim.SPEED_FRACTION. Recorded as `fast_segments`."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.free_speed_fraction <= 1.0:

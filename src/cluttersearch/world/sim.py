@@ -39,8 +39,10 @@ AFTER_ACTION_SETTLE_S = 1.5
 RUNAWAY_SPEED = 50.0  # m/s or rad/s in any joint: the simulation is unstable
 SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path near objects
 FREE_SPACE_SEGMENTS = ("approach-path", "approach", "return-home")
-SEGMENTS_AT_FREE_SPEED = {"free": FREE_SPACE_SEGMENTS, "home": ("return-home",)}
-"""The segments at ExecutionConfig.free_speed_fraction, by ExecutionConfig.fast_segments."""
+SEGMENTS_AT_FREE_SPEED = {"free": FREE_SPACE_SEGMENTS, "home": ("return-home",),
+                          "clear": ("return-home",)}
+"""The segments at ExecutionConfig.free_speed_fraction, by ExecutionConfig.fast_segments
+("clear" also runs a segment's waypoints up to its clear_until at that speed)."""
 """The segments an arm moves in free space: the planned approach from home to above the
 object, and the way home after the retreat."""
 MIN_SEGMENT_S = 0.02
@@ -428,17 +430,22 @@ class SimWorld:
         fraction = (run.free_speed_fraction
                     if segment.label in SEGMENTS_AT_FREE_SPEED[run.fast_segments]
                     else SPEED_FRACTION)
-        limits = self.robot.arm(arm).speed_limits * fraction
+        path = np.asarray(segment.joint_path, dtype=np.float64)
+        fractions = np.full(len(path), fraction)
+        if run.fast_segments == "clear" and segment.clear_until is not None:
+            fractions[:segment.clear_until + 1] = run.free_speed_fraction
+        speed_limits = self.robot.arm(arm).speed_limits
         act = idx.act  # a slice when the arm's servos are consecutive actuators (a faster write)
         if np.all(np.diff(act) == 1):
             act = slice(int(act[0]), int(act[-1]) + 1)
         ctrl, model, data = self.data.ctrl, self.model, self.data
         qadr = idx.qadr
         per_segment = run.stall_checks == "segment"
-        stall_rad = stall_threshold(fraction) if per_segment else STALL_RAD
         stalled = False
         steps = 0  # of the whole segment ("segment" checks), or of the waypoint ("waypoint")
-        for waypoint in np.asarray(segment.joint_path, dtype=np.float64):
+        for waypoint, fraction in zip(path, fractions, strict=True):
+            limits = speed_limits * fraction
+            stall_rad = stall_threshold(fraction) if per_segment else STALL_RAD
             duration = max(float(np.max(np.abs(waypoint - current) / limits)), MIN_SEGMENT_S)
             n = max(1, int(round(duration / dt)))
             # the servo targets of every step at once: current + (waypoint - current) * k / n
