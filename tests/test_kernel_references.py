@@ -82,3 +82,20 @@ def test_points_in_spheres_equals_its_reference(count, spheres):
         assert np.array_equal(inside, points_in_spheres_reference(points, balls, margin))
     if count > 1 and spheres > 1:  # some points inside, some not
         assert inside.any() and not inside.all()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_spheres_far_from_the_points_box_hold_none_of_its_points(seed):
+    """scenecut drops the robot's spheres that cannot reach the foreground's bounding box
+    (geometry.spheres_near_box) before points_in_spheres: the same points are robot."""
+    from cluttersearch.perception.geometry import spheres_near_box
+
+    rng = np.random.default_rng(seed)
+    points = rng.uniform([-0.3, -0.3, 0.0], [0.3, 0.3, 0.3], (500, 3))
+    balls = np.concatenate([rng.uniform(-1.0, 1.0, (60, 3)),
+                            rng.uniform(0.01, 0.3, (60, 1))], axis=1)
+    for margin in (0.0, 0.015):
+        near = spheres_near_box(balls, points.min(axis=0), points.max(axis=0), margin)
+        assert 0 < len(near) < len(balls)
+        assert np.array_equal(points_in_spheres(points, np.ascontiguousarray(near), margin),
+                              points_in_spheres_reference(points, balls, margin))

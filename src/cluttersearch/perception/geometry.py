@@ -101,6 +101,17 @@ def fit_table_plane(points: np.ndarray, rng: np.random.Generator, iterations: in
     return Plane(refined, -float(refined @ centre))
 
 
+def spheres_near_box(spheres: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                     margin: float) -> np.ndarray:
+    """The rows of (S, 4) spheres (centre, radius; metres) that, grown by margin, may reach
+    the axis-aligned box lower-upper (3,): those farther from it hold none of its points, so
+    `points_in_spheres` of points inside the box gives the same answer with the rest. Kept
+    generously (1 mm more), never dropped wrongly."""
+    nearest = np.clip(spheres[:, :3], lower, upper)
+    reach = spheres[:, 3] + margin + 1e-3
+    return spheres[((spheres[:, :3] - nearest) ** 2).sum(axis=1) <= reach ** 2]
+
+
 @numba.njit(cache=True, parallel=True)
 def points_in_spheres(points, spheres, margin):
     """(N,) bool: which of (N, 3) points lie within any (S, 4) sphere grown by margin metres."""

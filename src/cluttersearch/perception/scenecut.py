@@ -69,7 +69,13 @@ from scipy import ndimage
 from skimage.segmentation import watershed
 
 from ..types import Observation, Segmentation
-from .geometry import estimate_normals, fit_table_plane, organized_points, points_in_spheres
+from .geometry import (
+    estimate_normals,
+    fit_table_plane,
+    organized_points,
+    points_in_spheres,
+    spheres_near_box,
+)
 
 
 @dataclass(frozen=True)
@@ -130,9 +136,14 @@ class SceneCutSegmenter:
         height = np.where(inside, plane.height(np.where(inside[..., None], points, 0.0)), -1.0)
         fg = inside & (height > p.table_tolerance)
         if self.robot_spheres is not None and np.any(fg):
-            spheres = np.ascontiguousarray(self.robot_spheres(observation.joint_positions))
-            robot = points_in_spheres(np.ascontiguousarray(points[fg]), spheres, p.robot_margin)
-            fg[fg] = ~robot
+            candidates = np.ascontiguousarray(points[fg])
+            spheres = spheres_near_box(np.asarray(self.robot_spheres(
+                observation.joint_positions), np.float64), candidates.min(axis=0),
+                candidates.max(axis=0), p.robot_margin)
+            if len(spheres):  # the parked arms are usually nowhere near the clutter
+                robot = points_in_spheres(candidates, np.ascontiguousarray(spheres),
+                                          p.robot_margin)
+                fg[fg] = ~robot
         return fg
 
     def boundaries(self, depth: np.ndarray, rgb: np.ndarray, normals: np.ndarray,
