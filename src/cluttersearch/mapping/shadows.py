@@ -52,7 +52,7 @@ def view_mask(grid, K: np.ndarray, world_from_camera: np.ndarray, width: int, he
     """(nx, ny, nz) bool: voxels whose centre is above table_z (metres, world) and in view of
     the camera (`in_view`). Computed once per grid and camera (the head camera does not move
     within an episode) and kept for the last VIEW_MASKS_KEPT of them; the same voxels as
-    `in_view` on each step's centres (tests/mapping/test_shadows.py)."""
+    `in_view` on each step's centres (tests/mapping/test_belief_and_shadows.py)."""
     key = (grid.origin.tobytes(), float(grid.voxel_size), tuple(grid.shape),
            np.asarray(K, np.float64).tobytes(),
            np.asarray(world_from_camera, np.float64).tobytes(), width, height, table_z)

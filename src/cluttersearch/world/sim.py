@@ -39,12 +39,12 @@ AFTER_ACTION_SETTLE_S = 1.5
 RUNAWAY_SPEED = 50.0  # m/s or rad/s in any joint: the simulation is unstable
 SPEED_FRACTION = 0.5  # of the joint speed limits, when tracking a path near objects
 FREE_SPACE_SEGMENTS = ("approach-path", "approach", "return-home")
+"""The segments an arm moves in free space: the planned approach from home to above the
+object, and the way home after the retreat."""
 SEGMENTS_AT_FREE_SPEED = {"free": FREE_SPACE_SEGMENTS, "home": ("return-home",),
                           "clear": ("return-home",)}
 """The segments at ExecutionConfig.free_speed_fraction, by ExecutionConfig.fast_segments
 ("clear" also runs a segment's waypoints up to its clear_until at that speed)."""
-"""The segments an arm moves in free space: the planned approach from home to above the
-object, and the way home after the retreat."""
 MIN_SEGMENT_S = 0.02
 STALL_RAD = 0.1
 """Radians between an arm's servo target and its joints at which it counts as blocked (the
