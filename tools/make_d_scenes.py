@@ -30,17 +30,16 @@ import numpy as np
 
 from cluttersearch.world.criteria import BOXED_WITHIN, MIN_NEIGHBOURS, OBJECTS, target_neighbours
 from cluttersearch.world.generate import (
-    BOX_SLACK,
     CLUSTER_CENTRE,
-    DENSE_GAP,
+    DENSE_FREE_GAP,
     OCCLUDER_HEIGHT,
     OCCLUDER_RADIUS,
     TARGET,
     _free,
     _height,
     _object,
-    _slack,
     check_draw,
+    set_against,
 )
 from cluttersearch.world.scene import DEFAULT_CAMERA_POSITION, parse_scene
 from cluttersearch.world.sim import SimulationUnstable, SimWorld
@@ -71,12 +70,10 @@ def draw_boxed(rng: np.random.Generator, name: str, n: int) -> dict:
             spec, r = _object(rng)
         for _ in range(200):
             j = 0 if k < AGAINST_TARGET else int(rng.integers(len(placed)))
-            px, py, pr = placed[j]
             angle = (toward_camera + rng.uniform(-FRONT_ANGLE, FRONT_ANGLE) if k == 0
                      else rng.uniform(-np.pi, np.pi))
-            d = pr + r + rng.uniform(*DENSE_GAP) - _slack(spec) - _slack(specs[j])
-            x, y = px + d * np.cos(angle), py + d * np.sin(angle)
-            if _free(x, y, r, placed, DENSE_GAP[0] - 2 * BOX_SLACK):
+            x, y = set_against(rng, placed[j], specs[j], spec, r, angle)
+            if _free(x, y, r, placed, DENSE_FREE_GAP):
                 placed.append((x, y, r))
                 specs.append(spec)
                 objects.append({**spec, "position": [round(float(x), 3), round(float(y), 3)],

@@ -58,8 +58,7 @@ def view_mask(grid, K: np.ndarray, world_from_camera: np.ndarray, width: int, he
            np.asarray(world_from_camera, np.float64).tobytes(), width, height, table_z)
     mask = _VIEW_MASKS.get(key)
     if mask is None:
-        every = np.argwhere(np.ones(grid.shape, bool))
-        centres = grid.centers(every)
+        centres = grid.all_centers().reshape(-1, 3)
         mask = ((centres[:, 2] > table_z)
                 & in_view(centres, K, world_from_camera, width, height)).reshape(grid.shape)
         if len(_VIEW_MASKS) >= VIEW_MASKS_KEPT:

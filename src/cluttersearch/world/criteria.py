@@ -167,18 +167,16 @@ def target_neighbours(world, within: float = BOXED_WITHIN) -> dict[str, float]:
     import mujoco
 
     m, d = world.model, world.data
-    body = {int(b): o for o, b in zip(world.objects, world._body_ids, strict=True)}
-    target = [g for g in range(m.ngeom) if m.geom_contype[g]
-              and int(m.geom_bodyid[g]) in body and body[int(m.geom_bodyid[g])].spec.is_target]
+    geoms = world.collision_geoms()
+    names = {o.label: o.spec.name or f"object {o.label}" for o in world.objects}
     near: dict[str, float] = {}
     fromto = np.zeros(6)
-    for g in range(m.ngeom):
-        obj = body.get(int(m.geom_bodyid[g]))
-        if obj is None or obj.spec.is_target or not m.geom_contype[g]:
+    for label, ids in geoms.items():
+        if label == world.target_label:
             continue
-        for a in target:
-            dist = float(mujoco.mj_geomDistance(m, d, a, g, within, fromto))
-            name = obj.spec.name or f"object {obj.label}"
-            if dist < within and dist < near.get(name, np.inf):
-                near[name] = dist
+        for g in ids:
+            for a in geoms[world.target_label]:
+                dist = float(mujoco.mj_geomDistance(m, d, a, g, within, fromto))
+                if dist < within and dist < near.get(names[label], np.inf):
+                    near[names[label]] = dist
     return near

@@ -131,6 +131,20 @@ def _height(spec: dict[str, Any]) -> float:
     return 2.0 * float(spec.get("radius", 0.0))
 
 
+DENSE_FREE_GAP = DENSE_GAP[0] - 2 * BOX_SLACK  # metres: the least gap to any other disc
+
+
+def set_against(rng: np.random.Generator, neighbour: tuple[float, float, float],
+                neighbour_spec: dict[str, Any], spec: dict[str, Any], r: float,
+                angle: float) -> tuple[float, float]:
+    """x, y (metres) of an object (`spec`, bounding-disc radius r) set against a placed one
+    (neighbour: x, y, radius) in direction `angle` (radians): its footprint DENSE_GAP from
+    the neighbour's (drawn from rng), less each box's slack (the dense rule)."""
+    px, py, pr = neighbour
+    d = pr + r + rng.uniform(*DENSE_GAP) - _slack(spec) - _slack(neighbour_spec)
+    return px + d * np.cos(angle), py + d * np.sin(angle)
+
+
 def _free(x: float, y: float, r: float, placed, min_gap: float) -> bool:
     inside = (REGION[0][0] <= x <= REGION[0][1]) and (REGION[1][0] <= y <= REGION[1][1])
     return inside and all(np.hypot(x - px, y - py) - r - pr >= min_gap for px, py, pr in placed)
@@ -156,11 +170,9 @@ def draw(rng: np.random.Generator, density: str, name: str, objects: int | None 
         for _ in range(200):
             if dense and placed:
                 k = int(rng.integers(len(placed)))
-                px, py, pr = placed[k]
                 angle = rng.uniform(-np.pi, np.pi)
-                d = pr + r + rng.uniform(*DENSE_GAP) - _slack(spec) - _slack(objects[k])
-                x, y = px + d * np.cos(angle), py + d * np.sin(angle)
-                ok = _free(x, y, r, placed, DENSE_GAP[0] - 2 * BOX_SLACK)
+                x, y = set_against(rng, placed[k], objects[k], spec, r, angle)
+                ok = _free(x, y, r, placed, DENSE_FREE_GAP)
             elif dense:
                 x, y = rng.uniform(*CLUSTER_CENTRE[0]), rng.uniform(*CLUSTER_CENTRE[1])
                 ok = True
@@ -202,17 +214,16 @@ def touching_objects(world, within: float = 0.003) -> set[int]:
     import mujoco
 
     m, d = world.model, world.data
-    body_label = {int(b): o.label for o, b in zip(world.objects, world._body_ids, strict=True)}
-    geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in body_label and m.geom_contype[g]]
+    geoms = [(g, label) for label, ids in world.collision_geoms().items() for g in ids]
+    geoms.sort()  # geom order, as the pairs were always walked
     touching: set[int] = set()
     fromto = np.zeros(6)
-    for i, a in enumerate(geoms):
-        for b in geoms[i + 1:]:
-            ba, bb = int(m.geom_bodyid[a]), int(m.geom_bodyid[b])
-            if ba == bb or {body_label[ba], body_label[bb]} <= touching:
+    for i, (a, la) in enumerate(geoms):
+        for b, lb in geoms[i + 1:]:
+            if la == lb or {la, lb} <= touching:
                 continue
             if mujoco.mj_geomDistance(m, d, a, b, within, fromto) < within:
-                touching |= {body_label[ba], body_label[bb]}
+                touching |= {la, lb}
     return touching
 
 

@@ -535,6 +535,15 @@ class SimWorld:
         return hidden_share(self.model, self.data, self.world_from_camera, self.K,
                             (self.width, self.height), xy_range, samples)
 
+    def collision_geoms(self) -> dict[int, list[int]]:
+        """Object label -> the ids of its geoms that collide (scene checks and measures)."""
+        m = self.model
+        out: dict[int, list[int]] = {o.label: [] for o in self.objects}
+        for g in range(m.ngeom):
+            if m.geom_contype[g] and self.geom_labels[g] > 0:
+                out[int(self.geom_labels[g])].append(g)
+        return out
+
     def footprints(self) -> list[tuple[PlacedObject, np.ndarray]]:
         """Each object with its footprint now: the (K, 2) counter-clockwise convex hull of its
         collision shape seen from above, metres, world frame (evaluation and scene checks)."""
