@@ -89,6 +89,12 @@ class AgentConfig:
     their object are left out, so that they stay hidden space where the target may be
     (completion.completer.within_depth). None (the default): the network's whole output,
     within the constraints. The simulator's true shapes (oracle-shape) are never cut."""
+    completed_shadow_patience: int | None = None
+    """Frames in a row without a target detection after which completed voxels count as
+    hidden space again: they are shadows (where the target may be) as for an agent without
+    completion, while the objects keep their completed shapes (prisms, collisions, the
+    moved voxels of the information term). 0: from the first frame. None (the default):
+    completed voxels are never shadows."""
     memory: MemoryConfig = field(default_factory=MemoryConfig)  # agents with memory only
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     target_check: SphereCheck = field(default_factory=SphereCheck)
@@ -251,6 +257,7 @@ class Agent:
         self._grasped: tuple[np.ndarray, np.ndarray] | None = None  # the last Slide's object
         # voxels (M, 3) as seen and its grasp point (3,) metres, until the next frame
         self._futile_grasps: list[np.ndarray] = []  # grasp points of Slides that moved nothing
+        self._frames_without_target = 0  # frames in a row whose detection found no target
 
     def describe(self) -> dict:
         return describe(self.spec, self.config)
@@ -313,6 +320,7 @@ class Agent:
         self._note_failed_pick()
         detection, target_grasps = self._detect_target(observation, segmentation)
         segmentation = Segmentation(segmentation.labels, segmentation.source, detection.label)
+        self._frames_without_target = 0 if detection.label else self._frames_without_target + 1
         timing["target"] = time.perf_counter() - t
 
         t = time.perf_counter()
@@ -386,10 +394,13 @@ class Agent:
 
     def _shadows(self, belief: Belief, observation: Observation
                  ) -> tuple[Shadows, np.ndarray | None]:
-        """The planner's shadows (without completed voxels; the target's own for the oracle;
-        within the target's room when that is on) and the room ((nx, ny, nz) bool or None)."""
+        """The planner's shadows (without completed voxels, unless the target has stayed
+        unseen for completed_shadow_patience frames; the target's own for the oracle; within
+        the target's room when that is on) and the room ((nx, ny, nz) bool or None)."""
         shadows = compute_shadows(belief, observation)
-        if self.completer is not None:  # completed voxels are no longer hidden space
+        patience = self.config.completed_shadow_patience
+        keep_completed = patience is not None and self._frames_without_target > patience
+        if self.completer is not None and not keep_completed:  # no longer hidden space
             keep = ~belief.completed[tuple(shadows.voxels.T)]
             shadows = Shadows(shadows.voxels[keep], shadows.occluders[keep])
         room = None

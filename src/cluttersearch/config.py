@@ -77,6 +77,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "completion_obstacle_threshold": (0.0, 1.0, "open"),
     "completion_max_depth": (0.0, 1.0, "open"),
     "target_room": (0.0, 1.0, "closed"),
+    "completed_shadow_patience": (0, 1000, "closed"),
     "failed_pick_radius": (0.0, 1.0, "closed"),
     "failed_pick_yaw": (0.0, 180.0, "closed"),
     "sensor.hit": (0.0, 1.0, "open"),
