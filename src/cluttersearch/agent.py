@@ -57,6 +57,7 @@ from .registry import (  # noqa: F401  (re-exported: the registry's home is regi
 )
 from .robot.model import ExecutionConfig, RobotModel
 from .types import Action, Observation, Segmentation, Workspace
+from .world.settings import SimulationConfig
 
 FUTILE_STILL_SHARE = 0.7  # of a slid object's seen voxels still occupied: it did not move
 DISTURBED_WIDEN = 0.05  # metres: how far around its sweep an action may have moved things,
@@ -116,6 +117,8 @@ class AgentConfig:
     actions, p = 0.03, against the default), so it is off."""
     execution: ExecutionConfig = field(default_factory=ExecutionConfig)
     """How the robot runs the planned paths (read by the world, not the agent)."""
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    """How the simulator renders and integrates (read by the simulated world only)."""
     avoid_futile_slides: bool = True
     """A Slide after which the next frame still shows its object where it was (the grasp
     closed on nothing, or the object did not follow) is not repeated: no later Slide grasps

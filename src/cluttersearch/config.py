@@ -93,6 +93,8 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "detector.tau_target": (0.0, 1.0, "closed"),
     "execution.free_speed_fraction": (0.05, 1.0, "closed"),
     "planner.clear_margin": (0.0, 0.5, "metres"),
+    "simulation.render_samples": (0, 16, "closed"),
+    "simulation.noslip_iterations": (0, 100, "closed"),
 }
 """Numeric settings with a range (low, high, "open" or "closed"; "metres" is closed); other
 integers must be at least 0 and other numbers finite. The ranges of the counts and of the

@@ -76,6 +76,8 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "push_unreachable_target": False, "avoid_futile_slides": False,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
                               "free_speed_fraction": 0.5, "information_share": 0.0,
+                              "render_samples": 4, "noslip_iterations": 3,
+                              "first_settle": "awake",
                               "memory": {"remember_target": True, "release_seen": False,
                                          "objects_from_frame": False}}
 """Description keys (and keys inside a described dict) added after records were written: a
@@ -91,7 +93,10 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "execution.free_speed_fraction": 0.5,
                                 "execution.stall_checks": "waypoint",
                                 "execution.fast_segments": "free",
-                                "planner.clear_margin": None}
+                                "planner.clear_margin": None,
+                                "simulation.render_samples": 4,
+                                "simulation.noslip_iterations": 3,
+                                "simulation.first_settle": "awake"}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 

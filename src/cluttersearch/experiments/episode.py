@@ -222,7 +222,8 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
     started = time.perf_counter()
     path = Path(out_dir) / "episode.json" if out_dir is not None else None
     with SimWorld(scene, world_rng, renderer=renderer, depth_noise=depth_noise,
-                  physics=physics, execution=config.execution) as world:
+                  physics=physics, execution=config.execution,
+                  simulation=config.simulation) as world:
         agent = make_agent(agent_name, scene.workspace, world.robot, config,
                            world.target_shape())
         record: dict[str, Any] = {
@@ -234,6 +235,9 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
             "free_speed_fraction": world.execution.free_speed_fraction,
             "stall_checks": world.execution.stall_checks,
             "fast_segments": world.execution.fast_segments,
+            "render_samples": world.simulation.render_samples,
+            "noslip_iterations": world.simulation.noslip_iterations,
+            "first_settle": world.simulation.first_settle,
             "version": __version__,
             "steps": [],
         }

@@ -30,6 +30,7 @@ from .builder import (
     place_objects,
 )
 from .scene import Scene, SceneError
+from .settings import SimulationConfig
 
 log = logging.getLogger(__name__)
 
@@ -225,17 +226,21 @@ class SimWorld:
     def __init__(self, scene: Scene, rng: np.random.Generator, renderer: str = "auto",
                  depth_noise: str | None = None, timestep: float = 0.002,
                  physics: str = "sleep", stall_guard: bool = True,
-                 execution: ExecutionConfig | None = None):
+                 execution: ExecutionConfig | None = None,
+                 simulation: SimulationConfig | None = None):
         """stall_guard: an arm that cannot follow its path (STALL_RAD behind its servo
         targets) stops there and gives up the rest of that segment, as a robot's collision
         detection would stop it; off (before 0.5.0), the servos kept pulling, and when the next
         segment began the pent-up error swung the arm through the clutter.
         execution: how the paths run (robot.model.ExecutionConfig: the arm's speed on
-        FREE_SPACE_SEGMENTS, its STALL_CHECKS); its defaults when None."""
+        FREE_SPACE_SEGMENTS, its STALL_CHECKS); its defaults when None. simulation: how
+        MuJoCo renders and integrates (world.settings.SimulationConfig: anti-aliasing,
+        noslip, the first settle); its defaults when None."""
         if physics not in PHYSICS:
             raise ValueError(f"physics {physics!r}: expected one of {PHYSICS}")
         execution = execution or ExecutionConfig()
         self.execution = execution
+        self.simulation = simulation = simulation or SimulationConfig()
         self.scene = scene
         self.physics = physics
         self.stall_guard = stall_guard
@@ -251,8 +256,10 @@ class SimWorld:
         except ValueError as exc:
             raise SceneError([f"{scene.path or scene.name}: MuJoCo rejected the built model "
                               f"({exc})"]) from exc
-        self.data = mujoco.MjData(self.model)
         m = self.model
+        m.vis.quality.offsamples = simulation.render_samples
+        m.opt.noslip_iterations = simulation.noslip_iterations
+        self.data = mujoco.MjData(m)
         self._arms: dict[str, _ArmIndices] = {}
         for arm in self.robot.arms:
             p = arm.prefix
@@ -282,15 +289,20 @@ class SimWorld:
         self.noise = KinectNoise() if noise == "kinect" else None
         self.sim_time_s = 0.0
         self._reset_arm()
+        if physics == "sleep" and simulation.first_settle == "sleep":
+            self._enable_sleep()
         try:
             self._settle(SETTLE_MAX_S)
         except SimulationUnstable as exc:
             raise SceneError([f"{scene.path or scene.name}: the scene does not settle ({exc}); "
                               "objects probably overlap too deeply"]) from exc
         self._check_on_table()
-        if physics == "sleep":  # after the first settle, which is the same either way
-            self.model.opt.sleep_tolerance = SLEEP_TOLERANCE
-            self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        if physics == "sleep":  # after the first settle (the same either way, when awake)
+            self._enable_sleep()
+
+    def _enable_sleep(self) -> None:
+        self.model.opt.sleep_tolerance = SLEEP_TOLERANCE
+        self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
 
     # ----------------------------------------------------------------- state
     def joint_positions(self) -> dict[str, np.ndarray]:
