@@ -30,49 +30,98 @@ class Renderer(Protocol):
         ...
 
 
+_GL_CONTEXTS: dict[int, object] = {}  # process id -> the offscreen GL context it renders in
+
+
+def _shared_gl_context():
+    """This process's offscreen OpenGL context (MUJOCO_GL's backend), made on first use and
+    kept: every renderer of the process draws in it into framebuffers of its own, so a
+    campaign worker pays for the context once, not once per episode (about 0.09 s each).
+    Keyed by process id: a forked worker makes its own. None when MuJoCo offers no backend
+    (then OpenGL calls run in whatever context is current)."""
+    import os
+
+    from mujoco.rendering.classic import gl_context
+
+    pid = os.getpid()
+    if pid not in _GL_CONTEXTS:
+        cls = getattr(gl_context, "GLContext", None)
+        _GL_CONTEXTS[pid] = cls(64, 64) if cls is not None else None
+    return _GL_CONTEXTS[pid]
+
+
 class MujocoRenderer:
+    """MuJoCo's OpenGL renderer on the shared GL context (`_shared_gl_context`) with a
+    rendering context (MjrContext: the model's meshes and textures, offscreen framebuffers)
+    of its own, freed by `close`."""
+
     name = "mujoco-opengl"
 
     def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int):
-        self._renderer = mujoco.Renderer(model, height=height, width=width)
-        self._camera = camera
+        if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
+            raise ValueError(f"image {width} x {height} larger than the model's offscreen "
+                             f"framebuffer {model.vis.global_.offwidth} x "
+                             f"{model.vis.global_.offheight} (<visual><global offwidth/>)")
+        self.model = model
+        self.width, self.height = width, height
+        self._gl = _shared_gl_context()
+        if self._gl is not None:
+            self._gl.make_current()
+        self._scene = mujoco.MjvScene(model=model, maxgeom=10000)
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
+        self._context.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+        self._rect = mujoco.MjrRect(0, 0, width, height)
+        self._camera_name = camera
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._camera.fixedcamid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if self._camera.fixedcamid < 0:
+            raise ValueError(f"the model has no camera {camera!r}")
         self._option = mujoco.MjvOption()
         self._option.geomgroup[:] = VISIBLE_GROUPS
+
+    def _bind(self) -> None:
+        """Make the shared context current and draw into this renderer's framebuffer (another
+        renderer may have drawn into its own since)."""
+        if self._context is None:
+            raise RuntimeError("render called after close")
+        if self._gl is not None:
+            self._gl.make_current()
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._context)
 
     def render(self, data):
         """Two passes: colour, then one segmentation pass whose colour buffer holds the geom
         ids and whose depth buffer the depth (the depth pass of mujoco.Renderer draws the
         same segmentation scene); `render_reference` is mujoco.Renderer's three passes."""
-        r = self._renderer
-        r.update_scene(data, camera=self._camera, scene_option=self._option)
-        rgb = r.render().copy()
-        try:
-            ids, depth = self._ids_and_depth()
-        except AttributeError:  # another mujoco.Renderer layout: its public passes
-            return self._reference_passes()
+        self._bind()
+        mujoco.mjv_updateScene(self.model, data, self._option, None, self._camera,
+                               mujoco.mjtCatBit.mjCAT_ALL.value, self._scene)
+        mujoco.mjr_render(self._rect, self._scene, self._context)
+        rgb = np.empty((self.height, self.width, 3), np.uint8)
+        mujoco.mjr_readPixels(rgb, None, self._rect, self._context)
+        ids, depth = self._ids_and_depth()
+        if self._gl is not None:  # EGL and OSMesa images are upside down
+            rgb = np.flipud(rgb)
         depth[(ids < 0) | (depth > MAX_RANGE)] = 0.0
-        return rgb, depth, ids
+        return np.ascontiguousarray(rgb), depth, ids
 
     def _ids_and_depth(self) -> tuple[np.ndarray, np.ndarray]:
         """((H, W) int32 geom ids, -1 = none; (H, W) float32 metres) from one segmentation
         pass, converted as mujoco.Renderer converts each (rendering/classic/renderer.py)."""
-        r = self._renderer
-        scene, context, rect = r._scene, r._mjr_context, r._rect
+        scene, context, rect = self._scene, self._context, self._rect
         original = scene.flags.copy()
         try:
             scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
             scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
-            if r._gl_context:
-                r._gl_context.make_current()
             mujoco.mjr_render(rect, scene, context)
-            colour = np.empty((r.height, r.width, 3), np.uint8)
-            z = np.empty((r.height, r.width), np.float32)
+            colour = np.empty((self.height, self.width, 3), np.uint8)
+            z = np.empty((self.height, self.width), np.float32)
             mujoco.mjr_readPixels(colour, z, rect, context)
         finally:
             np.copyto(scene.flags, original)
-        extent = r.model.stat.extent
-        zfar = np.float32(r.model.vis.map.zfar * extent)
-        znear = np.float32(r.model.vis.map.znear * extent)
+        extent = self.model.stat.extent
+        zfar = np.float32(self.model.vis.map.zfar * extent)
+        znear = np.float32(self.model.vis.map.znear * extent)
         c_coef = -(zfar + znear) / (zfar - znear)
         d_coef = -(np.float32(2) * zfar * znear) / (zfar - znear)
         c_coef = np.float32(-0.5) * c_coef - np.float32(0.5)
@@ -85,31 +134,34 @@ class MujocoRenderer:
             if g.segid != -1 and g.objtype == int(mujoco.mjtObj.mjOBJ_GEOM):
                 geom_of[g.segid + 1] = g.objid
         ids = geom_of[segid]
-        if r._gl_context:  # EGL and OSMesa images are upside down
+        if self._gl is not None:
             ids, depth = np.flipud(ids), np.flipud(depth)
         return np.ascontiguousarray(ids), np.ascontiguousarray(depth)
 
     def render_reference(self, data):
         """The same images from mujoco.Renderer's public colour, depth and segmentation
-        passes (the tests hold `render` to it)."""
-        self._renderer.update_scene(data, camera=self._camera, scene_option=self._option)
-        return self._reference_passes()
-
-    def _reference_passes(self):
-        r = self._renderer
-        rgb = r.render().copy()
-        r.enable_depth_rendering()
-        depth = r.render().astype(np.float32)
-        r.disable_depth_rendering()
-        r.enable_segmentation_rendering()
-        seg = r.render()
-        r.disable_segmentation_rendering()
+        passes, in a GL context of its own (the tests hold `render` to it)."""
+        r = mujoco.Renderer(self.model, height=self.height, width=self.width)
+        try:
+            r.update_scene(data, camera=self._camera_name, scene_option=self._option)
+            rgb = r.render().copy()
+            r.enable_depth_rendering()
+            depth = r.render().astype(np.float32)
+            r.disable_depth_rendering()
+            r.enable_segmentation_rendering()
+            seg = r.render()
+        finally:
+            r.close()
         ids = np.where(seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
         depth[(ids < 0) | (depth > MAX_RANGE)] = 0.0
         return rgb, depth, ids.astype(np.int32)
 
     def close(self) -> None:
-        self._renderer.close()
+        if self._context is not None:
+            if self._gl is not None:
+                self._gl.make_current()
+            self._context.free()
+            self._context = None
 
 
 class RayCastRenderer:
