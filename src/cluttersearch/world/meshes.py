@@ -176,13 +176,26 @@ def load_mesh_object(mesh: str, mesh_path: Path | None,
     shape = _memo.get(key) if key is not None else None
     if shape is None:
         shape = _load_mesh_object(mesh, mesh_path, scale)
+        _mass_properties(shape)
         if key is not None:
             _memo[key] = shape
             while len(_memo) > MEMO_SIZE:
                 _memo.popitem(last=False)
     else:
         _memo.move_to_end(key)
-    return ShapeMesh(shape.mesh.copy(), [p.copy() for p in shape.convex_parts])
+    return ShapeMesh(shape.mesh.copy(include_cache=True),
+                     [p.copy(include_cache=True) for p in shape.convex_parts])
+
+
+def _mass_properties(shape: ShapeMesh) -> None:
+    """Compute, once, what building a world reads of the meshes (trimesh caches it with the
+    mesh, and the memo's copies keep that cache, valid until a copy is changed): watertight,
+    volume, centre of mass and inertia of the mesh and of each convex part."""
+    for m in (shape.mesh, *shape.convex_parts):
+        if m.is_watertight:
+            _ = m.volume, m.center_mass, m.moment_inertia, m.mass
+        else:
+            _ = m.volume, m.centroid, m.extents
 
 
 def _load_mesh_object(mesh: str, mesh_path: Path | None,
