@@ -99,3 +99,20 @@ def test_spheres_far_from_the_points_box_hold_none_of_its_points(seed):
         assert 0 < len(near) < len(balls)
         assert np.array_equal(points_in_spheres(points, np.ascontiguousarray(near), margin),
                               points_in_spheres_reference(points, balls, margin))
+
+
+@pytest.mark.parametrize("shape, holes", [((1, 1), 1.0), ((2, 7), 0.5), ((37, 53), 0.1),
+                                          ((480, 640), 0.02), ((20, 30), 0.0)])
+def test_neighbours_agree_equals_its_reference(shape, holes):
+    """scenecut's hole filling: the compiled 3x3 spread test at the holes gives scipy's
+    maximum and minimum filters' answer, at the image's edges too."""
+    from cluttersearch.perception.scenecut import neighbours_agree, neighbours_agree_reference
+
+    rng = np.random.default_rng(shape[0])
+    depth = 1.0 + rng.uniform(0.0, 0.004, shape)
+    depth[rng.random(shape) < 0.1] += 0.05  # some neighbourhoods disagree
+    depth[rng.random(shape) < holes] = 0.0
+    fast = neighbours_agree(depth, 0.012, 0.012)
+    assert np.array_equal(fast, neighbours_agree_reference(depth, 0.012, 0.012))
+    if shape[0] * shape[1] > 1000:
+        assert fast.any() and not fast[depth == 0].all()

@@ -64,6 +64,7 @@ from __future__ import annotations
 import heapq
 from dataclasses import dataclass, replace
 
+import numba
 import numpy as np
 from scipy import ndimage
 from skimage.segmentation import watershed
@@ -99,6 +100,43 @@ class SceneCutParams:
     ransac_seed: int = 0
     hole_fill_passes: int = 1
     hole_fill_min_valid: int = 5  # of the 8 neighbours
+
+
+@numba.njit(cache=True)
+def neighbours_agree(depth, depth_jump, depth_jump_per_m):
+    """(H, W) bool, at the pixels without a return (depth <= 0) only (False elsewhere):
+    whether the valid depths of the 3x3 neighbourhood (edges reflected, as scipy.ndimage's
+    filters) agree, their spread below depth_jump + depth_jump_per_m * their minimum; True
+    where none is valid, as the filters' -inf - inf < inf. The same as
+    `neighbours_agree_reference` (scipy's maximum and minimum filters over the whole
+    image), computed only where a hole may be filled."""
+    h, w = depth.shape
+    out = np.zeros((h, w), np.bool_)
+    for i in range(h):
+        for j in range(w):
+            if depth[i, j] > 0:
+                continue
+            high, low = -np.inf, np.inf
+            for di in range(-1, 2):
+                r = min(max(i + di, 0), h - 1)
+                for dj in range(-1, 2):
+                    c = min(max(j + dj, 0), w - 1)
+                    z = depth[r, c]
+                    if z > 0:
+                        high = max(high, z)
+                        low = min(low, z)
+            out[i, j] = (high - low) < depth_jump + depth_jump_per_m * low
+    return out
+
+
+def neighbours_agree_reference(depth: np.ndarray, depth_jump: float, depth_jump_per_m: float
+                               ) -> np.ndarray:
+    """`neighbours_agree` with scipy's 3x3 maximum and minimum filters (the form before
+    0.13.0, kept for the tests)."""
+    valid = depth > 0
+    high = ndimage.maximum_filter(np.where(valid, depth, -np.inf), 3)
+    low = ndimage.minimum_filter(np.where(valid, depth, np.inf), 3)
+    return ~valid & ((high - low) < depth_jump + depth_jump_per_m * low)
 
 
 def _opponent(rgb: np.ndarray) -> np.ndarray:
@@ -215,10 +253,8 @@ class SceneCutSegmenter:
             valid = depth > 0
             count = ndimage.uniform_filter(valid.astype(np.float64), 3) * 9
             total = ndimage.uniform_filter(depth, 3) * 9
-            high = ndimage.maximum_filter(np.where(valid, depth, -np.inf), 3)
-            low = ndimage.minimum_filter(np.where(valid, depth, np.inf), 3)
+            agree = neighbours_agree(depth, p.depth_jump, p.depth_jump_per_m)
             mean = total / np.maximum(count, 1e-9)
-            agree = (high - low) < p.depth_jump + p.depth_jump_per_m * low
             fill = ~valid & (count > p.hole_fill_min_valid - 0.5) & agree
             if not fill.any():
                 break
