@@ -116,3 +116,26 @@ def test_neighbours_agree_equals_its_reference(shape, holes):
     assert np.array_equal(fast, neighbours_agree_reference(depth, 0.012, 0.012))
     if shape[0] * shape[1] > 1000:
         assert fast.any() and not fast[depth == 0].all()
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 1), (1, 5, 2), (9, 7, 4), (40, 30, 20)])
+def test_grow_by_one_equals_scipys_dilation(shape):
+    """The ghost-voxel counter's one-voxel growth of the true shapes."""
+    from scipy import ndimage
+
+    from cluttersearch.experiments.mechanisms import grow_by_one
+
+    rng = np.random.default_rng(sum(shape))
+    mask = rng.random(shape) < 0.05
+    mask.flat[0] = mask.flat[-1] = True  # the grid's corners
+    assert np.array_equal(grow_by_one(mask), ndimage.binary_dilation(mask, iterations=1))
+
+
+@pytest.mark.parametrize("labels", [np.zeros((3, 4), np.int32),
+                                    np.array([[0, 5, 5], [2, 0, 9]], np.int32),
+                                    np.array([[-1, 3], [0, 3]], np.int32)])
+def test_segment_ids_are_the_nonzero_labels_ascending(labels):
+    from cluttersearch.types import Segmentation
+
+    expected = [int(i) for i in np.unique(labels) if i != 0]
+    assert Segmentation(labels, "test").segment_ids == expected

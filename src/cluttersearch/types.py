@@ -82,7 +82,12 @@ class Segmentation:
 
     @property
     def segment_ids(self) -> list[int]:
-        ids = np.unique(self.labels)
+        """The labels present other than 0, ascending."""
+        flat = self.labels.ravel()
+        if flat.size and flat.min() >= 0:  # counting is faster than np.unique's sort
+            ids = np.flatnonzero(np.bincount(flat))
+        else:
+            ids = np.unique(flat)
         return [int(i) for i in ids if i != 0]
 
 

@@ -38,7 +38,6 @@ from collections import Counter
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from ..planning.selection import MIN_SHADOW_Z
 
@@ -53,6 +52,22 @@ def _truth_mask(grid, points_by_label) -> np.ndarray:
         index = index[grid.inside(index)]
         mask[tuple(index.T)] = True
     return mask
+
+
+def grow_by_one(mask: np.ndarray) -> np.ndarray:
+    """(nx, ny, nz) bool: the voxels of mask and their six face neighbours (scipy's
+    binary_dilation with one iteration of its default structure, by array shifts)."""
+    out = mask.copy()
+    for axis in range(mask.ndim):
+        n = mask.shape[axis]
+        if n < 2:
+            continue
+        lo = [slice(None)] * mask.ndim
+        hi = [slice(None)] * mask.ndim
+        lo[axis], hi[axis] = slice(0, n - 1), slice(1, n)
+        out[tuple(lo)] |= mask[tuple(hi)]
+        out[tuple(hi)] |= mask[tuple(lo)]
+    return out
 
 
 def target_occluder(grid, shadows, selectable: np.ndarray, index: np.ndarray
@@ -82,7 +97,7 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
     index = np.unique(index[grid.inside(index)], axis=0)
     free = belief.free
     target_free = float(np.mean(free[tuple(index.T)])) if len(index) else 0.0
-    near = ndimage.binary_dilation(_truth_mask(grid, truth_objects), iterations=1)
+    near = grow_by_one(_truth_mask(grid, truth_objects))
     ghosts = int(np.count_nonzero((belief.labels > 0) & ~near))
     hidden = not getattr(getattr(decision, "target", None), "label", 0)
     unseen = 0.0
