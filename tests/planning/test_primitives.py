@@ -23,17 +23,19 @@ from cluttersearch.planning.primitives import (
 )
 from cluttersearch.planning.prism import Prism, object_prism, prism_grasps
 from cluttersearch.world.scene import parse_scene
+from cluttersearch.world.settings import SimulationConfig
 from cluttersearch.world.sim import SimReferee, SimWorld
 from tests.conftest import scene_dict
 
 
-def one_box_world(physics: str = "sleep"):
+def one_box_world(physics: str = "sleep", first_settle: str = "sleep"):
     data = scene_dict(
         camera={"depth_noise": "none"},
         target={"shape": "box", "size": [0.06, 0.06, 0.12], "color": [200, 40, 40],
                 "position": [0.0, 0.05]})
     scene = parse_scene(data)
-    world = SimWorld(scene, np.random.default_rng(0), physics=physics)
+    world = SimWorld(scene, np.random.default_rng(0), physics=physics,
+                     simulation=SimulationConfig(first_settle=first_settle))
     obs = world.observe()
     grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
     belief = integrate(Belief(grid), obs, OracleSegmenter().segment(obs))
@@ -138,8 +140,8 @@ def test_a_target_pick_recovers_by_letting_go_and_going_home():
 def test_sleeping_physics_starts_from_the_same_settled_scene_and_rests_still():
     import mujoco
 
-    _, sleeping, *_ = one_box_world("sleep")
-    _, awake, *_ = one_box_world("awake")
+    _, sleeping, *_ = one_box_world("sleep", first_settle="awake")
+    _, awake, *_ = one_box_world("awake", first_settle="awake")
     assert np.array_equal(sleeping.data.qpos, awake.data.qpos)  # the first settle is shared
     assert sleeping.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     assert not awake.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)

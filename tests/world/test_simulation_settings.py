@@ -32,16 +32,21 @@ def test_anti_aliasing_changes_only_the_colour_image():
 
 def test_noslip_and_the_first_settle_reach_mujoco():
     scene = load_scene(find_scene("C1"))
+    with SimWorld(scene, np.random.default_rng(0), renderer="raycast") as world:
+        assert world.model.opt.noslip_iterations == 3  # the defaults
+        assert world.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        asleep = world.object_states()
     with SimWorld(scene, np.random.default_rng(0), renderer="raycast",
-                  simulation=SimulationConfig(noslip_iterations=0, first_settle="sleep")
+                  simulation=SimulationConfig(noslip_iterations=0, first_settle="awake")
                   ) as world:
         assert world.model.opt.noslip_iterations == 0
-        assert world.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)
-        asleep = world.sim_time_s
-    with SimWorld(scene, np.random.default_rng(0), renderer="raycast") as world:
-        assert world.model.opt.noslip_iterations == 3
-        awake = world.sim_time_s
-    assert asleep > 0 and awake > 0
+    with SimWorld(scene, np.random.default_rng(0), renderer="raycast",
+                  simulation=SimulationConfig(first_settle="awake")) as world:
+        awake = world.object_states()
+    # the objects come to rest where they did when every body was simulated to the end
+    for a, b in zip(asleep, awake, strict=True):
+        assert a.name == b.name
+        assert np.linalg.norm(np.subtract(a.position, b.position)) < 0.001
     with SimWorld(scene, np.random.default_rng(0), renderer="raycast", physics="awake",
                   simulation=SimulationConfig(first_settle="sleep")) as world:
         # physics "awake" never sleeps, whatever the first settle says
