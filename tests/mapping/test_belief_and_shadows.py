@@ -145,3 +145,32 @@ def test_the_compiled_sensor_update_equals_numpys():
         assert np.array_equal(fast.observed, slow.observed)
     assert fast.log_odds.max() == np.float32(np.log(0.971 / 0.029))
     assert fast.log_odds.min() == np.float32(np.log(0.1192 / 0.8808))
+
+
+def test_completed_voxels_are_shadows_again_once_the_target_stays_unseen():
+    """completed_shadow_patience: while the target has been seen within that many frames
+    completed voxels leave the shadows; after, the shadows are the uncompleted ones."""
+    from dataclasses import replace
+
+    from cluttersearch.agent import AgentConfig, make_agent
+    from cluttersearch.world.scene import find_scene, load_scene
+    from cluttersearch.world.sim import SimWorld
+
+    scene = load_scene(find_scene("A"))
+    with SimWorld(scene, np.random.default_rng(0), renderer="raycast") as world:
+        observation = world.observe()
+        counts = {}
+        for patience in (None, 0, 1):
+            agent = make_agent("completion", scene.workspace, world.robot,
+                               replace(AgentConfig(), completed_shadow_patience=patience),
+                               world.target_shape())
+            first = agent.perceive(observation)
+            assert not first.target.label  # A hides the ball
+            second = agent.perceive(observation)
+            counts[patience] = (len(first.shadows.voxels), len(second.shadows.voxels))
+            completed = int(np.count_nonzero(first.belief.completed))
+    held_back, _ = counts[None]
+    assert completed > 0
+    assert counts[None][1] == held_back
+    assert counts[0][0] == counts[0][1] > held_back  # from the first frame
+    assert counts[1][0] == held_back < counts[1][1]  # from the second
