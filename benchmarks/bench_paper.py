@@ -17,13 +17,14 @@ reference's in `reference/`); nothing is written elsewhere but the temporary wor
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from cluttersearch.experiments.records import read_record
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,9 +48,10 @@ def steps_of(root: Path) -> dict[tuple[str, str, int], list[tuple]]:
     """(agent, scene, seed) -> the episode's steps as (primitive, object, arm)."""
     out = {}
     for path in root.rglob("episode.json"):
-        record = json.loads(path.read_text())
-        out[(record.get("agent"), record.get("scene"), record.get("seed"))] = [
-            (s.get("primitive"), s.get("object_id"), s.get("arm")) for s in record["steps"]]
+        record = read_record(path)  # checked; None when unfinished
+        if record is not None:
+            out[(record["agent"], record["scene"], record["seed"])] = [
+                (s["primitive"], s["object_id"], s["arm"]) for s in record["steps"]]
     return out
 
 

@@ -18,6 +18,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from cluttersearch.agent import AgentConfig
+from cluttersearch.config import parse_assignments, with_settings
 from cluttersearch.world.scene import SceneError, find_scene, load_scene
 from cluttersearch.world.settings import SimulationConfig
 from cluttersearch.world.sim import SETTLE_MAX_S, SimWorld
@@ -25,15 +27,10 @@ from cluttersearch.world.sim import SETTLE_MAX_S, SimWorld
 OLD = SimulationConfig(render_samples=4, noslip_iterations=3, first_settle="awake")
 
 
-def parse(text: str, base: SimulationConfig) -> SimulationConfig:
-    """"simulation.KEY=VALUE,..." -> base with those fields changed."""
-    changes = {}
-    for item in filter(None, text.split(",")):
-        key, _, value = item.partition("=")
-        key = key.removeprefix("simulation.")
-        kind = type(getattr(base, key))
-        changes[key] = kind(value)
-    return replace(base, **changes)
+def parse(text: str, where: str) -> SimulationConfig:
+    """"simulation.KEY=VALUE,..." -> OLD with those settings (checked as --set checks them)."""
+    values = parse_assignments([item for item in text.split(",") if item], where)
+    return with_settings(replace(AgentConfig(), simulation=OLD), values, where).simulation
 
 
 def rests(scene, seed: int, config: SimulationConfig):
@@ -50,8 +47,8 @@ def main() -> None:
     parser.add_argument("--reference", default="")
     parser.add_argument("--candidate", action="append", required=True)
     args = parser.parse_args()
-    reference = parse(args.reference, OLD)
-    candidates = {text: parse(text, OLD) for text in args.candidate}
+    reference = parse(args.reference, "--reference")
+    candidates = {text: parse(text, "--candidate") for text in args.candidate}
     settle = {name: [] for name in ["reference", *candidates]}
     moved = {name: [] for name in candidates}
     for path in args.scenes:
