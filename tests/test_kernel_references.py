@@ -118,6 +118,25 @@ def test_neighbours_agree_equals_its_reference(shape, holes):
         assert fast.any() and not fast[depth == 0].all()
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (3, 8), (48, 64)])
+def test_valid_and_inside_equals_its_reference(shape):
+    """scenecut's foreground masks: finite points, and those within the box (its faces
+    included, NaN and infinity in any coordinate excluded)."""
+    from cluttersearch.perception.geometry import valid_and_inside, valid_and_inside_reference
+
+    rng = np.random.default_rng(shape[1])
+    points = rng.uniform(-1.0, 1.0, (*shape, 3))
+    points[rng.random(shape) < 0.2, rng.integers(0, 3)] = np.nan
+    points[rng.random(shape) < 0.05, rng.integers(0, 3)] = np.inf
+    lower, upper = np.array([-0.5, -0.6, -0.2]), np.array([0.5, 0.4, 0.7])
+    points[rng.random(shape) < 0.1, 0] = 0.5  # on a face
+    fast = valid_and_inside(points, lower, upper)
+    slow = valid_and_inside_reference(points, lower, upper)
+    assert np.array_equal(fast[0], slow[0]) and np.array_equal(fast[1], slow[1])
+    if shape[0] > 1:
+        assert slow[1].any() and (slow[0] & ~slow[1]).any() and (~slow[0]).any()
+
+
 @pytest.mark.parametrize("shape", [(1, 1, 1), (1, 5, 2), (9, 7, 4), (40, 30, 20)])
 def test_grow_by_one_equals_scipys_dilation(shape):
     """The ghost-voxel counter's one-voxel growth of the true shapes."""

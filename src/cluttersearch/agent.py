@@ -60,6 +60,7 @@ from .types import Action, Observation, Segmentation, Workspace
 from .world.settings import SimulationConfig
 
 FUTILE_STILL_SHARE = 0.7  # of a slid object's seen voxels still occupied: it did not move
+FUTILE_PUSH_SHARE = 0.3  # of a push's predicted displacement: moved less, it was futile
 DISTURBED_WIDEN = 0.05  # metres: how far around its sweep an action may have moved things,
 # when the target's size is not known (else the target's radius)
 
@@ -125,6 +126,14 @@ class AgentConfig:
     within planner.FUTILE_GRASP_RADIUS of its grasp point. Off (before 0.5.0): on a scene
     where a grasp closed on a part the belief held and the object lacked, the same Slide was
     chosen until the move limit."""
+    avoid_futile_pushes: bool = False
+    """A Push after which the next frame shows its object moved along the stroke less than
+    FUTILE_PUSH_SHARE of the displacement the push predicted (the centroid of the object's
+    seen voxels, before and after) is not repeated: no later Push starts within
+    planner.FUTILE_PUSH_RADIUS of its start heading within planner.FUTILE_PUSH_DEG of its
+    direction. Off (the default): on development and test scenes the completed agents
+    pushed one object 3-8 times in a row, each push cut short at the edge of reach and
+    moving it 1-3 cm of a predicted 10-15 (docs/decision-layer.md)."""
 
     def __post_init__(self) -> None:
         if self.completion_model is None:
@@ -163,6 +172,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
                             "failed_pick_radius": config.failed_pick_radius,
                             "failed_pick_yaw": config.failed_pick_yaw},
            "avoid_futile_slides": config.avoid_futile_slides,
+           "avoid_futile_pushes": config.avoid_futile_pushes,
            "target_room": config.target_room}
     if spec.completion == "network":
         from .completion import model_name
@@ -260,6 +270,10 @@ class Agent:
         self._grasped: tuple[np.ndarray, np.ndarray] | None = None  # the last Slide's object
         # voxels (M, 3) as seen and its grasp point (3,) metres, until the next frame
         self._futile_grasps: list[np.ndarray] = []  # grasp points of Slides that moved nothing
+        self._pushed: tuple[np.ndarray, Action] | None = None  # the last Push's object voxels
+        # (M, 3) as seen and the Push, until the next frame
+        self._futile_pushes: list[np.ndarray] = []  # (x, y metres, direction radians) of
+        # Pushes that moved their object less than FUTILE_PUSH_SHARE of the prediction
         self._frames_without_target = 0  # frames in a row whose detection found no target
 
     def describe(self) -> dict:
@@ -278,8 +292,9 @@ class Agent:
         seen = self.perceive(observation)
         t = time.perf_counter()
         futile = np.array(self._futile_grasps) if self._futile_grasps else None
+        futile_pushes = np.array(self._futile_pushes) if self._futile_pushes else None
         plan = self.planner.plan(seen.belief, seen.shadows, observation, rng, seen.target_grasps,
-                                 futile)
+                                 futile, futile_pushes)
         seen.timing_s["plan"] = time.perf_counter() - t
         if plan.action is not None and plan.action.is_target and seen.target.fit is not None:
             plan.action.parameters["ball_centre"] = np.round(seen.target.fit.centre, 4).tolist()
@@ -298,11 +313,16 @@ class Agent:
         self._last = ((action, object_ids.get(action.object_label, 0))
                       if action is not None else None)
         self._grasped = None
-        if (self.config.avoid_futile_slides and action is not None and belief is not None
-                and action.primitive == "slide" and action.object_label in belief.object_voxels):
+        self._pushed = None
+        if action is not None and belief is not None and (
+                action.object_label in belief.object_voxels):
             v = belief.object_voxels[action.object_label]
             sensed = v[~belief.completed[tuple(v.T)] & ~belief.remembered[tuple(v.T)]]
-            self._grasped = (sensed, np.asarray(action.parameters["grasp"], np.float64))
+            if self.config.avoid_futile_slides and action.primitive == "slide":
+                self._grasped = (sensed, np.asarray(action.parameters["grasp"], np.float64))
+            elif (self.config.avoid_futile_pushes and action.primitive == "push"
+                  and len(sensed)):
+                self._pushed = (sensed, action)
         self._disturbed = None
         if action is not None and belief is not None and self.memory is not None:
             from .memory.disturbed import disturbed_columns
@@ -322,7 +342,8 @@ class Agent:
         t = time.perf_counter()
         self._note_failed_pick()
         detection, target_grasps = self._detect_target(observation, segmentation)
-        segmentation = Segmentation(segmentation.labels, segmentation.source, detection.label)
+        segmentation = Segmentation(segmentation.labels, segmentation.source, detection.label,
+                                    segmentation.points)
         self._frames_without_target = 0 if detection.label else self._frames_without_target + 1
         timing["target"] = time.perf_counter() - t
 
@@ -334,7 +355,9 @@ class Agent:
 
         t = time.perf_counter()
         held = self._follow_last_action()
-        ids = self.tracker.assign(voxels_by_label(labels))
+        segment_voxels = voxels_by_label(labels)
+        ids = self.tracker.assign(segment_voxels)
+        self._note_futile_push(segment_voxels, ids)
         timing["track"] = time.perf_counter() - t
 
         memory_update = None
@@ -426,6 +449,31 @@ class Agent:
         self._grasped = None
         if len(voxels) and np.mean(labels[tuple(voxels.T)] > 0) >= FUTILE_STILL_SHARE:
             self._futile_grasps.append(grasp)
+
+    def _note_futile_push(self, segment_voxels: dict[int, np.ndarray], ids: dict[int, int]
+                          ) -> None:
+        """A Push after which this frame's segment of its object (by identity) has its
+        centroid moved along the stroke by less than FUTILE_PUSH_SHARE of the predicted
+        displacement did not do what it was chosen for: remember its start and direction,
+        so that no Push repeats it (AgentConfig.avoid_futile_pushes). segment_voxels: this
+        frame's label -> (M, 3) voxel indices; ids: label -> object id. An object the frame
+        does not show decides nothing."""
+        if self._pushed is None or self._last is None:
+            return
+        before, action = self._pushed
+        self._pushed = None
+        object_id = self._last[1]
+        after = [segment_voxels[k] for k, i in ids.items() if i == object_id and k]
+        if not object_id or not after or not len(after[0]):
+            return
+        g = self.grid
+        params = action.parameters
+        angle = float(np.deg2rad(params["direction_deg"]))
+        direction = np.array([np.cos(angle), np.sin(angle)])
+        moved = float((g.centers(after[0])[:, :2].mean(axis=0)
+                       - g.centers(before)[:, :2].mean(axis=0)) @ direction)
+        if moved < FUTILE_PUSH_SHARE * float(params["predicted_displacement_m"]):
+            self._futile_pushes.append(np.array([*params["start"][:2], angle]))
 
     def _note_failed_pick(self) -> None:
         """A frame after a target Pick means the Pick did not lift the target (success ends

@@ -74,11 +74,15 @@ class Segmentation:
 
     source names the segmenter that produced it (for example "oracle").
     target_label: the segment classified as the target, or 0 when none is.
+    points: (H, W, 3) float64 world points of the frame's pixels (NaN where the depth has no
+    return), when the segmenter computed them on the way (perception.geometry
+    .organized_points of the observation); None otherwise.
     """
 
     labels: np.ndarray
     source: str
     target_label: int = 0
+    points: np.ndarray | None = None
 
     @property
     def segment_ids(self) -> list[int]:

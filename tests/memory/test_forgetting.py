@@ -64,6 +64,20 @@ def test_campaign_mechanisms_count_target_picks_and_average_the_counters():
     assert out["median_reward_spread"]["information"] == 2.0
 
 
+def test_repeated_pushes_count_the_third_and_later_push_in_a_row_of_one_object():
+    from cluttersearch.experiments.mechanisms import repeated_pushes, summarize_mechanisms
+
+    def push(object_id: int) -> dict:
+        return {"primitive": "push", "object_id": object_id}
+
+    slide = {"primitive": "slide", "object_id": 3}
+    steps = [push(3), push(3), push(3), push(3), slide, push(3), push(3), push(4), push(3)]
+    assert repeated_pushes(steps) == 2  # the 3rd and 4th; the slide breaks the run
+    assert repeated_pushes([push(3), slide, push(3), slide, push(3)]) == 0
+    out = summarize_mechanisms([{"steps": steps}, {"steps": [push(1)] * 5}, {"steps": []}])
+    assert out["repeated_pushes"] == 5 and out["episodes_with_repeated_pushes"] == 2
+
+
 def test_memory_forgets_disturbed_free_space_the_frame_does_not_see_again():
     from cluttersearch.mapping.belief import FrameRays
     from cluttersearch.memory import MemoryConfig, VolumetricMemory

@@ -214,6 +214,47 @@ def test_a_slide_that_moved_nothing_is_not_repeated_at_its_grasp():
     assert len(agent._futile_grasps) == 1
 
 
+def test_a_push_that_moved_its_object_too_little_is_not_repeated():
+    """AgentConfig.avoid_futile_pushes: the next frame's segment of the pushed object (same
+    id) moved 1 cm of a predicted 8.7: its start and direction are remembered, and a push
+    from there the same way (not one turned 90 degrees, or started 10 cm away) is refused;
+    a push that moved it 8 cm is not remembered; off, nothing is."""
+    from cluttersearch.agent import AgentConfig, make_agent
+    from cluttersearch.planning.primitives import push_candidate
+
+    box = block(0.0, -0.3, 3, 0.10)
+    belief = belief_of({1: box})
+    prism = object_prism(GRID.centers(box), 0.01)
+    push = push_candidate(1, prism, 0.0, 18)  # along +x
+    predicted = push.parameters["predicted_displacement_m"]
+    assert predicted > 0.05
+    action = Action("push", 1, dict(push.parameters), RewardTerms(0, 0, 0, 0, 0))
+
+    def after(shift_m: float) -> dict[int, np.ndarray]:
+        return {4: box + [int(round(shift_m / 0.01)), 0, 0]}  # frame label 4
+
+    for on, shift, remembered in ((True, 0.01, 1), (True, 0.08, 0), (False, 0.01, 0)):
+        agent = make_agent("baseline", Workspace(), dual_iiwa7(),
+                           AgentConfig(avoid_futile_pushes=on))
+        agent.will_execute(action, {1: 7}, belief)
+        agent._note_futile_push(after(shift), {4: 7})
+        assert len(agent._futile_pushes) == remembered, (on, shift)
+    agent = make_agent("baseline", Workspace(), dual_iiwa7(),
+                       AgentConfig(avoid_futile_pushes=True))
+    agent.will_execute(action, {1: 7}, belief)
+    agent._note_futile_push(after(0.01), {4: 9})  # another object: this one is not in view
+    assert agent._futile_pushes == []
+    agent.will_execute(action, {1: 7}, belief)
+    agent._note_futile_push(after(0.01), {4: 7})
+    planner = agent.planner
+    planner._futile_pushes = np.array(agent._futile_pushes)
+    assert planner._is_futile_push(push)
+    assert planner._is_futile_push(push_candidate(1, prism, np.deg2rad(20.0), 18))
+    assert not planner._is_futile_push(push_candidate(1, prism, np.pi / 2, 18))
+    moved = object_prism(GRID.centers(box + [0, 10, 0]), 0.01)
+    assert not planner._is_futile_push(push_candidate(1, moved, 0.0, 18))
+
+
 @pytest.mark.parametrize("clearance", ["every", "seen"])
 def test_the_targets_fingers_clear_its_neighbours_completed_voxels_only_when_told(clearance):
     """A neighbour whose *completed* voxels stand where a finger of the target's grasp lands:

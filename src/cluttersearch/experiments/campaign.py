@@ -74,6 +74,7 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "stall_guard": False, "finger_clearance": False,
                               "arm_clearance": False, "safe_return": False,
                               "push_unreachable_target": False, "avoid_futile_slides": False,
+                              "avoid_futile_pushes": False,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
                               "free_speed_fraction": 0.5, "information_share": 0.0,
                               "render_samples": 4, "noslip_iterations": 3,
@@ -306,6 +307,12 @@ def mechanisms_markdown(mechanisms: dict[str, dict[str, Any]]) -> str:
     for agent, m in mechanisms.items():
         lines.append(f"- {agent}: {m['target_picks_lifted']} / {m['target_picks']} lifted, "
                      f"{m['target_picks_aimed_at_another_object']} aimed at another object")
+    lines += ["", "Pushes repeated (the third or later Push in a row of one object, from the "
+              "agent's own object ids): steps, and episodes with any:", ""]
+    for agent, m in mechanisms.items():
+        if "repeated_pushes" in m:
+            lines.append(f"- {agent}: {m['repeated_pushes']} steps in "
+                         f"{m['episodes_with_repeated_pushes']} episodes")
     return "\n".join(lines) + "\n"
 
 

@@ -29,7 +29,8 @@ them `mechanisms` (docs/episode-format.md):
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
-another object (the truth, at the time of the Pick), and the counters' means.
+another object (the truth, at the time of the Pick), the pushes repeated on one object
+(`repeated_pushes`, from the agent's own object ids), and the counters' means.
 """
 
 from __future__ import annotations
@@ -137,6 +138,19 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             "target_occluder_candidates": on_occluder, "reward_spread": spread}
 
 
+def repeated_pushes(steps: list[dict[str, Any]]) -> int:
+    """How many of an episode's steps are the third (or later) Push in a row of one object
+    (by the agent's object id): pushes repeated without what the first two were for."""
+    count = run = 0
+    previous = None
+    for step in steps:
+        key = step.get("object_id") if step.get("primitive") == "push" else None
+        run = run + 1 if key is not None and key == previous else 1
+        previous = key
+        count += key is not None and run >= 3
+    return count
+
+
 def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Totals over a campaign's records (module docstring)."""
     picks = lifted = at_other = 0
@@ -146,7 +160,11 @@ def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
                                     "target_occluder_share": [],
                                     "acted_on_target_occluder": []}
     spreads: dict[str, list[float]] = {t: [] for t in TERMS}
+    repeated = with_repeats = 0
     for record in records:
+        runs = repeated_pushes(record.get("steps", []) or [])
+        repeated += runs
+        with_repeats += runs > 0
         for step in record.get("steps", []) or []:
             pick = step.get("target_pick")
             if pick:
@@ -162,6 +180,8 @@ def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
                     spreads[term].append(float(value))
     mean = {k: (round(float(np.mean(v)), 4) if v else None) for k, v in sums.items()}
     return {"target_picks": picks, "target_picks_lifted": lifted,
-            "target_picks_aimed_at_another_object": at_other, "mean_per_step": mean,
+            "target_picks_aimed_at_another_object": at_other,
+            "repeated_pushes": repeated, "episodes_with_repeated_pushes": with_repeats,
+            "mean_per_step": mean,
             "median_reward_spread": {t: (round(float(np.median(v)), 4) if v else None)
                                      for t, v in spreads.items()}}

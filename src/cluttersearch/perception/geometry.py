@@ -6,6 +6,7 @@ the depth has no return.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numba
@@ -15,13 +16,20 @@ from scipy import ndimage
 from ..types import Observation
 
 
+@functools.lru_cache(maxsize=4)
+def _pixel_grid(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """((H, W), (H, W)) float64 column and row of every pixel, read-only."""
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    u.flags.writeable = v.flags.writeable = False
+    return u, v
+
+
 def organized_points(observation: Observation) -> np.ndarray:
     """(H, W, 3) world points of every pixel; NaN where depth is 0 or NaN."""
     depth = observation.depth.astype(np.float64)
     valid = np.isfinite(depth) & (depth > 0)
     K = observation.K
-    h, w = depth.shape
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    u, v = _pixel_grid(*depth.shape)
     z = np.where(valid, depth, np.nan)
     cam = np.stack([(u - K[0, 2]) / K[0, 0] * z, (v - K[1, 2]) / K[1, 1] * z, z], axis=-1)
     T = observation.world_from_camera
@@ -125,3 +133,29 @@ def points_in_spheres(points, spheres, margin):
                 out[i] = True
                 break
     return out
+
+
+@numba.njit(cache=True)
+def valid_and_inside(points, lower, upper):
+    """((H, W) bool, (H, W) bool): the pixels whose (H, W, 3) point is finite, and those of
+    them within the box lower-upper (3,) metres, bounds included (one pass; the numpy form is
+    `valid_and_inside_reference`)."""
+    h, w = points.shape[0], points.shape[1]
+    valid = np.zeros((h, w), np.bool_)
+    inside = np.zeros((h, w), np.bool_)
+    for i in range(h):
+        for j in range(w):
+            x, y, z = points[i, j, 0], points[i, j, 1], points[i, j, 2]
+            if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z)):
+                continue
+            valid[i, j] = True
+            inside[i, j] = (lower[0] <= x <= upper[0] and lower[1] <= y <= upper[1]
+                            and lower[2] <= z <= upper[2])
+    return valid, inside
+
+
+def valid_and_inside_reference(points: np.ndarray, lower: np.ndarray, upper: np.ndarray
+                               ) -> tuple[np.ndarray, np.ndarray]:
+    """`valid_and_inside` in numpy (kept for the tests)."""
+    valid = np.all(np.isfinite(points), axis=-1)
+    return valid, valid & np.all((points >= lower) & (points <= upper), axis=-1)

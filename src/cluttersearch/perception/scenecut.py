@@ -76,6 +76,7 @@ from .geometry import (
     organized_points,
     points_in_spheres,
     spheres_near_box,
+    valid_and_inside,
 )
 
 
@@ -164,8 +165,8 @@ class SceneCutSegmenter:
     def foreground(self, observation: Observation, points: np.ndarray) -> np.ndarray:
         """(H, W) bool object pixels: valid, in the workspace, above the table, not robot."""
         p = self.params
-        valid = np.all(np.isfinite(points), axis=-1)
-        inside = valid & np.all((points >= self.lower) & (points <= self.upper), axis=-1)
+        valid, inside = valid_and_inside(np.ascontiguousarray(points, dtype=np.float64),
+                                         self.lower, self.upper)
         if np.count_nonzero(inside) < 3:
             return np.zeros(valid.shape, bool)
         plane = fit_table_plane(points[inside], np.random.default_rng(p.ransac_seed))
@@ -264,7 +265,7 @@ class SceneCutSegmenter:
     def segment(self, observation: Observation) -> Segmentation:
         p = self.params
         observation, measured = self.fill_holes(observation)
-        points = organized_points(observation)
+        points = full_points = organized_points(observation)
         fg_full = self.foreground(observation, points)
         labels = np.zeros(fg_full.shape, np.int32)
         if np.count_nonzero(fg_full) < p.min_points:
@@ -297,7 +298,8 @@ class SceneCutSegmenter:
         lut[keep_ids] = np.arange(1, len(keep_ids) + 1, dtype=np.int32)
         labels[crop] = lut[segments]
         labels[~measured] = 0  # pixels without a return are never labelled
-        return Segmentation(labels, self.name)
+        full_points[~measured] = np.nan  # the bridged holes' points were for connectivity
+        return Segmentation(labels, self.name, points=full_points)
 
     # ---------------------------------------------------------- merge tree
     def _cut(self, regions, n, points, normals, h, v, hd, vd) -> np.ndarray:

@@ -166,7 +166,10 @@ def verify(observation: Observation, segmentation: Segmentation, shape: TargetSh
     mask = detector.pixel_mask(observation.rgb)
     labels = segmentation.labels
     refused: dict[int, str] = {}
-    points = organized_points(observation) if shape is not None else None
+    points = None
+    if shape is not None:
+        points = (segmentation.points if segmentation.points is not None
+                  else organized_points(observation))
     for k in detector.ranked(mask, labels):
         fit, why = None, (refuse or {}).get(k, "")
         if not why and shape is not None:

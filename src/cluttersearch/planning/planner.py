@@ -174,6 +174,8 @@ TARGET_CLEARANCE = ("every", "seen")
 """PlannerConfig.target_clearance's and start_clearance's values."""
 REACH_PUSH_TURNS = tuple(np.deg2rad([0.0, 25.0, -25.0, 50.0, -50.0]))  # radians, in order
 FUTILE_GRASP_RADIUS = 0.03  # metres around a grasp that moved nothing
+FUTILE_PUSH_RADIUS = 0.05  # metres around the start of a push that did not move its object
+FUTILE_PUSH_DEG = 30.0  # degrees around its direction
 SPARE_MARGIN = 0.03  # metres around the visible target's columns that spare_target keeps clear
 FINGER_HALF_THICKNESS = 0.006  # metres: a finger's half size along the closing direction
 FINGER_SPHERE_RADIUS = 0.012  # metres: spheres covering a finger's cross-section
@@ -305,6 +307,7 @@ class ActionPlanner:
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
         self._contact_checks = True  # off while `plan` tries again without them
         self._futile = np.zeros((0, 3))  # `plan`'s futile_grasps
+        self._futile_pushes = np.zeros((0, 3))  # `plan`'s futile_pushes
         first = self.arms[0]
         q = first.arm.parked_q
         tool_from_world = np.linalg.inv(first.kin.tool_pose(q))
@@ -424,14 +427,20 @@ class ActionPlanner:
 
     def plan(self, belief: BeliefLayers, shadows: Shadows, observation: Observation,
              rng: np.random.Generator, target_grasps: list[Grasp] | None = None,
-             futile_grasps: np.ndarray | None = None) -> PlanResult:
+             futile_grasps: np.ndarray | None = None,
+             futile_pushes: np.ndarray | None = None) -> PlanResult:
         """The action for this belief (module docstring), with its way home planned
         (PlannerConfig.safe_return). target_grasps: the target's grasps from its known shape
         (None: planned on the prism of its voxels); futile_grasps: (K, 3) metres, grasp points
         of earlier Slides that did not move their object: no Slide or Pick of another object
-        grasps within FUTILE_GRASP_RADIUS of one."""
+        grasps within FUTILE_GRASP_RADIUS of one; futile_pushes: (K, 3), start (x, y metres,
+        table frame) and direction (radians) of earlier Pushes that did not move their
+        object: no Push starts within FUTILE_PUSH_RADIUS of one heading within
+        FUTILE_PUSH_DEG of its direction."""
         self._futile = (np.zeros((0, 3)) if futile_grasps is None
                         else np.asarray(futile_grasps, np.float64).reshape(-1, 3))
+        self._futile_pushes = (np.zeros((0, 3)) if futile_pushes is None
+                               else np.asarray(futile_pushes, np.float64).reshape(-1, 3))
         result = self._plan(belief, shadows, observation, rng, target_grasps)
         cfg = self.config
         if result.action is None and (cfg.finger_clearance or cfg.arm_clearance):
@@ -658,9 +667,10 @@ class ActionPlanner:
                     break
                 prism = prisms[label]
                 if kind == "push":
-                    candidates.append(make_push(label, prism, rng, camera_xy,
-                                                selector.last_point, cfg.push_directions,
-                                                cfg.near_push_start, turn_deg))
+                    push = make_push(label, prism, rng, camera_xy, selector.last_point,
+                                     cfg.push_directions, cfg.near_push_start, turn_deg)
+                    if not self._is_futile_push(push):
+                        candidates.append(push)
                     continue
                 grasps = [g for g in prism_grasps(prism, self.max_opening)
                           if not self._is_futile(g)][: cfg.grasps_per_slide]
@@ -680,6 +690,17 @@ class ActionPlanner:
         its object (`plan`'s futile_grasps)."""
         return bool(len(self._futile) and np.min(np.linalg.norm(
             self._futile - grasp.position, axis=1)) < FUTILE_GRASP_RADIUS)
+
+    def _is_futile_push(self, push: Candidate) -> bool:
+        """Whether a push starts within FUTILE_PUSH_RADIUS of an earlier push that did not move
+        its object, heading within FUTILE_PUSH_DEG of its direction (`plan`'s futile_pushes)."""
+        if not len(self._futile_pushes):
+            return False
+        start = np.asarray(push.parameters["start"][:2], np.float64)
+        angle = np.deg2rad(push.parameters["direction_deg"])
+        near = np.linalg.norm(self._futile_pushes[:, :2] - start, axis=1) < FUTILE_PUSH_RADIUS
+        turn = np.abs((self._futile_pushes[:, 2] - angle + np.pi) % (2 * np.pi) - np.pi)
+        return bool(np.any(near & (turn < np.deg2rad(FUTILE_PUSH_DEG))))
 
     def _best_feasible(self, candidates: list[Candidate], ctx, belief: BeliefLayers,
                        occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
@@ -765,7 +786,8 @@ class ActionPlanner:
                                float(np.deg2rad(params["direction_deg"])), steps,
                                self.config.near_push_start, retreat_back=True)
         if short.parameters["stroke_steps"] != stroke or (
-                short.parameters["predicted_displacement_m"] < MIN_SHORT_PUSH_M):
+                short.parameters["predicted_displacement_m"] < MIN_SHORT_PUSH_M
+                or self._is_futile_push(short)):
             return None
         short.parameters["shortened"] = params.get("shortened", 0) + 1
         return short
