@@ -158,3 +158,40 @@ def test_segment_ids_are_the_nonzero_labels_ascending(labels):
 
     expected = [int(i) for i in np.unique(labels) if i != 0]
     assert Segmentation(labels, "test").segment_ids == expected
+
+
+@pytest.mark.parametrize("shape", [(3, 3), (5, 40), (60, 80)])
+def test_estimate_normals_equals_its_reference(shape):
+    """scenecut's normals: the compiled cross product, normalisation and flip give numpy's
+    bits, NaN holes and the image's border included."""
+    from cluttersearch.perception.geometry import estimate_normals, estimate_normals_reference
+
+    rng = np.random.default_rng(shape[1])
+    v, u = np.mgrid[0:shape[0], 0:shape[1]].astype(np.float64)
+    points = np.stack([u * 0.002, v * 0.002, 0.3 + 0.01 * np.sin(u / 5) * np.cos(v / 7)], -1)
+    points += rng.normal(0.0, 0.0005, points.shape)
+    points[rng.random(shape) < 0.1] = np.nan
+    camera = np.array([0.05, -0.4, 1.2])
+    for window in (3, 5):
+        fast = estimate_normals(points, camera, window)
+        assert np.array_equal(fast, estimate_normals_reference(points, camera, window),
+                              equal_nan=True)
+    if shape[0] > 3:
+        assert np.isfinite(fast).any() and np.isnan(fast).any()
+
+
+def test_label_boxes_equal_numpys_minimum_and_maximum_at():
+    """scenecut's merge-tree leaves: each fine region's bounding box."""
+    from cluttersearch.perception.scenecut import _label_boxes
+
+    rng = np.random.default_rng(3)
+    labels = rng.integers(1, 9, 500)
+    labels[labels == 4] = 5  # label 4 has no points
+    points = rng.normal(0.0, 1.0, (500, 3))
+    lo, hi = np.full((10, 3), np.inf), np.full((10, 3), -np.inf)
+    for k in range(3):
+        np.minimum.at(lo[:, k], labels, points[:, k])
+        np.maximum.at(hi[:, k], labels, points[:, k])
+    fast = _label_boxes(labels, points, 9)
+    assert np.array_equal(fast[0], lo) and np.array_equal(fast[1], hi)
+    assert np.isinf(fast[0][4]).all() and np.isinf(fast[0][9]).all()

@@ -39,7 +39,59 @@ def organized_points(observation: Observation) -> np.ndarray:
 def estimate_normals(points: np.ndarray, camera_position: np.ndarray, window: int = 5
                      ) -> np.ndarray:
     """(H, W, 3) unit normals facing the camera, from smoothed image-space tangents; NaN where
-    undefined. points: (H, W, 3) with NaN holes."""
+    undefined. points: (H, W, 3) with NaN holes. The smoothing is scipy's; the tangents'
+    cross product, its normalisation and the flip toward the camera are one compiled pass
+    (`_normals_of_smoothed`, the same arithmetic in the same order as
+    `estimate_normals_reference`)."""
+    valid = np.all(np.isfinite(points), axis=-1)
+    filled = np.where(valid[..., None], points, 0.0)
+    weight = ndimage.uniform_filter(valid.astype(np.float64), window)
+    smooth = np.stack([ndimage.uniform_filter(filled[..., k], window) for k in range(3)], -1)
+    smooth = smooth / np.maximum(weight, 1e-9)[..., None]
+    return _normals_of_smoothed(smooth, np.ascontiguousarray(points, dtype=np.float64), valid,
+                                np.asarray(camera_position, np.float64))
+
+
+@numba.njit(cache=True)
+def _normals_of_smoothed(smooth, points, valid, camera):
+    """(H, W, 3) the unit cross product of the central differences of (H, W, 3) smoothed
+    points along the rows and the columns (zero at the image's border), turned toward the
+    (3,) camera; NaN where (H, W) valid is False or the product vanishes."""
+    h, w = smooth.shape[0], smooth.shape[1]
+    out = np.empty((h, w, 3))
+    for i in range(h):
+        for j in range(w):
+            a0 = a1 = a2 = 0.0
+            b0 = b1 = b2 = 0.0
+            if 0 < j < w - 1:
+                a0 = smooth[i, j + 1, 0] - smooth[i, j - 1, 0]
+                a1 = smooth[i, j + 1, 1] - smooth[i, j - 1, 1]
+                a2 = smooth[i, j + 1, 2] - smooth[i, j - 1, 2]
+            if 0 < i < h - 1:
+                b0 = smooth[i + 1, j, 0] - smooth[i - 1, j, 0]
+                b1 = smooth[i + 1, j, 1] - smooth[i - 1, j, 1]
+                b2 = smooth[i + 1, j, 2] - smooth[i - 1, j, 2]
+            n0 = a1 * b2 - a2 * b1
+            n1 = a2 * b0 - a0 * b2
+            n2 = a0 * b1 - a1 * b0
+            norm = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            if not valid[i, j] or norm < 1e-12:
+                out[i, j, 0] = out[i, j, 1] = out[i, j, 2] = np.nan
+                continue
+            scale = max(norm, 1e-12)
+            n0, n1, n2 = n0 / scale, n1 / scale, n2 / scale
+            t0 = camera[0] - points[i, j, 0]
+            t1 = camera[1] - points[i, j, 1]
+            t2 = camera[2] - points[i, j, 2]
+            if n0 * t0 + n1 * t1 + n2 * t2 < 0:
+                n0, n1, n2 = -n0, -n1, -n2
+            out[i, j, 0], out[i, j, 1], out[i, j, 2] = n0, n1, n2
+    return out
+
+
+def estimate_normals_reference(points: np.ndarray, camera_position: np.ndarray, window: int = 5
+                     ) -> np.ndarray:
+    """`estimate_normals` in numpy (the form before 0.14.0, kept for the tests)."""
     valid = np.all(np.isfinite(points), axis=-1)
     filled = np.where(valid[..., None], points, 0.0)
     weight = ndimage.uniform_filter(valid.astype(np.float64), window)

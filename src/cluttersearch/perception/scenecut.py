@@ -140,6 +140,21 @@ def neighbours_agree_reference(depth: np.ndarray, depth_jump: float, depth_jump_
     return ~valid & ((high - low) < depth_jump + depth_jump_per_m * low)
 
 
+@numba.njit(cache=True)
+def _label_boxes(labels, points, n):
+    """((n + 1, 3), (n + 1, 3)) float64: the least and greatest coordinate of the (N, 3)
+    points of each label 0..n ((N,) ints); inf and -inf for a label without points (the
+    numpy form: np.minimum.at and np.maximum.at per axis)."""
+    lo = np.full((n + 1, 3), np.inf)
+    hi = np.full((n + 1, 3), -np.inf)
+    for i in range(labels.shape[0]):
+        k = labels[i]
+        for a in range(3):
+            lo[k, a] = min(lo[k, a], points[i, a])
+            hi[k, a] = max(hi[k, a], points[i, a])
+    return lo, hi
+
+
 def _opponent(rgb: np.ndarray) -> np.ndarray:
     c = rgb.astype(np.float64)
     r, g, b = c[..., 0], c[..., 1], c[..., 2]
@@ -363,11 +378,7 @@ class _MergeTree:
                          for k in range(3)], 1)
         nsum = np.stack([np.bincount(flat[mask], weights=nrm[mask, k], minlength=n + 1)
                          for k in range(3)], 1)
-        lo = np.full((n + 1, 3), np.inf)
-        hi = np.full((n + 1, 3), -np.inf)
-        for k in range(3):
-            np.minimum.at(lo[:, k], flat[mask], pts[mask, k])
-            np.maximum.at(hi[:, k], flat[mask], pts[mask, k])
+        lo, hi = _label_boxes(flat[mask], np.ascontiguousarray(pts[mask]), n)
         return cls(n, count, psum, nsum, lo, hi)
 
     def badness(self, i: int, j: int, stats: np.ndarray) -> float:

@@ -657,6 +657,7 @@ class ActionPlanner:
         turned as make_push's turn_deg."""
         cfg = self.config
         candidates: list[Candidate] = []
+        grasps_of: dict[int, list[Grasp]] = {}  # label -> its prism's grasps, this step
         kinds = [("push", cfg.push_samples), ("slide", cfg.slide_samples)]
         if cfg.pick_place_non_targets:
             kinds.append(("pick", cfg.pick_samples))
@@ -672,7 +673,9 @@ class ActionPlanner:
                     if not self._is_futile_push(push):
                         candidates.append(push)
                     continue
-                grasps = [g for g in prism_grasps(prism, self.max_opening)
+                if label not in grasps_of:
+                    grasps_of[label] = prism_grasps(prism, self.max_opening)
+                grasps = [g for g in grasps_of[label]
                           if not self._is_futile(g)][: cfg.grasps_per_slide]
                 if not grasps:
                     continue
