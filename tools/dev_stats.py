@@ -1,5 +1,6 @@
 """Per-agent figures of a campaign folder: successes, mean actions, target Picks (lifted, aimed
-at another object, planned on a ball fit), failure reasons, and the mechanism counters.
+at another object, planned on a ball fit), failure reasons, pushes repeated on one object,
+and the mechanism counters.
 
     python tools/dev_stats.py runs/dev/v2 [--against runs/dev/ref]
 
@@ -18,6 +19,7 @@ import numpy as np
 from scipy import stats
 
 from cluttersearch.experiments.compare import load_episodes
+from cluttersearch.experiments.mechanisms import repeated_pushes
 
 
 def load(root: Path) -> dict[str, dict[tuple[str, int], dict]]:
@@ -42,6 +44,9 @@ def describe(agent: str, records: dict) -> None:
           f"{other} of {len(tp)} recorded")
     if reasons:
         print(f"{'':14s} failures: {dict(reasons)}")
+    repeats = [repeated_pushes(r["steps"]) for r in rs]
+    print(f"{'':14s} pushes repeated (3rd or later in a row of one object): {sum(repeats)} "
+          f"steps in {sum(v > 0 for v in repeats)} episodes")
     stalls = Counter(label for r in rs for label in r.get("stalled_segments", []))
     homes = Counter(s["parameters"].get("home_path") for r in rs for s in r["steps"]
                     if s["parameters"].get("home_path"))

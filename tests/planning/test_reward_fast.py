@@ -107,3 +107,11 @@ def test_batched_tool_poses_equal_one_at_a_time():
     batched = tool_poses_down(positions, yaws)
     assert np.array_equal(batched, np.stack([tool_pose_down(p, y)
                                              for p, y in zip(positions, yaws, strict=True)]))
+    from cluttersearch.robot.poses import tool_poses_down_at
+
+    for yaw in (0.0, -2.3, 1.7):
+        at_once = tool_poses_down_at(list(positions), yaw)
+        assert len(at_once) == 40 and all(
+            np.array_equal(a, tool_pose_down(p, yaw)) for a, p in zip(at_once, positions,
+                                                                      strict=True))
+    assert tool_poses_down_at([], 0.3) == []

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..robot.iiwa7 import MAX_OPENING
-from ..robot.poses import tool_pose_down, tool_poses_down
+from ..robot.poses import tool_pose_down, tool_poses_down, tool_poses_down_at
 from ..types import Workspace
 from .prism import GRASP_MARGIN, Grasp, Prism
 
@@ -139,7 +139,7 @@ def push_candidate(label: int, prism: Prism, angle: float, steps: int,
     motion[:2, 3] = d * displacement
 
     def poses(points):
-        return [tool_pose_down(p, yaw) for p in points]
+        return tool_poses_down_at(points, yaw)
 
     phases = [
         Phase(poses([above]), 0.0, "approach"),

@@ -28,3 +28,17 @@ def tool_poses_down(positions: np.ndarray, yaws: np.ndarray) -> np.ndarray:
     poses[:, :3, 3] = positions
     poses[:, 3, 3] = 1.0
     return poses
+
+
+def tool_poses_down_at(positions, yaw: float) -> list[np.ndarray]:
+    """[(4, 4)] `tool_pose_down` of each of the positions ((3,) metres each) at one yaw
+    (radians), built at once (the same values)."""
+    c, s = float(np.cos(yaw)), float(np.sin(yaw))
+    points = np.asarray(positions, np.float64).reshape(-1, 3)
+    poses = np.zeros((len(points), 4, 4))
+    poses[:, 0, 0], poses[:, 0, 1] = -s, c
+    poses[:, 1, 0], poses[:, 1, 1] = c, s
+    poses[:, 2, 2] = -1.0
+    poses[:, :3, 3] = points
+    poses[:, 3, 3] = 1.0
+    return list(poses)
