@@ -115,3 +115,31 @@ def test_batched_tool_poses_equal_one_at_a_time():
             np.array_equal(a, tool_pose_down(p, yaw)) for a, p in zip(at_once, positions,
                                                                       strict=True))
     assert tool_poses_down_at([], 0.3) == []
+
+
+def test_an_arms_first_pose_reach_is_remembered_and_the_same():
+    """ArmPlanner.first_pose answers as ArmReach.solve, once per pose (a copy each time), and
+    forgets everything past FIRST_POSE_MEMO poses."""
+    from cluttersearch.planning import planner as planner_module
+    from cluttersearch.planning.planner import ArmPlanner
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.robot.rrt import RRTConfig
+
+    robot = dual_iiwa7()
+    arm = ArmPlanner(robot, robot.arms[0], RRTConfig())
+    calls = []
+    solve = arm.reach.solve
+    arm.reach.solve = lambda pose: calls.append(1) or solve(pose)
+    near, far = tool_pose_down((0.0, -0.3, 0.15), 0.4), tool_pose_down((0.0, -3.0, 0.15), 0.4)
+    first = arm.first_pose(near)
+    assert first is not None and np.array_equal(first, solve(near))
+    first[:] = 0.0  # a caller's change does not reach the memo
+    assert np.array_equal(arm.first_pose(near), solve(near)) and len(calls) == 1
+    assert arm.first_pose(far) is None and arm.first_pose(far) is None and len(calls) == 2
+    old = planner_module.FIRST_POSE_MEMO
+    planner_module.FIRST_POSE_MEMO = 2
+    try:
+        arm.first_pose(tool_pose_down((0.05, -0.3, 0.15), 0.4))  # the third: memo cleared
+        assert len(arm._first) == 1 and len(calls) == 3
+    finally:
+        planner_module.FIRST_POSE_MEMO = old

@@ -173,6 +173,7 @@ MAX_PUSH_SHORTENINGS = 4  # times one push is cut shorter (shorten_pushes)
 TARGET_CLEARANCE = ("every", "seen")
 """PlannerConfig.target_clearance's and start_clearance's values."""
 REACH_PUSH_TURNS = tuple(np.deg2rad([0.0, 25.0, -25.0, 50.0, -50.0]))  # radians, in order
+FIRST_POSE_MEMO = 4096  # first poses whose reach an ArmPlanner remembers
 FUTILE_GRASP_RADIUS = 0.03  # metres around a grasp that moved nothing
 FUTILE_PUSH_RADIUS = 0.05  # metres around the start of a push that did not move its object
 FUTILE_PUSH_DEG = 30.0  # degrees around its direction
@@ -259,6 +260,19 @@ class ArmPlanner:
         self.spheres = self.reach.spheres
         self.motion = JointSpacePlanner(self.spheres, arm.lower, arm.upper, config=motion,
                                         static_valid=self.reach.clear_of_table_and_frame)
+        self._first: dict[bytes, np.ndarray | None] = {}  # first_pose's answers
+
+    def first_pose(self, pose: np.ndarray) -> np.ndarray | None:
+        """`ArmReach.solve` of a (4, 4) pose, remembered: it depends on the pose alone (the
+        arm's seed table is fixed), and a step's candidates share their first poses (the
+        Slides of one grasp to different goals); at most FIRST_POSE_MEMO poses are kept."""
+        key = np.ascontiguousarray(pose, np.float64).tobytes()
+        if key not in self._first:
+            if len(self._first) >= FIRST_POSE_MEMO:
+                self._first.clear()
+            self._first[key] = self.reach.solve(pose)
+        q = self._first[key]
+        return None if q is None else q.copy()
 
     def solve(self, candidate: Candidate, objects: np.ndarray | None = None,
               grid: VoxelGrid | None = None) -> tuple[list[np.ndarray] | None, str]:
@@ -266,7 +280,7 @@ class ArmPlanner:
         path, or (None, why not). objects: uint8 voxels on `grid` that the arm's links (the
         hand left out: the reward counts its collisions) must not touch at any waypoint."""
         poses = [p for phase in candidate.phases for p in phase.poses]
-        first = self.reach.solve(poses[0])
+        first = self.first_pose(poses[0])
         if first is None:
             return None, f"{self.name} arm: first pose unreachable"
         path, reason = self.kin.solve_path(poses, first)
