@@ -67,6 +67,44 @@ class ObjectTracker:
             voxels = voxels[self.grid.inside(voxels)]
         return np.unique(np.ravel_multi_index(tuple(voxels.T), self.grid.shape))
 
+    def _overlaps(self, seg_flat: list[np.ndarray], ids: list[int]) -> np.ndarray:
+        """(len(seg_flat), len(ids)) int64: how many of each segment's flat voxel indices
+        (unique) lie in each known object's voxels grown by one voxel, the larger of its
+        latest and its unmoved voxels (the counts of np.intersect1d with each grown set,
+        `_overlaps_reference`, without sorting the grown sets)."""
+        every = np.concatenate(seg_flat)
+        owner = np.repeat(np.arange(len(seg_flat)), [len(f) for f in seg_flat])
+        marked = np.zeros(int(np.prod(self.grid.shape)), bool)
+        out = np.zeros((len(seg_flat), len(ids)), np.int64)
+        for b, i in enumerate(ids):
+            track = self.tracks[i]
+            for voxels in [track.voxels] + ([track.unmoved] if track.unmoved is not None
+                                            else []):
+                grown = self._grown_flat(voxels)
+                marked[grown] = True
+                counts = np.bincount(owner[marked[every]], minlength=len(seg_flat))
+                marked[grown] = False
+                out[:, b] = np.maximum(out[:, b], counts)
+        return out
+
+    def _overlaps_reference(self, seg_flat: list[np.ndarray], ids: list[int]) -> np.ndarray:
+        """`_overlaps` by np.intersect1d with each grown set (the form before 0.14.0, kept
+        for the tests)."""
+        out = np.zeros((len(seg_flat), len(ids)), np.int64)
+        for b, i in enumerate(ids):
+            track = self.tracks[i]
+            grown = [self._flat(v, grow=True) for v in [track.voxels] + (
+                [track.unmoved] if track.unmoved is not None else [])]
+            for a, s in enumerate(seg_flat):
+                out[a, b] = max(len(np.intersect1d(s, t, assume_unique=True)) for t in grown)
+        return out
+
+    def _grown_flat(self, voxels: np.ndarray) -> np.ndarray:
+        """Flat indices (with repeats) of (M, 3) voxels grown by one voxel, inside the grid."""
+        grown = (voxels[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
+        grown = grown[self.grid.inside(grown)]
+        return np.ravel_multi_index(tuple(grown.T), self.grid.shape)
+
     def assign(self, segments: dict[int, np.ndarray]) -> dict[int, int]:
         """segments: frame label -> (M, 3) int64 voxel indices of its points. Returns frame
         label -> object id, and makes the segments' voxels the objects' latest voxels."""
@@ -76,16 +114,12 @@ class ObjectTracker:
         result: dict[int, int] = {}
         if labels and ids:
             seg_flat = [self._flat(segments[k], grow=False) for k in labels]
-            poses = [[self.tracks[i].voxels] + ([self.tracks[i].unmoved]
-                                                if self.tracks[i].unmoved is not None else [])
-                     for i in ids]
-            track_flat = [[self._flat(v, grow=True) for v in p] for p in poses]
+            overlap = self._overlaps(seg_flat, ids)
             sizes = [max(1, len(self.tracks[i].voxels)) for i in ids]
             score = np.zeros((len(labels), len(ids)))
             for a, s in enumerate(seg_flat):
-                for b, ts in enumerate(track_flat):
-                    overlap = max(len(np.intersect1d(s, t, assume_unique=True)) for t in ts)
-                    score[a, b] = overlap / max(1, min(len(s), sizes[b]))
+                for b in range(len(ids)):
+                    score[a, b] = overlap[a, b] / max(1, min(len(s), sizes[b]))
             rows, cols = linear_sum_assignment(-score)
             for a, b in zip(rows, cols, strict=True):
                 if score[a, b] >= self.config.min_overlap:
