@@ -195,3 +195,41 @@ def test_label_boxes_equal_numpys_minimum_and_maximum_at():
     fast = _label_boxes(labels, points, 9)
     assert np.array_equal(fast[0], lo) and np.array_equal(fast[1], hi)
     assert np.isinf(fast[0][4]).all() and np.isinf(fast[0][9]).all()
+
+
+def test_organized_points_match_numpys_within_rounding():
+    """scenecut's and the target check's back-projection: the compiled pass against numpy's
+    (BLAS) product, NaN exactly where the depth has no return."""
+    from cluttersearch.perception.geometry import organized_points, organized_points_reference
+    from cluttersearch.types import Observation
+
+    rng = np.random.default_rng(11)
+    depth = rng.uniform(0.5, 2.0, (48, 64)).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.1] = 0.0
+    depth[rng.random(depth.shape) < 0.05] = np.nan
+    K = np.array([[500.0, 0.0, 31.5], [0.0, 500.0, 23.5], [0.0, 0.0, 1.0]])
+    angle = 0.7
+    T = np.eye(4)
+    T[:3, :3] = [[1, 0, 0], [0, np.cos(angle), -np.sin(angle)], [0, np.sin(angle), np.cos(angle)]]
+    T[:3, 3] = [0.1, -0.8, 1.1]
+    obs = Observation(np.zeros((48, 64, 3), np.uint8), depth, K, T, {})
+    fast, slow = organized_points(obs), organized_points_reference(obs)
+    assert np.array_equal(np.isnan(fast), np.isnan(slow))
+    assert np.isnan(fast).any() and np.allclose(fast, slow, atol=1e-12, equal_nan=True)
+
+
+def test_the_table_fit_matches_its_numpy_reference():
+    """RANSAC's compiled hypotheses: from the same draws, the same table (a tilted plane
+    under two box tops) within rounding."""
+    from cluttersearch.perception.geometry import fit_table_plane, fit_table_plane_reference
+
+    rng = np.random.default_rng(2)
+    xy = rng.uniform(-0.4, 0.4, (20000, 2))
+    z = 0.02 * xy[:, 0] + rng.normal(0.0, 0.002, len(xy))
+    box = (np.abs(xy[:, 0] - 0.1) < 0.15) & (np.abs(xy[:, 1]) < 0.2)
+    z[box] += 0.12  # a box top: a plane higher up
+    points = np.column_stack([xy, z])
+    fast = fit_table_plane(points, np.random.default_rng(0))
+    slow = fit_table_plane_reference(points, np.random.default_rng(0))
+    assert np.allclose(fast.normal, slow.normal, atol=1e-12)
+    assert abs(fast.offset - slow.offset) < 1e-12 and abs(fast.offset) < 0.01

@@ -6,7 +6,6 @@ the depth has no return.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numba
@@ -16,20 +15,43 @@ from scipy import ndimage
 from ..types import Observation
 
 
-@functools.lru_cache(maxsize=4)
-def _pixel_grid(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
-    """((H, W), (H, W)) float64 column and row of every pixel, read-only."""
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    u.flags.writeable = v.flags.writeable = False
-    return u, v
-
-
 def organized_points(observation: Observation) -> np.ndarray:
-    """(H, W, 3) world points of every pixel; NaN where depth is 0 or NaN."""
+    """(H, W, 3) world points of every pixel; NaN where depth is 0 or NaN. One compiled pass
+    (`_organized_points`); before 0.14.0 numpy's (`organized_points_reference`), whose
+    matrix product goes through BLAS: the two differ by a few 1e-16 m, and this one gives
+    the same bits on every machine."""
+    return _organized_points(np.ascontiguousarray(observation.depth),
+                             np.ascontiguousarray(observation.K, dtype=np.float64),
+                             np.ascontiguousarray(observation.world_from_camera,
+                                                  dtype=np.float64))
+
+
+@numba.njit(cache=True)
+def _organized_points(depth, K, world_from_camera):
+    h, w = depth.shape
+    out = np.empty((h, w, 3))
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    T = world_from_camera
+    for i in range(h):
+        for j in range(w):
+            z = np.float64(depth[i, j])
+            if not (np.isfinite(z) and z > 0):
+                out[i, j, 0] = out[i, j, 1] = out[i, j, 2] = np.nan
+                continue
+            x = (j - cx) / fx * z
+            y = (i - cy) / fy * z
+            for r in range(3):
+                out[i, j, r] = x * T[r, 0] + y * T[r, 1] + z * T[r, 2] + T[r, 3]
+    return out
+
+
+def organized_points_reference(observation: Observation) -> np.ndarray:
+    """`organized_points` in numpy (the form before 0.14.0, kept for the tests)."""
     depth = observation.depth.astype(np.float64)
     valid = np.isfinite(depth) & (depth > 0)
     K = observation.K
-    u, v = _pixel_grid(*depth.shape)
+    h, w = depth.shape
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
     z = np.where(valid, depth, np.nan)
     cam = np.stack([(u - K[0, 2]) / K[0, 0] * z, (v - K[1, 2]) / K[1, 1] * z, z], axis=-1)
     T = observation.world_from_camera
@@ -128,7 +150,66 @@ def fit_table_plane(points: np.ndarray, rng: np.random.Generator, iterations: in
                     min_fraction_of_best: float = 0.3) -> Plane | None:
     """RANSAC for the table: among near-horizontal planes (tilt below max_tilt_deg) with at least
     min_fraction_of_best of the best plane's inliers, the lowest (box tops are planes too, and
-    clutter may cover most of the table). points: (N, 3) world metres. None if N < 3."""
+    clutter may cover most of the table). points: (N, 3) world metres. None if N < 3. The
+    hypotheses are scored in one compiled pass (`_plane_hypotheses`, from the same random
+    draws as `fit_table_plane_reference`)."""
+    n = len(points)
+    if n < 3:
+        return None
+    sample = np.ascontiguousarray(points[rng.choice(n, size=min(n, 8000), replace=False)],
+                                  dtype=np.float64)
+    cos_tilt = float(np.cos(np.deg2rad(max_tilt_deg)))
+    picks = np.array([rng.choice(len(sample), 3, replace=False) for _ in range(iterations)],
+                     np.int64).reshape(-1, 3)
+    kept, inliers, normals, offsets = _plane_hypotheses(sample, picks, cos_tilt, tolerance)
+    found = [(int(inliers[k]), -float(offsets[k]) / normals[k, 2], normals[k],
+              float(offsets[k])) for k in np.flatnonzero(kept)]
+    if not found:
+        return None
+    return _best_plane(found, sample, tolerance, min_fraction_of_best)
+
+
+@numba.njit(cache=True)
+def _plane_hypotheses(sample, picks, cos_tilt, tolerance):
+    """RANSAC's hypotheses, one per row of (K, 3) picks into the (N, 3) sample: ((K,) bool
+    kept (not degenerate, tilted at most acos(cos_tilt)), (K,) int64 inliers within
+    tolerance metres, (K, 3) unit normals pointing up, (K,) offsets)."""
+    k_all = picks.shape[0]
+    kept = np.zeros(k_all, np.bool_)
+    inliers = np.zeros(k_all, np.int64)
+    normals = np.zeros((k_all, 3))
+    offsets = np.zeros(k_all)
+    for k in range(k_all):
+        a, b, c = sample[picks[k, 0]], sample[picks[k, 1]], sample[picks[k, 2]]
+        u0, u1, u2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        v0, v1, v2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+        n0, n1, n2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+        norm = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        if norm < 1e-9:
+            continue
+        n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
+        if n2 < 0:
+            n0, n1, n2 = -n0, -n1, -n2
+        if n2 < cos_tilt:
+            continue
+        offset = -(n0 * a[0] + n1 * a[1] + n2 * a[2])
+        count = 0
+        for i in range(sample.shape[0]):
+            if abs(n0 * sample[i, 0] + n1 * sample[i, 1] + n2 * sample[i, 2] + offset) < tolerance:
+                count += 1
+        kept[k] = True
+        inliers[k] = count
+        normals[k, 0], normals[k, 1], normals[k, 2] = n0, n1, n2
+        offsets[k] = offset
+    return kept, inliers, normals, offsets
+
+
+def fit_table_plane_reference(points: np.ndarray, rng: np.random.Generator,
+                              iterations: int = 100, tolerance: float = 0.006,
+                              max_tilt_deg: float = 15.0, min_fraction_of_best: float = 0.3
+                              ) -> Plane | None:
+    """`fit_table_plane` with numpy's hypotheses (the form before 0.14.0, kept for the
+    tests; its dot products go through BLAS, so its planes differ by about 1e-16)."""
     n = len(points)
     if n < 3:
         return None
@@ -151,6 +232,13 @@ def fit_table_plane(points: np.ndarray, rng: np.random.Generator, iterations: in
         found.append((inliers, -offset / normal[2], normal, offset))
     if not found:
         return None
+    return _best_plane(found, sample, tolerance, min_fraction_of_best)
+
+
+def _best_plane(found: list[tuple[int, float, np.ndarray, float]], sample: np.ndarray,
+                tolerance: float, min_fraction_of_best: float) -> Plane:
+    """Among the hypotheses (inliers, height at the origin, normal, offset) with at least
+    min_fraction_of_best of the best's inliers, the lowest, refined by SVD on its inliers."""
     best = max(f[0] for f in found)
     candidates = [f for f in found if f[0] >= min_fraction_of_best * best]
     _, _, normal, offset = min(candidates, key=lambda f: f[1])
