@@ -2,6 +2,8 @@
 
     python tools/make_d_scenes.py --first-seed 29000 --out runs/dev/dscenes \
         --names devd1 devd2 devd3 devd4 devd5 devd6 devd7 devd8
+    python tools/make_d_scenes.py --side --first-seed 39000 --out runs/dev/sscenes \
+        --names devs1 devs2 devs3 devs4 devs5 devs6 devs7 devs8 devs9 devs10
 
 `scene generate --density dense` puts the ball behind the cluster, where nothing touches it
 (world/criteria.py `target_neighbours`: 0-1 objects within 1 cm, against 2-4 in D1-D3), so
@@ -17,7 +19,9 @@ in the first frame, everything reachable, at least half of the objects touching)
 jitter seeds 0-4, the D scenes' promise: the target hidden and at least MIN_NEIGHBOURS
 objects within BOXED_WITHIN of it. The first draws that pass are written under the given
 names; each file says which seed made it. No agent runs here: the rule, not any agent's
-figures, picks the scenes.
+figures, picks the scenes. --side draws the cluster toward one of the table's sides instead
+(|y| 0.15-0.25 m, as D2 and D3 stand; devd's clusters stand within 0.15 m of the middle),
+where the arms reach less far and pushes are cut short.
 """
 
 from __future__ import annotations
@@ -52,12 +56,19 @@ JITTER = {"position": 0.003, "yaw": 3.0}  # as D1-D3
 JITTER_SEEDS = range(5)
 AGAINST_TARGET = 4  # objects set against the ball itself, the first in front of it
 FRONT_ANGLE = np.radians(30.0)
+SIDE_Y = (0.15, 0.25)  # metres: |y| of a cluster toward a side (--side; D2 0.22, D3 -0.20)
 
 
-def draw_boxed(rng: np.random.Generator, name: str, n: int) -> dict:
-    """One draw of a scene's TOML data with the ball inside a dense cluster (not checked)."""
+def draw_boxed(rng: np.random.Generator, name: str, n: int, side: bool = False) -> dict:
+    """One draw of a scene's TOML data with the ball inside a dense cluster (not checked);
+    side: the cluster's centre toward one of the table's sides (|y| in SIDE_Y, the side
+    drawn), else within CLUSTER_CENTRE."""
     target_spec, tr = TARGET
-    cx, cy = rng.uniform(*CLUSTER_CENTRE[0]), rng.uniform(*CLUSTER_CENTRE[1])
+    cx = rng.uniform(*CLUSTER_CENTRE[0])
+    if side:
+        cy = float(rng.choice([-1.0, 1.0])) * rng.uniform(*SIDE_Y)
+    else:
+        cy = rng.uniform(*CLUSTER_CENTRE[1])
     placed = [(cx, cy, tr)]
     specs: list[dict] = [target_spec]
     toward_camera = np.arctan2(DEFAULT_CAMERA_POSITION[1] - cy, DEFAULT_CAMERA_POSITION[0] - cx)
@@ -106,9 +117,9 @@ def boxed_in_problems(scene) -> list[str]:
     return problems
 
 
-def try_seed(seed: int, name: str) -> tuple[dict | None, str]:
+def try_seed(seed: int, name: str, side: bool = False) -> tuple[dict | None, str]:
     rng = np.random.default_rng(seed)
-    data = draw_boxed(rng, name, int(rng.integers(OBJECTS[0], OBJECTS[1] + 1)))
+    data = draw_boxed(rng, name, int(rng.integers(OBJECTS[0], OBJECTS[1] + 1)), side)
     if len(data["objects"]) < OBJECTS[0]:
         return None, f"only {len(data['objects'])} objects placed"
     data["jitter"] = dict(JITTER)
@@ -130,11 +141,17 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=29000)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--names", nargs="+", required=True)
+    parser.add_argument("--side", action="store_true",
+                        help="the cluster toward one of the table's sides (|y| 0.15-0.25 m, "
+                        "as D2 and D3), where pushes meet the arms' reach")
     args = parser.parse_args()
-    write_drawn(try_seed, args.first_seed, args.out, args.names, lambda data, seed: (
-        f"Dense clutter, {len(data['objects'])} objects packed toward the target, which is "
-        f"hidden and boxed in (tools/make_d_scenes.py, seed {seed})."),
-        "tools/make_d_scenes.py")
+    where = " toward the table's side" if args.side else ""
+    flag = " --side" if args.side else ""
+    write_drawn(lambda seed, name: try_seed(seed, name, args.side), args.first_seed, args.out,
+                args.names, lambda data, seed: (
+                    f"Dense clutter{where}, {len(data['objects'])} objects packed toward the "
+                    f"target, which is hidden and boxed in (tools/make_d_scenes.py{flag}, "
+                    f"seed {seed})."), "tools/make_d_scenes.py")
 
 
 if __name__ == "__main__":
