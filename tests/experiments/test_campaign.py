@@ -434,7 +434,8 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
                "execution.free_speed_fraction": 0.8, "execution.stall_checks": "segment",
                "execution.fast_segments": "home", "planner.clear_margin": 0.05,
                "completed_shadow_patience": 3, "simulation.render_samples": 8,
-               "simulation.noslip_iterations": 0, "simulation.first_settle": "sleep"}
+               "simulation.noslip_iterations": 0, "simulation.first_settle": "sleep",
+               "avoid_futile_pushes": True}
     assert set(another) == set(CONFIG_ADDED)
     for key, before in CONFIG_ADDED.items():
         same = with_settings(AgentConfig(), CONFIG_ADDED, "test")

@@ -97,7 +97,8 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.clear_margin": None,
                                 "simulation.render_samples": 4,
                                 "simulation.noslip_iterations": 3,
-                                "simulation.first_settle": "awake"}
+                                "simulation.first_settle": "awake",
+                                "avoid_futile_pushes": False}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 
