@@ -35,15 +35,15 @@ class TruthCompleter:
         grid = belief.grid
         free = belief.free if free is None else free
         added = {}
+        shows = _most_shown(segmentation.labels, truth)
         for label in list(belief.object_voxels):
-            shown = truth[(segmentation.labels == label) & (truth > 0)]
-            if len(shown) == 0:
+            source = shows.get(label)
+            if source is None or source not in points:
                 continue
-            source = int(np.bincount(shown).argmax())
-            if source not in points:
-                continue
-            index = np.unique(grid.index_of(points[source]), axis=0)
+            index = grid.index_of(points[source])
             index = index[grid.inside(index)]
+            index = np.column_stack(np.unravel_index(  # distinct voxels, in row order
+                np.unique(np.ravel_multi_index(tuple(index.T), grid.shape)), grid.shape))
             t = tuple(index.T)
             index = index[~free[t] & (belief.labels[t] == 0)]  # the object's own are in
             t = tuple(index.T)
@@ -53,3 +53,16 @@ class TruthCompleter:
             added[label] = len(index)
         self.timings = {"truth": time.perf_counter() - started}
         return added
+
+
+def _most_shown(labels: np.ndarray, truth: np.ndarray) -> dict[int, int]:
+    """Segment label -> the simulated object (truth label > 0) most of its pixels show, the
+    lowest on a tie; labels (H, W) int, truth (H, W) int; segments showing none left out."""
+    both = (labels > 0) & (truth > 0)
+    seg, obj = labels[both].astype(np.int64), truth[both].astype(np.int64)
+    if len(seg) == 0:
+        return {}
+    width = int(obj.max()) + 1
+    counts = np.bincount(seg * width + obj, minlength=(int(seg.max()) + 1) * width)
+    counts = counts.reshape(-1, width)
+    return {int(k): int(counts[k].argmax()) for k in np.flatnonzero(counts.sum(axis=1))}
