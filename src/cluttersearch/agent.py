@@ -131,9 +131,9 @@ class AgentConfig:
     FUTILE_PUSH_SHARE of the displacement the push predicted (the centroid of the object's
     seen voxels, before and after) is not repeated: no later Push starts within
     planner.FUTILE_PUSH_RADIUS of its start heading within planner.FUTILE_PUSH_DEG of its
-    direction. Off (the default): on development and test scenes the completed agents
-    pushed one object 3-8 times in a row, each push cut short at the edge of reach and
-    moving it 1-3 cm of a predicted 10-15 (docs/decision-layer.md)."""
+    direction. Off (the default): measured on the development sets devd and devs
+    (docs/decision-layer.md), it removes most such repeats (devs: 10-13 to 2) without a
+    measured change in actions or successes."""
 
     def __post_init__(self) -> None:
         if self.completion_model is None:
