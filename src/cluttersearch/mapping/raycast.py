@@ -469,46 +469,46 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
                                      shape)
     hit = _end_voxels(points, grid_origin, res, shape)
     carved = np.zeros(shape, np.bool_)
-    for i in numba.prange(nx):
+    for ij in numba.prange(nx * ny):  # columns, not rows: the threads share the work evenly
+        i, j = ij // ny, ij % ny
         x0 = grid_origin[0] + i * res
-        for j in range(ny):
-            y0 = grid_origin[1] + j * res
-            for k in range(nz):
-                if hit[i, j, k]:
-                    continue
-                behind, zmin, zmax, umin, umax, vmin, vmax = _footprint(lz, lu, lv, i, j, k)
-                if behind:
-                    continue
-                u0 = max(int(np.floor(umin)), 0)
-                u1 = min(int(np.ceil(umax)), width - 1)
-                v0 = max(int(np.floor(vmin)), 0)
-                v1 = min(int(np.ceil(vmax)), height - 1)
-                if u0 > u1 or v0 > v1:
-                    continue
-                z0 = grid_origin[2] + k * res
-                uc = min(max(int(np.floor((umin + umax) / 2 + 0.5)), u0), u1)
-                vc = min(max(int(np.floor((vmin + vmax) / 2 + 0.5)), v0), v1)
-                if d[vc, uc] > zmax and _pixel_carves(uc, vc, d[vc, uc], fx, fy, cx, cy, R,
-                                                       ox, oy, oz, x0, y0, z0, res):
-                    carved[i, j, k] = True
-                    continue
-                seen_past = -1.0
-                for bv in range(v0 // B, v1 // B + 1):
-                    for bu in range(u0 // B, u1 // B + 1):
-                        seen_past = max(seen_past, block_max[bv, bu])
-                if seen_past <= zmin:
-                    continue
-                found = False
-                for vv in range(v0, v1 + 1):
-                    if found:
+        y0 = grid_origin[1] + j * res
+        for k in range(nz):
+            if hit[i, j, k]:
+                continue
+            behind, zmin, zmax, umin, umax, vmin, vmax = _footprint(lz, lu, lv, i, j, k)
+            if behind:
+                continue
+            u0 = max(int(np.floor(umin)), 0)
+            u1 = min(int(np.ceil(umax)), width - 1)
+            v0 = max(int(np.floor(vmin)), 0)
+            v1 = min(int(np.ceil(vmax)), height - 1)
+            if u0 > u1 or v0 > v1:
+                continue
+            z0 = grid_origin[2] + k * res
+            uc = min(max(int(np.floor((umin + umax) / 2 + 0.5)), u0), u1)
+            vc = min(max(int(np.floor((vmin + vmax) / 2 + 0.5)), v0), v1)
+            if d[vc, uc] > zmax and _pixel_carves(uc, vc, d[vc, uc], fx, fy, cx, cy, R,
+                                                   ox, oy, oz, x0, y0, z0, res):
+                carved[i, j, k] = True
+                continue
+            seen_past = -1.0
+            for bv in range(v0 // B, v1 // B + 1):
+                for bu in range(u0 // B, u1 // B + 1):
+                    seen_past = max(seen_past, block_max[bv, bu])
+            if seen_past <= zmin:
+                continue
+            found = False
+            for vv in range(v0, v1 + 1):
+                if found:
+                    break
+                for uu in range(u0, u1 + 1):
+                    if d[vv, uu] > zmin and _pixel_carves(uu, vv, d[vv, uu], fx, fy, cx,
+                                                          cy, R, ox, oy, oz, x0, y0, z0,
+                                                          res):
+                        found = True
                         break
-                    for uu in range(u0, u1 + 1):
-                        if d[vv, uu] > zmin and _pixel_carves(uu, vv, d[vv, uu], fx, fy, cx,
-                                                              cy, R, ox, oy, oz, x0, y0, z0,
-                                                              res):
-                            found = True
-                            break
-                carved[i, j, k] = found
+            carved[i, j, k] = found
     return hit, carved
 
 
