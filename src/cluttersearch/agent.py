@@ -314,14 +314,17 @@ class Agent:
                       if action is not None else None)
         self._grasped = None
         self._pushed = None
-        if action is not None and belief is not None and (
+        slide = self.config.avoid_futile_slides and action is not None and (
+            action.primitive == "slide")
+        push = self.config.avoid_futile_pushes and action is not None and (
+            action.primitive == "push")
+        if (slide or push) and belief is not None and (
                 action.object_label in belief.object_voxels):
             v = belief.object_voxels[action.object_label]
             sensed = v[~belief.completed[tuple(v.T)] & ~belief.remembered[tuple(v.T)]]
-            if self.config.avoid_futile_slides and action.primitive == "slide":
+            if slide:
                 self._grasped = (sensed, np.asarray(action.parameters["grasp"], np.float64))
-            elif (self.config.avoid_futile_pushes and action.primitive == "push"
-                  and len(sensed)):
+            elif len(sensed):
                 self._pushed = (sensed, action)
         self._disturbed = None
         if action is not None and belief is not None and self.memory is not None:

@@ -311,9 +311,8 @@ def mechanisms_markdown(mechanisms: dict[str, dict[str, Any]]) -> str:
     lines += ["", "Pushes repeated (the third or later Push in a row of one object, from the "
               "agent's own object ids): steps, and episodes with any:", ""]
     for agent, m in mechanisms.items():
-        if "repeated_pushes" in m:
-            lines.append(f"- {agent}: {m['repeated_pushes']} steps in "
-                         f"{m['episodes_with_repeated_pushes']} episodes")
+        lines.append(f"- {agent}: {m['repeated_pushes']} steps in "
+                     f"{m['episodes_with_repeated_pushes']} episodes")
     return "\n".join(lines) + "\n"
 
 

@@ -162,10 +162,11 @@ def summarize_mechanisms(records: list[dict[str, Any]]) -> dict[str, Any]:
     spreads: dict[str, list[float]] = {t: [] for t in TERMS}
     repeated = with_repeats = 0
     for record in records:
-        runs = repeated_pushes(record.get("steps", []) or [])
+        steps = record.get("steps", []) or []
+        runs = repeated_pushes(steps)
         repeated += runs
         with_repeats += runs > 0
-        for step in record.get("steps", []) or []:
+        for step in steps:
             pick = step.get("target_pick")
             if pick:
                 picks += 1

@@ -63,8 +63,7 @@ class ObjectTracker:
 
     def _flat(self, voxels: np.ndarray, grow: bool) -> np.ndarray:
         if grow:
-            voxels = (voxels[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
-            voxels = voxels[self.grid.inside(voxels)]
+            return np.unique(self._grown_flat(voxels))
         return np.unique(np.ravel_multi_index(tuple(voxels.T), self.grid.shape))
 
     def _overlaps(self, seg_flat: list[np.ndarray], ids: list[int]) -> np.ndarray:
@@ -115,11 +114,9 @@ class ObjectTracker:
         if labels and ids:
             seg_flat = [self._flat(segments[k], grow=False) for k in labels]
             overlap = self._overlaps(seg_flat, ids)
-            sizes = [max(1, len(self.tracks[i].voxels)) for i in ids]
-            score = np.zeros((len(labels), len(ids)))
-            for a, s in enumerate(seg_flat):
-                for b in range(len(ids)):
-                    score[a, b] = overlap[a, b] / max(1, min(len(s), sizes[b]))
+            sizes = np.array([len(self.tracks[i].voxels) for i in ids])
+            lengths = np.array([len(s) for s in seg_flat])
+            score = overlap / np.maximum(1, np.minimum(lengths[:, None], sizes[None, :]))
             rows, cols = linear_sum_assignment(-score)
             for a, b in zip(rows, cols, strict=True):
                 if score[a, b] >= self.config.min_overlap:
