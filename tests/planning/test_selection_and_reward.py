@@ -93,7 +93,7 @@ def test_planner_samples_other_objects_when_none_of_the_first_is_feasible(monkey
     planner = stubbed_planner(0.0)
     rounds = []
 
-    def one_object_per_round(selector, prisms, rng, camera_xy=None, turn_deg=0.0):
+    def one_object_per_round(selector, prisms, rng, camera_xy=None, turn_deg=0.0, ctx=None):
         label = selector.select(rng)
         return [] if label is None else [Candidate("push", label, np.eye(4), [], {},
                                                    np.eye(4), False, np.zeros(2))]
@@ -119,7 +119,7 @@ def test_pushes_are_turned_only_when_no_sideways_candidate_is_feasible(monkeypat
     planner = stubbed_planner(45.0)
     passes = []
 
-    def sample(selector, prisms, rng, camera_xy=None, turn_deg=0.0):
+    def sample(selector, prisms, rng, camera_xy=None, turn_deg=0.0, ctx=None):
         passes.append(turn_deg)
         label = selector.select(rng)
         return [Candidate("push", label, np.eye(4), [], {}, np.eye(4), False, np.zeros(2))]

@@ -74,7 +74,8 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "stall_guard": False, "finger_clearance": False,
                               "arm_clearance": False, "safe_return": False,
                               "push_unreachable_target": False, "avoid_futile_slides": False,
-                              "avoid_futile_pushes": False,
+                              "avoid_futile_pushes": False, "push_side": "drawn",
+                              "push_reveal_margin": None,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
                               "free_speed_fraction": 0.5, "information_share": 0.0,
                               "render_samples": 4, "noslip_iterations": 3,
@@ -98,7 +99,9 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "simulation.render_samples": 4,
                                 "simulation.noslip_iterations": 3,
                                 "simulation.first_settle": "awake",
-                                "avoid_futile_pushes": False}
+                                "avoid_futile_pushes": False,
+                                "planner.push_side": "drawn",
+                                "planner.push_reveal_margin": None}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 

@@ -42,11 +42,13 @@ from .primitives import (
     APPROACH_HEIGHT,
     PUSH_STEPS,
     Candidate,
+    capped_push,
     grasp_opening,
     make_pick,
     make_push,
     make_slide,
     push_candidate,
+    sideways_mirror,
 )
 from .prism import TIP_TO_TCP, Grasp, Prism, object_prism, prism_grasps
 from .selection import ObjectSelector
@@ -75,6 +77,17 @@ class PlannerConfig:
     leaves the term out (it is then neither computed nor recorded: `sweep` reads 0). On
     the development set -1/2000 (a hidden voxel swept costs what a revealed one gains) and
     -1/500 changed neither successes nor actions measurably (docs/decision-layer.md)."""
+    push_side: str = "drawn"
+    """Which side a sideways push goes (PUSH_SIDES): "drawn" (the authors'), either side at
+    random; "clearer": of the drawn push and its mirror about the viewing ray (same steps,
+    same turn), the one whose hand and object sweep fewer hidden voxels below 10 cm
+    (planning.reward.sweep; a tie keeps the drawn one), so that the hand does not stroke
+    into the hidden space beside the object (where the ball may lie)."""
+    push_reveal_margin: float | None = None
+    """Metres: when set, a push's stroke is cut (primitives.capped_push) so that its object
+    moves at most its own extent along the push plus this much: just beside where it stood,
+    which uncovers its shadow, instead of up to the paper's 0.2-0.3 m into whatever lies
+    beyond. None (the default): the paper's stroke of PUSH_STEPS steps."""
     spare_target: bool = False
     """When the target is visible but no grasp of it is feasible, drop the pushes and slides
     of other objects whose hand or object would sweep its columns (widened by SPARE_MARGIN),
@@ -160,7 +173,10 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         from .primitives import PUSH_DIRECTIONS
 
-        for name, allowed in (("push_directions", PUSH_DIRECTIONS),
+        if self.push_reveal_margin is not None and not 0.0 <= self.push_reveal_margin <= 0.5:
+            raise ValueError(f"PlannerConfig.push_reveal_margin {self.push_reveal_margin!r}: "
+                             "expected metres in [0, 0.5] or None")
+        for name, allowed in (("push_directions", PUSH_DIRECTIONS), ("push_side", PUSH_SIDES),
                               ("target_clearance", TARGET_CLEARANCE),
                               ("start_clearance", TARGET_CLEARANCE)):
             if getattr(self, name) not in allowed:
@@ -168,6 +184,8 @@ class PlannerConfig:
                                  f"of {', '.join(allowed)}")
 
 
+PUSH_SIDES = ("drawn", "clearer")
+"""PlannerConfig.push_side's values."""
 MIN_SHORT_PUSH_M = 0.05  # metres a shortened push must still move its object
 MAX_PUSH_SHORTENINGS = 4  # times one push is cut shorter (shorten_pushes)
 TARGET_CLEARANCE = ("every", "seen")
@@ -553,7 +571,8 @@ class ActionPlanner:
             tried: set[int] = set()
             for turn in turns:  # turned pushes only when no sideways candidate is feasible
                 candidates = self._sample_candidates(selector, prisms, rng,
-                                                     observation.camera_position[:2], turn)
+                                                     observation.camera_position[:2], turn,
+                                                     ctx)
                 if target and cfg.spare_target:
                     candidates = self._sparing(candidates, belief, target, result.notes)
                 if not candidates:
@@ -664,11 +683,12 @@ class ActionPlanner:
 
     def _sample_candidates(self, selector: ObjectSelector, prisms: dict[int, Prism],
                            rng: np.random.Generator, camera_xy: np.ndarray | None = None,
-                           turn_deg: float = 0.0) -> list[Candidate]:
+                           turn_deg: float = 0.0, ctx=None) -> list[Candidate]:
         """The authors' samples: push_samples pushes and slide_samples slides (each over the
         first grasps_per_slide grasps), plus pick_samples pick-and-place moves when the
         pick-and-place variant is on, each of an object drawn by the selector; sideways pushes
-        turned as make_push's turn_deg."""
+        turned as make_push's turn_deg, then sided and cut as push_side and
+        push_reveal_margin say (ctx, reward.build_context's, for push_side "clearer")."""
         cfg = self.config
         candidates: list[Candidate] = []
         grasps_of: dict[int, list[Grasp]] = {}  # label -> its prism's grasps, this step
@@ -684,6 +704,8 @@ class ActionPlanner:
                 if kind == "push":
                     push = make_push(label, prism, rng, camera_xy, selector.last_point,
                                      cfg.push_directions, cfg.near_push_start, turn_deg)
+                    push = self._sided_and_cut(push, prism, camera_xy, selector.last_point,
+                                               ctx)
                     if not self._is_futile_push(push):
                         candidates.append(push)
                     continue
@@ -701,6 +723,36 @@ class ActionPlanner:
                     else:
                         candidates.append(make_pick(label, prism, g, self.workspace, sub, False))
         return candidates
+
+    def _sided_and_cut(self, push: Candidate, prism: Prism, camera_xy: np.ndarray | None,
+                       shadow_point: np.ndarray | None, ctx) -> Candidate:
+        """The sampled push, cut to PlannerConfig.push_reveal_margin and put on the side
+        push_side says (the push itself when both are at their defaults). "clearer" records
+        the hidden voxels each side sweeps as parameters["side_swept"] (kept, other)."""
+        cfg = self.config
+        margin, clearer = cfg.push_reveal_margin, cfg.push_side == "clearer"
+        if margin is None and not clearer:
+            return push
+        angle = float(np.deg2rad(push.parameters["direction_deg"]))
+        steps = int(push.parameters["steps"])
+
+        def build(heading: float) -> Candidate:
+            if margin is None:
+                return push_candidate(push.label, prism, heading, steps, cfg.near_push_start)
+            lo, hi = prism.extent_along(np.array([np.cos(heading), np.sin(heading)]))
+            return capped_push(push.label, prism, heading, steps, cfg.near_push_start,
+                               hi - lo + margin)
+
+        kept = build(angle) if margin is not None else push
+        if (clearer and ctx is not None and camera_xy is not None
+                and cfg.push_directions == "sideways"):
+            through = shadow_point if shadow_point is not None else prism.centroid_xy
+            other = build(sideways_mirror(angle, camera_xy, through))
+            swept = (reward.sweep(ctx, kept), reward.sweep(ctx, other))
+            if swept[1] < swept[0]:
+                kept, swept = other, swept[::-1]
+            kept.parameters["side_swept"] = [int(swept[0]), int(swept[1])]
+        return kept
 
     def _is_futile(self, grasp: Grasp) -> bool:
         """Whether a grasp lies within FUTILE_GRASP_RADIUS of a Slide's grasp that did not move

@@ -104,6 +104,25 @@ def make_push(label: int, prism: Prism, rng: np.random.Generator,
     return push_candidate(label, prism, angle, steps, near_start)
 
 
+def sideways_mirror(angle: float, camera_xy: np.ndarray, through_xy: np.ndarray) -> float:
+    """The heading (radians, table frame) mirrored about the camera's viewing ray through
+    `through_xy` (2,) metres: a sideways push's other side, turned as much from the ray."""
+    ray = np.asarray(through_xy, np.float64)[:2] - np.asarray(camera_xy, np.float64)[:2]
+    return float(2.0 * np.arctan2(ray[1], ray[0]) - angle)
+
+
+def capped_push(label: int, prism: Prism, angle: float, steps: int, near_start: bool,
+                max_displacement: float) -> Candidate:
+    """push_candidate with its steps cut, one at a time, until the predicted displacement is
+    at most `max_displacement` metres (or one stroke step is left)."""
+    cand = push_candidate(label, prism, angle, steps, near_start)
+    while (cand.parameters["predicted_displacement_m"] > max_displacement
+           and cand.parameters["stroke_steps"] > 1):
+        steps -= 1
+        cand = push_candidate(label, prism, angle, steps, near_start)
+    return cand
+
+
 def push_candidate(label: int, prism: Prism, angle: float, steps: int,
                    near_start: bool = True, retreat_back: bool = False) -> Candidate:
     """A push of the object along `angle` (radians, table frame) for `steps` PUSH_STEP steps
