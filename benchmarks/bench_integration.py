@@ -6,7 +6,13 @@ Also the bare kernels: the per-point mode's carve_projective (every pixel's ray 
 the voxels' side) against the voxel walk carve_rays (every pixel's ray walked), whether the
 two give the same voxels, and how far the per-voxel free space is from the exact one.
 
-    python benchmarks/bench_integration.py [--repeats 5]
+    python benchmarks/bench_integration.py [--repeats 15]
+
+Each timed call of `integrate` gets a Belief made before the clock starts (as pyoctomap's
+OcTree is), and the frames after the first reuse the head camera's lattice projection
+(raycast.lattice_projection: the camera does not move between frames); both sides' figures
+are medians over the repeats, each side's first call (compilation, first allocation)
+left out.
 """
 
 from __future__ import annotations
@@ -32,9 +38,11 @@ from cluttersearch.world.sim import SimWorld
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--scene", default="D1")
     args = parser.parse_args()
+    if args.repeats < 1:
+        parser.error(f"--repeats {args.repeats}: expected at least 1")
     scene = load_scene(find_scene(args.scene))
     world = SimWorld(scene, np.random.default_rng(0))
     obs = world.observe()
@@ -46,8 +54,9 @@ def main() -> None:
         integrate(Belief(grid, sensor), obs, seg)  # compile
         ours[mode] = []
         for _ in range(args.repeats):
+            belief = Belief(grid, sensor)
             t = time.perf_counter()
-            integrate(Belief(grid, sensor), obs, seg)
+            integrate(belief, obs, seg)
             ours[mode].append(time.perf_counter() - t)
     points = backproject(obs.depth, obs.K, obs.world_from_camera)
     print(f"scene {scene.name}: {len(points)} valid depth points, grid {grid.shape} at 1 cm")
@@ -95,6 +104,8 @@ def main() -> None:
         cloud = np.ascontiguousarray(cloud, dtype=np.float64)
         theirs = {False: [], True: []}
         for discretize in (False, True):
+            warm = pyoctomap.OcTree(0.01)  # its first call left out too
+            warm.insertPointCloud(cloud, origin, discretize=discretize)
             for _ in range(args.repeats):
                 tree = pyoctomap.OcTree(0.01)
                 tree.setProbHit(0.95)

@@ -198,9 +198,10 @@ def test_projective_carving_equals_every_pixels_ray_on_boxes(holes):
                                     ((0.08, 0.02, 0.0), (0.12, 0.09, 0.17)),
                                     ((-0.15, -0.12, 0.0), (-0.10, 0.0, 0.05))], 200, 150)
     depth = obs.depth.copy()
-    if holes:  # no return: NaN and zero pixels cast no ray
+    if holes:  # no return: NaN, infinite and zero pixels cast no ray
         depth[40:80, 30:90] = np.nan
         depth[:, 150:] = 0.0
+        depth[100:120, 20:60] = np.inf
     grid = VoxelGrid.over_box((-0.2, -0.2, -0.02), (0.2, 0.2, 0.3), 0.01)
     hit, exact, p_hit, p_carved = _projective_against_rays(depth, obs.K, obs.world_from_camera,
                                                            grid)
@@ -224,3 +225,33 @@ def test_projective_carving_equals_every_pixels_ray_on_a_random_depth_image():
     assert exact.sum() > 1000 and hit.sum() > 100
     assert np.array_equal(p_hit, hit)
     assert np.array_equal(p_carved, exact)
+
+
+def test_the_lattice_projection_is_remembered_per_camera_and_bounded():
+    """lattice_projection gives _lattice_projection's arrays, the same (read-only) ones for
+    the same camera, new ones for a moved camera, and keeps at most LATTICE_MEMO cameras."""
+    from cluttersearch.mapping import raycast
+
+    grid = VoxelGrid.over_box((-0.2, -0.2, -0.02), (0.2, 0.2, 0.3), 0.01)
+    K = np.array([[300.0, 0.0, 100.0], [0.0, 300.0, 75.0], [0.0, 0.0, 1.0]])
+
+    def camera(x: float) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]  # looks along -x
+        T[:3, 3] = [x, 0.0, 0.2]
+        return T
+
+    raycast._lattice_memo.clear()
+    first = raycast.lattice_projection(camera(0.9), K, grid.origin, grid.voxel_size, grid.shape)
+    fresh = raycast._lattice_projection(camera(0.9), K[0, 0], K[1, 1], K[0, 2], K[1, 2],
+                                        grid.origin, grid.voxel_size, grid.shape)
+    for a, b in zip(first, fresh, strict=True):
+        assert np.array_equal(a, b)
+        assert not a.flags.writeable
+    again = raycast.lattice_projection(camera(0.9), K, grid.origin, grid.voxel_size, grid.shape)
+    assert all(a is b for a, b in zip(first, again, strict=True))
+    moved = raycast.lattice_projection(camera(1.0), K, grid.origin, grid.voxel_size, grid.shape)
+    assert not np.array_equal(moved[0], first[0])
+    for x in (1.1, 1.2, 1.3):
+        raycast.lattice_projection(camera(x), K, grid.origin, grid.voxel_size, grid.shape)
+    assert len(raycast._lattice_memo) == raycast.LATTICE_MEMO

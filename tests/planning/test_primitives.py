@@ -196,3 +196,75 @@ def test_sideways_pushes_turn_away_from_the_camera_only():
         assert min(angles) >= lo - 1e-6 and max(angles) <= 90.0 + 1e-6
         if turn:
             assert min(angles) < lo + 5.0  # the whole range is drawn
+
+
+def test_a_mirrored_sideways_push_goes_to_the_other_side_as_far_from_the_ray():
+    """sideways_mirror keeps the angle to the viewing ray and flips the side."""
+    from cluttersearch.planning.primitives import sideways_mirror
+
+    camera = np.array([0.85, 0.1])
+    through = np.array([-0.1, 0.2])
+    ray = (through - camera) / np.linalg.norm(through - camera)
+    for angle in np.deg2rad([100.0, 60.0, -75.0, 170.0]):
+        mirror = sideways_mirror(float(angle), camera, through)
+        d = np.array([np.cos(angle), np.sin(angle)])
+        m = np.array([np.cos(mirror), np.sin(mirror)])
+        assert m @ ray == pytest.approx(d @ ray)
+        cross = ray[0] * d[1] - ray[1] * d[0]
+        assert ray[0] * m[1] - ray[1] * m[0] == pytest.approx(-cross)
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.03, 0.1])
+def test_a_capped_push_moves_its_object_at_most_its_extent_plus_the_margin(margin):
+    """capped_push cuts the stroke (same start, same heading) until the predicted
+    displacement is within the cap, and changes nothing when the paper's is already."""
+    from cluttersearch.planning.primitives import capped_push
+
+    prism = _box_prism(0.1, 0.0, 0.03, 0.04)
+    angle, steps = 0.0, 20
+    full = push_candidate(3, prism, angle, steps)
+    lo, hi = prism.extent_along(np.array([1.0, 0.0]))
+    cap = hi - lo + margin
+    cut = capped_push(3, prism, angle, steps, True, cap)
+    assert cut.parameters["predicted_displacement_m"] <= cap + 1e-9
+    assert cut.parameters["start"] == full.parameters["start"]
+    assert cut.parameters["direction_deg"] == full.parameters["direction_deg"]
+    if full.parameters["predicted_displacement_m"] > cap:
+        assert cut.parameters["stroke_steps"] < full.parameters["stroke_steps"]
+        # one step more would exceed the cap: the stroke is cut no shorter than needed
+        longer = push_candidate(3, prism, angle, cut.parameters["steps"] + 1)
+        assert longer.parameters["predicted_displacement_m"] > cap
+    big = capped_push(3, prism, angle, steps, True, 10.0)
+    assert big.parameters == full.parameters
+
+
+def test_push_side_clearer_keeps_the_side_that_sweeps_less_hidden_space(monkeypatch):
+    """With push_side "clearer" each sampled sideways push is the one of it and its mirror
+    whose hand and object sweep fewer hidden voxels (reward.sweep), and says both counts;
+    "drawn" keeps the push as sampled."""
+    from dataclasses import replace
+
+    from cluttersearch.planning import reward
+
+    scene, world, obs, belief, shadows, planner, label, prism = one_box_world()
+    camera = obs.camera_position[:2]
+    # pretend hidden space lies on the +y side: a push heading there sweeps 50 voxels
+    monkeypatch.setattr(reward, "sweep", lambda ctx, cand: 50 if np.sin(np.deg2rad(
+        cand.parameters["direction_deg"])) > 0 else 5)
+    ctx = object()
+    rng = np.random.default_rng(3)
+    planner.config = replace(planner.config, push_side="clearer")
+    sides = set()
+    for _ in range(20):
+        drawn = make_push(label, prism, rng, camera, None, "sideways", True, 0.0)
+        sides.add(np.sign(np.sin(np.deg2rad(drawn.parameters["direction_deg"]))))
+        kept = planner._sided_and_cut(drawn, prism, camera, None, ctx)
+        assert np.sin(np.deg2rad(kept.parameters["direction_deg"])) < 0
+        assert kept.parameters["side_swept"] == [5, 50]
+    assert sides == {-1.0, 1.0}  # both sides were drawn
+    planner.config = replace(planner.config, push_side="drawn")
+    assert planner._sided_and_cut(drawn, prism, camera, None, ctx) is drawn
+    with pytest.raises(ValueError, match="push_side"):
+        PlannerConfig(push_side="left")
+    with pytest.raises(ValueError, match="push_reveal_margin"):
+        PlannerConfig(push_reveal_margin=-0.1)

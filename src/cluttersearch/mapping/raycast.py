@@ -392,23 +392,27 @@ def _lattice_projection(world_from_camera, fx, fy, cx, cy, grid_origin, res, sha
     return z, u, v
 
 
+@numba.njit(cache=True, inline="always")
+def _return(z):
+    """A depth pixel as float64 metres, -1 where it holds no return (NaN, inf or <= 0): the
+    frame read in place instead of a converted copy (a float32 widens exactly)."""
+    return np.float64(z) if np.isfinite(z) and z > 0 else -1.0
+
+
 @numba.njit(cache=True, parallel=True)
-def _depth_and_block_max(depth, block):
-    """(H, W) float64 depth, -1 where no return (NaN or <= 0), and its maximum over each
-    block x block tile."""
+def _block_max(depth, block):
+    """(H, W) depth -> (ceil(H / block), ceil(W / block)) float64: the largest return of
+    each block x block tile, -1 where none of its pixels has one (_return)."""
     height, width = depth.shape
-    d = np.empty((height, width), np.float64)
     hb, wb = (height + block - 1) // block, (width + block - 1) // block
     block_max = np.full((hb, wb), -1.0)
     for bv in numba.prange(hb):
         for v in range(bv * block, min((bv + 1) * block, height)):
             for u in range(width):
-                z = depth[v, u]
-                value = np.float64(z) if np.isfinite(z) and z > 0 else -1.0
-                d[v, u] = value
+                value = _return(depth[v, u])
                 if value > block_max[bv, u // block]:
                     block_max[bv, u // block] = value
-    return d, block_max
+    return block_max
 
 
 @numba.njit(cache=True)
@@ -442,7 +446,35 @@ def _footprint(lz, lu, lv, i, j, k):
     return False, zmin, zmax, umin, umax, vmin, vmax
 
 
-@numba.njit(cache=True, parallel=True)
+LATTICE_MEMO = 2  # lattice projections (camera pose, intrinsics, grid) kept, newest first
+_lattice_memo: list[tuple[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]]] = []
+
+
+def lattice_projection(world_from_camera: np.ndarray, K: np.ndarray, grid_origin: np.ndarray,
+                       res: float, shape: tuple[int, int, int]
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """_lattice_projection of the grid's corners for this camera, remembered for the last
+    LATTICE_MEMO cameras (a fixed head camera projects the same lattice every frame: 12 MB
+    of float64 computed and paged in once, not per frame). The arrays are shared: read only."""
+    T = np.ascontiguousarray(world_from_camera, dtype=np.float64)
+    K = np.ascontiguousarray(K, dtype=np.float64)
+    origin = np.ascontiguousarray(grid_origin, dtype=np.float64)
+    key = b"".join((T.tobytes(), K.tobytes(), origin.tobytes(),
+                    np.array([res, *shape], np.float64).tobytes()))
+    for n, (k, value) in enumerate(_lattice_memo):
+        if k == key:
+            if n:
+                _lattice_memo.insert(0, _lattice_memo.pop(n))
+            return value
+    value = _lattice_projection(T, K[0, 0], K[1, 1], K[0, 2], K[1, 2], origin, float(res),
+                                tuple(int(v) for v in shape))
+    for array in value:
+        array.flags.writeable = False
+    _lattice_memo.insert(0, (key, value))
+    del _lattice_memo[LATTICE_MEMO:]
+    return value
+
+
 def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shape):
     """Every pixel's ray, cast from the voxels' side: each voxel looks up the pixels its box
     projects onto and is carved free when one of their rays leaves it before its measured
@@ -456,17 +488,25 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
     depth: (H, W) float32 metres along the optical axis (NaN or <= 0: no return); K: (3, 3);
     world_from_camera: (4, 4); points: (N, 3) float64, the valid pixels back-projected
     (backproject_valid), grid frame metres. Returns (hit, carved): (nx, ny, nz) bool each,
-    disjoint.
+    disjoint. The corners' projection is memoised per camera (lattice_projection).
     """
+    lz, lu, lv = lattice_projection(world_from_camera, K, grid_origin, res, shape)
+    return _carve_projective(depth, np.ascontiguousarray(K, dtype=np.float64),
+                             np.ascontiguousarray(world_from_camera, dtype=np.float64),
+                             points, grid_origin, res, shape, lz, lu, lv)
+
+
+@numba.njit(cache=True, parallel=True)
+def _carve_projective(depth, K, world_from_camera, points, grid_origin, res, shape, lz, lu,
+                      lv):
+    """carve_projective given the lattice's projection (lz, lu, lv: _lattice_projection's)."""
     nx, ny, nz = shape
     height, width = depth.shape
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
     R = world_from_camera[:3, :3].copy()
     ox, oy, oz = world_from_camera[0, 3], world_from_camera[1, 3], world_from_camera[2, 3]
     B = PROJECTIVE_BLOCK
-    d, block_max = _depth_and_block_max(depth, B)
-    lz, lu, lv = _lattice_projection(world_from_camera, fx, fy, cx, cy, grid_origin, res,
-                                     shape)
+    block_max = _block_max(depth, B)
     hit = _end_voxels(points, grid_origin, res, shape)
     carved = np.zeros(shape, np.bool_)
     for ij in numba.prange(nx * ny):  # columns, not rows: the threads share the work evenly
@@ -488,8 +528,9 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
             z0 = grid_origin[2] + k * res
             uc = min(max(int(np.floor((umin + umax) / 2 + 0.5)), u0), u1)
             vc = min(max(int(np.floor((vmin + vmax) / 2 + 0.5)), v0), v1)
-            if d[vc, uc] > zmax and _pixel_carves(uc, vc, d[vc, uc], fx, fy, cx, cy, R,
-                                                   ox, oy, oz, x0, y0, z0, res):
+            dc = _return(depth[vc, uc])
+            if dc > zmax and _pixel_carves(uc, vc, dc, fx, fy, cx, cy, R,
+                                           ox, oy, oz, x0, y0, z0, res):
                 carved[i, j, k] = True
                 continue
             seen_past = -1.0
@@ -503,9 +544,10 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
                 if found:
                     break
                 for uu in range(u0, u1 + 1):
-                    if d[vv, uu] > zmin and _pixel_carves(uu, vv, d[vv, uu], fx, fy, cx,
-                                                          cy, R, ox, oy, oz, x0, y0, z0,
-                                                          res):
+                    dp = _return(depth[vv, uu])
+                    if dp > zmin and _pixel_carves(uu, vv, dp, fx, fy, cx,
+                                                   cy, R, ox, oy, oz, x0, y0, z0,
+                                                   res):
                         found = True
                         break
             carved[i, j, k] = found
