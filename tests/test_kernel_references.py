@@ -233,3 +233,50 @@ def test_the_table_fit_matches_its_numpy_reference():
     slow = fit_table_plane_reference(points, np.random.default_rng(0))
     assert np.allclose(fast.normal, slow.normal, atol=1e-12)
     assert abs(fast.offset - slow.offset) < 1e-12 and abs(fast.offset) < 0.01
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_index_objects_equals_its_reference(seed):
+    """index_objects (one compiled pass) against index_objects_reference (numpy): the same
+    labels cleared, the same voxels per label in the same order, the same target; log-odds
+    on the threshold and just either side of it, labels with gaps, completed voxels."""
+    from cluttersearch.mapping.belief import (
+        Belief,
+        SensorModel,
+        index_objects,
+        index_objects_reference,
+        logit,
+    )
+    from cluttersearch.mapping.grid import VoxelGrid
+
+    rng = np.random.default_rng(seed)
+    grid = VoxelGrid.over_box((0.0, 0.0, 0.0), (0.13, 0.21, 0.07), 0.01)
+    sensor = SensorModel(occupancy_threshold=0.7)
+    made = []
+    for _ in range(2):
+        b = Belief(grid, sensor)
+        made.append(b)
+    r = np.random.default_rng(seed + 10)
+    thr = np.float32(logit(0.7))
+    log_odds = r.choice(np.array([-1.0, thr, np.nextafter(thr, np.float32(1)),
+                                  np.nextafter(thr, np.float32(-1)), 2.0], np.float32),
+                        grid.shape)
+    labels = r.choice(np.array([0, 0, 1, 3, 7, 12], np.int32), grid.shape)
+    observed = r.random(grid.shape) < 0.8
+    completed = r.random(grid.shape) < 0.1
+    for b in made:
+        b.log_odds[:], b.labels[:], b.observed[:], b.completed[:] = (log_odds, labels,
+                                                                       observed, completed)
+    target = int(rng.choice([3, 5]))
+    index_objects(made[0], target)
+    index_objects_reference(made[1], target)
+    fast, slow = made
+    assert np.array_equal(fast.labels, slow.labels)
+    assert list(fast.object_voxels) == list(slow.object_voxels)
+    for label, voxels in slow.object_voxels.items():
+        assert np.array_equal(fast.object_voxels[label], voxels)
+    assert fast.target_label == slow.target_label
+    assert len(slow.object_voxels) >= 3
+    empty = Belief(grid, sensor)
+    index_objects(empty, 1)
+    assert empty.object_voxels == {} and empty.target_label == 0

@@ -227,31 +227,35 @@ def test_projective_carving_equals_every_pixels_ray_on_a_random_depth_image():
     assert np.array_equal(p_carved, exact)
 
 
-def test_the_lattice_projection_is_remembered_per_camera_and_bounded():
-    """lattice_projection gives _lattice_projection's arrays, the same (read-only) ones for
-    the same camera, new ones for a moved camera, and keeps at most LATTICE_MEMO cameras."""
+def test_voxel_footprints_are_remembered_per_camera_and_bounded():
+    """voxel_footprints gives the same (read-only) arrays for the same camera and image size,
+    new ones for a moved camera or another image size, keeps at most FOOTPRINT_MEMO cameras,
+    and carve_projective from remembered footprints equals the voxel walk."""
     from cluttersearch.mapping import raycast
+    from tests.mapping.test_belief_and_shadows import box_scene_observation
 
+    obs, _ = box_scene_observation([((-0.05, -0.05, 0.0), (0.05, 0.05, 0.10))], 120, 90)
     grid = VoxelGrid.over_box((-0.2, -0.2, -0.02), (0.2, 0.2, 0.3), 0.01)
-    K = np.array([[300.0, 0.0, 100.0], [0.0, 300.0, 75.0], [0.0, 0.0, 1.0]])
+    T = np.ascontiguousarray(obs.world_from_camera, dtype=np.float64)
 
-    def camera(x: float) -> np.ndarray:
-        T = np.eye(4)
-        T[:3, :3] = [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]  # looks along -x
-        T[:3, 3] = [x, 0.0, 0.2]
-        return T
+    def footprints(camera: np.ndarray, image=(90, 120)):
+        return raycast.voxel_footprints(camera, obs.K, image, grid.origin, grid.voxel_size,
+                                        grid.shape)
 
-    raycast._lattice_memo.clear()
-    first = raycast.lattice_projection(camera(0.9), K, grid.origin, grid.voxel_size, grid.shape)
-    fresh = raycast._lattice_projection(camera(0.9), K[0, 0], K[1, 1], K[0, 2], K[1, 2],
-                                        grid.origin, grid.voxel_size, grid.shape)
-    for a, b in zip(first, fresh, strict=True):
-        assert np.array_equal(a, b)
-        assert not a.flags.writeable
-    again = raycast.lattice_projection(camera(0.9), K, grid.origin, grid.voxel_size, grid.shape)
-    assert all(a is b for a, b in zip(first, again, strict=True))
-    moved = raycast.lattice_projection(camera(1.0), K, grid.origin, grid.voxel_size, grid.shape)
-    assert not np.array_equal(moved[0], first[0])
-    for x in (1.1, 1.2, 1.3):
-        raycast.lattice_projection(camera(x), K, grid.origin, grid.voxel_size, grid.shape)
-    assert len(raycast._lattice_memo) == raycast.LATTICE_MEMO
+    raycast._footprint_memo.clear()
+    first = footprints(T)
+    assert all(not a.flags.writeable for a in first)
+    assert first[0].dtype == np.int16 and first[0].shape == (*grid.shape, 6)
+    assert all(a is b for a, b in zip(first, footprints(T), strict=True))
+    assert footprints(T, (91, 120))[0] is not first[0]
+    moved = T.copy()
+    moved[0, 3] += 0.05
+    assert not np.array_equal(footprints(moved)[1], first[1])
+    for dx in (0.1, 0.15, 0.2):
+        shifted = T.copy()
+        shifted[0, 3] += dx
+        footprints(shifted)
+    assert len(raycast._footprint_memo) == raycast.FOOTPRINT_MEMO
+    for _ in range(2):  # computed, then remembered: the same voxels as every pixel's ray
+        hit, exact, p_hit, p_carved = _projective_against_rays(obs.depth, obs.K, T, grid)
+        assert np.array_equal(p_hit, hit) and np.array_equal(p_carved, exact)

@@ -24,6 +24,7 @@ from .raycast import (
     carve_projective,
     carve_voxel_rays,
     label_points,
+    occupied_label_order,
     update_log_odds,
 )
 
@@ -217,7 +218,19 @@ def voxels_by_label(labels: np.ndarray) -> dict[int, np.ndarray]:
 
 def index_objects(belief: Belief, target_label: int = 0) -> None:
     """Rebuild object_voxels from belief.labels (occupied voxels only; in place) and set
-    target_label (0 when that label holds no voxel)."""
+    target_label (0 when that label holds no voxel): `index_objects_reference` in one
+    compiled pass over the grid (occupied_label_order) instead of five numpy ones."""
+    threshold = np.float32(logit(belief.sensor.occupancy_threshold))  # numpy's comparison
+    flat, starts, values = occupied_label_order(belief.labels, belief.log_odds, belief.observed,
+                                                belief.completed, threshold)
+    shape = belief.labels.shape
+    belief.object_voxels = {int(values[n]): np.column_stack(np.unravel_index(
+        flat[starts[n]:starts[n + 1]], shape)) for n in range(len(values))}
+    belief.target_label = target_label if target_label in belief.object_voxels else 0
+
+
+def index_objects_reference(belief: Belief, target_label: int = 0) -> None:
+    """`index_objects` in numpy (kept for the tests)."""
     belief.labels[~belief.occupied] = 0
     belief.object_voxels = voxels_by_label(belief.labels)
     belief.target_label = target_label if target_label in belief.object_voxels else 0

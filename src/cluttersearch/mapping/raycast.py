@@ -340,10 +340,10 @@ PROJECTIVE_BLOCK = 8  # pixels per side of the max-depth blocks that reject hidd
 
 
 @numba.njit(cache=True, inline="always")
-def _pixel_carves(u, v, depth_m, fx, fy, cx, cy, R, ox, oy, oz, x0, y0, z0, res):
-    """Whether pixel (u, v)'s ray (from the camera through the pixel to its measured depth
-    depth_m, camera z, metres) leaves the box [x0, x0 + res) x ... before it ends: the box
-    is then carved free by that ray, as the voxel walk of carve_rays would mark it."""
+def _ray_exit(u, v, fx, fy, cx, cy, R, ox, oy, oz, x0, y0, z0, res):
+    """Where pixel (u, v)'s ray (from the camera through the pixel, parametrised by camera
+    z, metres) leaves the box [x0, x0 + res) x ...: its camera z there, or +inf when the ray
+    misses the box or leaves it behind the camera."""
     xn, yn = (u - cx) / fx, (v - cy) / fy
     wx = R[0, 0] * xn + R[0, 1] * yn + R[0, 2]  # world direction, per metre of camera z
     wy = R[1, 0] * xn + R[1, 1] * yn + R[1, 2]
@@ -352,7 +352,7 @@ def _pixel_carves(u, v, depth_m, fx, fy, cx, cy, R, ox, oy, oz, x0, y0, z0, res)
     for o, w, lo in ((ox, wx, x0), (oy, wy, y0), (oz, wz, z0)):
         if abs(w) < 1e-15:
             if o < lo or o >= lo + res:
-                return False
+                return np.inf
         else:
             ta = (lo - o) / w
             tb = (lo + res - o) / w
@@ -360,7 +360,15 @@ def _pixel_carves(u, v, depth_m, fx, fy, cx, cy, R, ox, oy, oz, x0, y0, z0, res)
                 ta, tb = tb, ta
             t_in = max(t_in, ta)
             t_out = min(t_out, tb)
-    return t_in < t_out and t_out > 0.0 and depth_m > t_out
+    return t_out if t_in < t_out and t_out > 0.0 else np.inf
+
+
+@numba.njit(cache=True, inline="always")
+def _pixel_carves(u, v, depth_m, fx, fy, cx, cy, R, ox, oy, oz, x0, y0, z0, res):
+    """Whether pixel (u, v)'s ray (from the camera through the pixel to its measured depth
+    depth_m, camera z, metres) leaves the box [x0, x0 + res) x ... before it ends: the box
+    is then carved free by that ray, as the voxel walk of carve_rays would mark it."""
+    return depth_m > _ray_exit(u, v, fx, fy, cx, cy, R, ox, oy, oz, x0, y0, z0, res)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -446,32 +454,79 @@ def _footprint(lz, lu, lv, i, j, k):
     return False, zmin, zmax, umin, umax, vmin, vmax
 
 
-LATTICE_MEMO = 2  # lattice projections (camera pose, intrinsics, grid) kept, newest first
-_lattice_memo: list[tuple[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]]] = []
+@numba.njit(cache=True, parallel=True)
+def _voxel_footprints(K, world_from_camera, grid_origin, res, shape, height, width, box):
+    """What carve_projective needs of each voxel that does not depend on the frame's depth:
+    fills box (nx, ny, nz, 6) ints with its footprint's pixel bounds u0, u1, v0, v1 and the
+    pixel nearest its centre uc, vc (u0 = -1: behind the camera or outside the image), and
+    returns (near, centre): (nx, ny, nz) float64 camera z of its nearest corner, and the
+    depth past which its centre pixel's ray carves it (max of its farthest corner and where
+    that ray leaves it, _ray_exit; +inf when that ray cannot)."""
+    nx, ny, nz = shape
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    R = world_from_camera[:3, :3].copy()
+    ox, oy, oz = world_from_camera[0, 3], world_from_camera[1, 3], world_from_camera[2, 3]
+    lz, lu, lv = _lattice_projection(world_from_camera, fx, fy, cx, cy, grid_origin, res,
+                                     shape)
+    near = np.full(shape, np.inf)
+    centre = np.full(shape, np.inf)
+    for ij in numba.prange(nx * ny):
+        i, j = ij // ny, ij % ny
+        x0 = grid_origin[0] + i * res
+        y0 = grid_origin[1] + j * res
+        for k in range(nz):
+            box[i, j, k, 0] = -1
+            behind, zmin, zmax, umin, umax, vmin, vmax = _footprint(lz, lu, lv, i, j, k)
+            if behind:
+                continue
+            u0 = max(int(np.floor(umin)), 0)
+            u1 = min(int(np.ceil(umax)), width - 1)
+            v0 = max(int(np.floor(vmin)), 0)
+            v1 = min(int(np.ceil(vmax)), height - 1)
+            if u0 > u1 or v0 > v1:
+                continue
+            uc = min(max(int(np.floor((umin + umax) / 2 + 0.5)), u0), u1)
+            vc = min(max(int(np.floor((vmin + vmax) / 2 + 0.5)), v0), v1)
+            box[i, j, k, 0], box[i, j, k, 1], box[i, j, k, 2] = u0, u1, v0
+            box[i, j, k, 3], box[i, j, k, 4], box[i, j, k, 5] = v1, uc, vc
+            near[i, j, k] = zmin
+            z0 = grid_origin[2] + k * res
+            centre[i, j, k] = max(zmax, _ray_exit(uc, vc, fx, fy, cx, cy, R, ox, oy, oz,
+                                                  x0, y0, z0, res))
+    return near, centre
 
 
-def lattice_projection(world_from_camera: np.ndarray, K: np.ndarray, grid_origin: np.ndarray,
-                       res: float, shape: tuple[int, int, int]
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """_lattice_projection of the grid's corners for this camera, remembered for the last
-    LATTICE_MEMO cameras (a fixed head camera projects the same lattice every frame: 12 MB
-    of float64 computed and paged in once, not per frame). The arrays are shared: read only."""
+FOOTPRINT_MEMO = 2  # cameras (pose, intrinsics, image size, grid) whose footprints are kept
+_footprint_memo: list[tuple[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]]] = []
+
+
+def voxel_footprints(world_from_camera: np.ndarray, K: np.ndarray, image_shape: tuple[int, int],
+                     grid_origin: np.ndarray, res: float, shape: tuple[int, int, int]
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """_voxel_footprints for this camera, image size and grid as (box, near, centre),
+    remembered for the last FOOTPRINT_MEMO cameras: a fixed head camera sees every voxel at
+    the same pixels every frame, so only the depth comparisons are left per frame (about
+    15 MB a camera, int16 pixel bounds for images under 32,000 pixels a side). The arrays
+    are shared: read only."""
     T = np.ascontiguousarray(world_from_camera, dtype=np.float64)
     K = np.ascontiguousarray(K, dtype=np.float64)
     origin = np.ascontiguousarray(grid_origin, dtype=np.float64)
+    height, width = (int(v) for v in image_shape)
+    shape = tuple(int(v) for v in shape)
     key = b"".join((T.tobytes(), K.tobytes(), origin.tobytes(),
-                    np.array([res, *shape], np.float64).tobytes()))
-    for n, (k, value) in enumerate(_lattice_memo):
+                    np.array([res, *shape, height, width], np.float64).tobytes()))
+    for n, (k, value) in enumerate(_footprint_memo):
         if k == key:
             if n:
-                _lattice_memo.insert(0, _lattice_memo.pop(n))
+                _footprint_memo.insert(0, _footprint_memo.pop(n))
             return value
-    value = _lattice_projection(T, K[0, 0], K[1, 1], K[0, 2], K[1, 2], origin, float(res),
-                                tuple(int(v) for v in shape))
+    box = np.empty((*shape, 6), np.int16 if max(height, width) < 32000 else np.int32)
+    near, centre = _voxel_footprints(K, T, origin, float(res), shape, height, width, box)
+    value = (box, near, centre)
     for array in value:
         array.flags.writeable = False
-    _lattice_memo.insert(0, (key, value))
-    del _lattice_memo[LATTICE_MEMO:]
+    _footprint_memo.insert(0, (key, value))
+    del _footprint_memo[FOOTPRINT_MEMO:]
     return value
 
 
@@ -485,23 +540,24 @@ def carve_projective(depth, K, world_from_camera, points, grid_origin, res, shap
     corner (max depth over PROJECTIVE_BLOCK blocks) is hidden, and only the rest (near
     surfaces and silhouettes) test each pixel of their footprint.
 
-    depth: (H, W) float32 metres along the optical axis (NaN or <= 0: no return); K: (3, 3);
-    world_from_camera: (4, 4); points: (N, 3) float64, the valid pixels back-projected
-    (backproject_valid), grid frame metres. Returns (hit, carved): (nx, ny, nz) bool each,
-    disjoint. The corners' projection is memoised per camera (lattice_projection).
+    depth: (H, W) float32 metres along the optical axis (NaN, inf or <= 0: no return);
+    K: (3, 3); world_from_camera: (4, 4); points: (N, 3) float64, the valid pixels
+    back-projected (backproject_valid), grid frame metres. Returns (hit, carved): (nx, ny,
+    nz) bool each, disjoint. What does not depend on the depth (each voxel's footprint) is
+    remembered per camera (voxel_footprints).
     """
-    lz, lu, lv = lattice_projection(world_from_camera, K, grid_origin, res, shape)
+    box, near, centre = voxel_footprints(world_from_camera, K, depth.shape, grid_origin, res,
+                                         shape)
     return _carve_projective(depth, np.ascontiguousarray(K, dtype=np.float64),
                              np.ascontiguousarray(world_from_camera, dtype=np.float64),
-                             points, grid_origin, res, shape, lz, lu, lv)
+                             points, grid_origin, res, shape, box, near, centre)
 
 
 @numba.njit(cache=True, parallel=True)
-def _carve_projective(depth, K, world_from_camera, points, grid_origin, res, shape, lz, lu,
-                      lv):
-    """carve_projective given the lattice's projection (lz, lu, lv: _lattice_projection's)."""
+def _carve_projective(depth, K, world_from_camera, points, grid_origin, res, shape, box, near,
+                      centre):
+    """carve_projective given the voxels' footprints (voxel_footprints)."""
     nx, ny, nz = shape
-    height, width = depth.shape
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
     R = world_from_camera[:3, :3].copy()
     ox, oy, oz = world_from_camera[0, 3], world_from_camera[1, 3], world_from_camera[2, 3]
@@ -516,29 +572,23 @@ def _carve_projective(depth, K, world_from_camera, points, grid_origin, res, sha
         for k in range(nz):
             if hit[i, j, k]:
                 continue
-            behind, zmin, zmax, umin, umax, vmin, vmax = _footprint(lz, lu, lv, i, j, k)
-            if behind:
+            u0 = np.int64(box[i, j, k, 0])
+            if u0 < 0:
                 continue
-            u0 = max(int(np.floor(umin)), 0)
-            u1 = min(int(np.ceil(umax)), width - 1)
-            v0 = max(int(np.floor(vmin)), 0)
-            v1 = min(int(np.ceil(vmax)), height - 1)
-            if u0 > u1 or v0 > v1:
-                continue
-            z0 = grid_origin[2] + k * res
-            uc = min(max(int(np.floor((umin + umax) / 2 + 0.5)), u0), u1)
-            vc = min(max(int(np.floor((vmin + vmax) / 2 + 0.5)), v0), v1)
-            dc = _return(depth[vc, uc])
-            if dc > zmax and _pixel_carves(uc, vc, dc, fx, fy, cx, cy, R,
-                                           ox, oy, oz, x0, y0, z0, res):
+            u1, v0, v1 = np.int64(box[i, j, k, 1]), np.int64(box[i, j, k, 2]), np.int64(
+                box[i, j, k, 3])
+            uc, vc = np.int64(box[i, j, k, 4]), np.int64(box[i, j, k, 5])
+            if _return(depth[vc, uc]) > centre[i, j, k]:
                 carved[i, j, k] = True
                 continue
+            zmin = near[i, j, k]
             seen_past = -1.0
             for bv in range(v0 // B, v1 // B + 1):
                 for bu in range(u0 // B, u1 // B + 1):
                     seen_past = max(seen_past, block_max[bv, bu])
             if seen_past <= zmin:
                 continue
+            z0 = grid_origin[2] + k * res
             found = False
             for vv in range(v0, v1 + 1):
                 if found:
@@ -552,6 +602,48 @@ def _carve_projective(depth, K, world_from_camera, points, grid_origin, res, sha
                         break
             carved[i, j, k] = found
     return hit, carved
+
+
+@numba.njit(cache=True)
+def occupied_label_order(labels, log_odds, observed, completed, threshold):
+    """Clear the labels of voxels that are not occupied (observed with log_odds > threshold,
+    or completed; in place) and group the rest: (flat, starts, values) with flat (M,) int64
+    the labelled voxels' flat indices, ascending within each label, labels ascending;
+    values (L,) int32 the labels and starts (L + 1,) int64 where each begins in flat.
+    threshold: the comparison's dtype (numpy compares float32 log-odds with a float32)."""
+    lab = labels.ravel()
+    lo, seen, done = log_odds.ravel(), observed.ravel(), completed.ravel()
+    top = 0
+    for n in range(lab.size):
+        if lab[n] != 0 and not ((seen[n] and lo[n] > threshold) or done[n]):
+            lab[n] = 0
+        elif lab[n] > top:
+            top = lab[n]
+    counts = np.zeros(top + 2, np.int64)
+    for n in range(lab.size):
+        if lab[n] > 0:
+            counts[lab[n] + 1] += 1
+    for m in range(1, top + 2):
+        counts[m] += counts[m - 1]
+    offsets = counts[:-1].copy()  # where each label's next voxel goes
+    flat = np.empty(counts[-1], np.int64)
+    for n in range(lab.size):
+        if lab[n] > 0:
+            flat[offsets[lab[n]]] = n
+            offsets[lab[n]] += 1
+    used = 0
+    for m in range(1, top + 1):
+        if counts[m + 1] > counts[m]:
+            used += 1
+    values = np.empty(used, np.int32)
+    starts = np.empty(used + 1, np.int64)
+    u = 0
+    for m in range(1, top + 1):
+        if counts[m + 1] > counts[m]:
+            values[u], starts[u] = m, counts[m]
+            u += 1
+    starts[used] = counts[-1]
+    return flat, starts, values
 
 
 @numba.njit(cache=True, parallel=True)
