@@ -240,8 +240,8 @@ def test_a_capped_push_moves_its_object_at_most_its_extent_plus_the_margin(margi
 
 def test_push_side_clearer_keeps_the_side_that_sweeps_less_hidden_space(monkeypatch):
     """With push_side "clearer" each sampled sideways push is the one of it and its mirror
-    whose hand and object sweep fewer hidden voxels (reward.sweep), and says both counts;
-    "drawn" keeps the push as sampled."""
+    whose hand and object sweep fewer hidden voxels (reward.sweep), the other kept for the
+    planner's fallback pass, both saying both counts; "drawn" keeps the push as sampled."""
     from dataclasses import replace
 
     from cluttersearch.planning import reward
@@ -258,12 +258,15 @@ def test_push_side_clearer_keeps_the_side_that_sweeps_less_hidden_space(monkeypa
     for _ in range(20):
         drawn = make_push(label, prism, rng, camera, None, "sideways", True, 0.0)
         sides.add(np.sign(np.sin(np.deg2rad(drawn.parameters["direction_deg"]))))
-        kept = planner._sided_and_cut(drawn, prism, camera, None, ctx)
+        kept, other = planner._sided_and_cut(drawn, prism, camera, None, ctx)
         assert np.sin(np.deg2rad(kept.parameters["direction_deg"])) < 0
+        assert np.sin(np.deg2rad(other.parameters["direction_deg"])) > 0
         assert kept.parameters["side_swept"] == [5, 50]
+        assert other.parameters["side_swept"] == [50, 5]
+        assert kept.parameters["steps"] == other.parameters["steps"] == drawn.parameters["steps"]
     assert sides == {-1.0, 1.0}  # both sides were drawn
     planner.config = replace(planner.config, push_side="drawn")
-    assert planner._sided_and_cut(drawn, prism, camera, None, ctx) is drawn
+    assert planner._sided_and_cut(drawn, prism, camera, None, ctx) == (drawn, None)
     with pytest.raises(ValueError, match="push_side"):
         PlannerConfig(push_side="left")
     with pytest.raises(ValueError, match="push_reveal_margin"):

@@ -205,3 +205,40 @@ def test_information_share_weighs_the_share_of_the_shadow_revealed():
     assert a.information == b.information > 0
     revealed = a.information / len(shadows.voxels)
     assert b.total - a.total == pytest.approx(10.0 * revealed - a.information / 2000.0)
+
+
+def test_the_other_sides_of_clearer_pushes_come_before_turned_pushes(monkeypatch):
+    """push_side "clearer": when no kept (clearer-side) candidate of a round is feasible, the
+    pushes' other sides are tried next, then turned pushes; the reason says which."""
+    from dataclasses import replace
+
+    obs, belief, shadows = two_boxes()
+    planner = stubbed_planner(45.0)
+    planner.config = replace(planner.config, push_side="clearer")
+    passes = []
+
+    def push(label, name):
+        return Candidate("push", label, np.eye(4), [], {"name": name, "start": [0.0, 0.0, 0.0],
+                                                        "direction_deg": 0.0},
+                         np.eye(4), False, np.zeros(2))
+
+    def sample(selector, prisms, rng, camera_xy=None, turn_deg=0.0, ctx=None):
+        label = selector.select(rng)
+        planner._other_sides = [push(label, "other side")]
+        return [push(label, "turned" if turn_deg else "clearer side")]
+
+    def feasible_only(name):
+        def best(candidates, *args):
+            passes.append(candidates[0].parameters["name"])
+            return name if passes[-1] == name else None
+        return best
+
+    monkeypatch.setattr(planner, "_sample_candidates", sample)
+    monkeypatch.setattr(planner, "_best_feasible", feasible_only("other side"))
+    result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
+    assert passes == ["clearer side", "other side"] and result.action == "other side"
+    assert "other side" in result.reason and "turned" not in result.reason
+    passes.clear()
+    monkeypatch.setattr(planner, "_best_feasible", feasible_only("turned"))
+    result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
+    assert passes == ["clearer side", "other side", "turned"] and result.action == "turned"

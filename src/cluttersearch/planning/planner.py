@@ -82,7 +82,9 @@ class PlannerConfig:
     random; "clearer": of the drawn push and its mirror about the viewing ray (same steps,
     same turn), the one whose hand and object sweep fewer hidden voxels below 10 cm
     (planning.reward.sweep; a tie keeps the drawn one), so that the hand does not stroke
-    into the hidden space beside the object (where the ball may lie)."""
+    into the hidden space beside the object (where the ball may lie); the other sides are
+    tried, as a pass of their own, only when no kept candidate of a round is feasible
+    (before turned pushes)."""
     push_reveal_margin: float | None = None
     """Metres: when set, a push's stroke is cut (primitives.capped_push) so that its object
     moves at most its own extent along the push plus this much: just beside where it stood,
@@ -340,6 +342,7 @@ class ActionPlanner:
         self._contact_checks = True  # off while `plan` tries again without them
         self._futile = np.zeros((0, 3))  # `plan`'s futile_grasps
         self._futile_pushes = np.zeros((0, 3))  # `plan`'s futile_pushes
+        self._other_sides: list[Candidate] = []  # _sample_candidates' pushes not kept
         first = self.arms[0]
         q = first.arm.parked_q
         tool_from_world = np.linalg.inv(first.kin.tool_pose(q))
@@ -563,16 +566,24 @@ class ActionPlanner:
                 return done
         unseen = set(belief.object_voxels) - set(prisms)  # objects memory alone holds
         excluded: set[int] = set(unseen)
-        turns = (0.0, cfg.push_turn_deg) if cfg.push_turn_deg > 0 else (0.0,)
+        # turned pushes only when no sideways candidate is feasible; with push_side
+        # "clearer", the pushes' other sides before them
+        passes = [(0.0, False)] + ([(0.0, True)] if cfg.push_side == "clearer" else [])
+        passes += [(cfg.push_turn_deg, False)] if cfg.push_turn_deg > 0 else []
         for _ in range(cfg.selection_rounds):
             remaining = {k: w for k, w in (blockers or {}).items() if k not in excluded}
             selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
                                       frozenset(excluded))
             tried: set[int] = set()
-            for turn in turns:  # turned pushes only when no sideways candidate is feasible
-                candidates = self._sample_candidates(selector, prisms, rng,
-                                                     observation.camera_position[:2], turn,
-                                                     ctx)
+            for turn, other_sides in passes:
+                if other_sides:
+                    candidates = [c for c in self._other_sides if not self._is_futile_push(c)]
+                    if not candidates:
+                        continue
+                else:
+                    candidates = self._sample_candidates(selector, prisms, rng,
+                                                         observation.camera_position[:2],
+                                                         turn, ctx)
                 if target and cfg.spare_target:
                     candidates = self._sparing(candidates, belief, target, result.notes)
                 if not candidates:
@@ -587,6 +598,8 @@ class ActionPlanner:
                     reason = "best feasible candidate"
                     if turn:
                         reason += f" (pushes turned up to {turn:g} degrees: no sideways one was)"
+                    if other_sides:
+                        reason += " (pushes on their other side: no clearer one was feasible)"
                     if excluded - unseen:
                         reason += f" (objects {sorted(excluded - unseen)} had none)"
                     return PlanResult(action, reason, result.scored, result.checked,
@@ -691,6 +704,7 @@ class ActionPlanner:
         push_reveal_margin say (ctx, reward.build_context's, for push_side "clearer")."""
         cfg = self.config
         candidates: list[Candidate] = []
+        self._other_sides = []  # push_side "clearer": the sides not kept, for _plan's pass
         grasps_of: dict[int, list[Grasp]] = {}  # label -> its prism's grasps, this step
         kinds = [("push", cfg.push_samples), ("slide", cfg.slide_samples)]
         if cfg.pick_place_non_targets:
@@ -704,8 +718,10 @@ class ActionPlanner:
                 if kind == "push":
                     push = make_push(label, prism, rng, camera_xy, selector.last_point,
                                      cfg.push_directions, cfg.near_push_start, turn_deg)
-                    push = self._sided_and_cut(push, prism, camera_xy, selector.last_point,
-                                               ctx)
+                    push, other = self._sided_and_cut(push, prism, camera_xy,
+                                                      selector.last_point, ctx)
+                    if other is not None:
+                        self._other_sides.append(other)
                     if not self._is_futile_push(push):
                         candidates.append(push)
                     continue
@@ -725,14 +741,17 @@ class ActionPlanner:
         return candidates
 
     def _sided_and_cut(self, push: Candidate, prism: Prism, camera_xy: np.ndarray | None,
-                       shadow_point: np.ndarray | None, ctx) -> Candidate:
+                       shadow_point: np.ndarray | None, ctx
+                       ) -> tuple[Candidate, Candidate | None]:
         """The sampled push, cut to PlannerConfig.push_reveal_margin and put on the side
-        push_side says (the push itself when both are at their defaults). "clearer" records
-        the hidden voxels each side sweeps as parameters["side_swept"] (kept, other)."""
+        push_side says (the push itself when both are at their defaults), and with
+        "clearer" the other side (None otherwise), which `_plan` tries only when no kept
+        one is feasible. Both record the hidden voxels each side sweeps as
+        parameters["side_swept"] (this one's, the other's)."""
         cfg = self.config
         margin, clearer = cfg.push_reveal_margin, cfg.push_side == "clearer"
         if margin is None and not clearer:
-            return push
+            return push, None
         angle = float(np.deg2rad(push.parameters["direction_deg"]))
         steps = int(push.parameters["steps"])
 
@@ -744,15 +763,17 @@ class ActionPlanner:
                                hi - lo + margin)
 
         kept = build(angle) if margin is not None else push
-        if (clearer and ctx is not None and camera_xy is not None
+        if not (clearer and ctx is not None and camera_xy is not None
                 and cfg.push_directions == "sideways"):
-            through = shadow_point if shadow_point is not None else prism.centroid_xy
-            other = build(sideways_mirror(angle, camera_xy, through))
-            swept = (reward.sweep(ctx, kept), reward.sweep(ctx, other))
-            if swept[1] < swept[0]:
-                kept, swept = other, swept[::-1]
-            kept.parameters["side_swept"] = [int(swept[0]), int(swept[1])]
-        return kept
+            return kept, None
+        through = shadow_point if shadow_point is not None else prism.centroid_xy
+        other = build(sideways_mirror(angle, camera_xy, through))
+        swept = (int(reward.sweep(ctx, kept)), int(reward.sweep(ctx, other)))
+        if swept[1] < swept[0]:
+            kept, other, swept = other, kept, swept[::-1]
+        kept.parameters["side_swept"] = [swept[0], swept[1]]
+        other.parameters["side_swept"] = [swept[1], swept[0]]
+        return kept, other
 
     def _is_futile(self, grasp: Grasp) -> bool:
         """Whether a grasp lies within FUTILE_GRASP_RADIUS of a Slide's grasp that did not move
