@@ -84,3 +84,20 @@ def test_dilate_is_the_binary_dilation_by_the_disc():
     yy, xx = np.mgrid[-3:4, -3:4]
     np.testing.assert_array_equal(dilate(mask, GRID, 0.03), ndimage.binary_dilation(
         mask, structure=(xx ** 2 + yy ** 2) <= 9))
+
+
+@pytest.mark.parametrize("widen", [0.0, 0.012, 0.05])
+def test_mark_points_equals_the_numpy_form(widen):
+    """mark_points (compiled) against _mark(_columns(...)): points inside, outside and on
+    the grid's edges, repeated columns, none at all."""
+    from cluttersearch.mapping.sweep import _columns, _mark, mark_points
+
+    grid = VoxelGrid.over_box((-0.2, -0.3, 0.0), (0.2, 0.3, 0.1), 0.01)
+    rng = np.random.default_rng(int(widen * 1000))
+    for count in (0, 1, 40, 700):
+        xy = rng.uniform([-0.25, -0.35], [0.25, 0.35], (count, 2))
+        if count > 1:
+            xy[0] = grid.origin[:2]  # a corner column
+            xy[-1] = xy[-2]  # a repeated point
+        assert np.array_equal(mark_points(grid, xy, widen), _mark(grid, _columns(grid, xy),
+                                                                    widen))

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
 from .grid import VoxelGrid
@@ -58,6 +59,35 @@ def _mark(grid: VoxelGrid, columns: np.ndarray, widen: float) -> np.ndarray:
     keep = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
     mask[i[keep], j[keep]] = True
     return mask
+
+
+@numba.njit(cache=True)
+def _mark_points_kernel(xy, origin_x, origin_y, voxel_size, nx, ny, offsets):
+    """_mark(grid, _columns(grid, xy), widen) in one pass: each point's column (inside the
+    grid only) grown by the disc's offsets (D, 2) int64, clipped to the grid."""
+    mask = np.zeros((nx, ny), np.bool_)
+    seen = np.zeros((nx, ny), np.bool_)
+    for n in range(xy.shape[0]):
+        i = np.int64(np.floor((xy[n, 0] - origin_x) / voxel_size))
+        j = np.int64(np.floor((xy[n, 1] - origin_y) / voxel_size))
+        if i < 0 or i >= nx or j < 0 or j >= ny or seen[i, j]:
+            continue
+        seen[i, j] = True
+        for d in range(offsets.shape[0]):
+            a, b = i + offsets[d, 0], j + offsets[d, 1]
+            if 0 <= a < nx and 0 <= b < ny:
+                mask[a, b] = True
+    return mask
+
+
+def mark_points(grid: VoxelGrid, xy: np.ndarray, widen: float) -> np.ndarray:
+    """(nx, ny) bool: the columns holding the (N, 2) points (metres; inside the grid only),
+    each grown by a disc of `widen` metres: `_mark(grid, _columns(grid, xy), widen)` compiled
+    (that numpy form is its reference in the tests)."""
+    nx, ny = grid.shape[:2]
+    return _mark_points_kernel(np.ascontiguousarray(xy, dtype=np.float64),
+                               float(grid.origin[0]), float(grid.origin[1]),
+                               float(grid.voxel_size), int(nx), int(ny), disc(grid, widen))
 
 
 def dilate(mask: np.ndarray, grid: VoxelGrid, widen: float) -> np.ndarray:
@@ -130,4 +160,4 @@ def swept_columns(grid: VoxelGrid, primitive: str, parameters: dict[str, Any],
     elif "grasp" in p and "goal" in p and not (lifted_clear and primitive == "pick"):
         points.append(_segment(grid, np.asarray(p["grasp"], np.float64)[:2],
                                np.asarray(p["goal"], np.float64)[:2]))
-    return _mark(grid, _columns(grid, np.vstack(points)), widen)
+    return mark_points(grid, np.vstack(points), widen)
