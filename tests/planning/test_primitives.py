@@ -265,8 +265,15 @@ def test_push_side_clearer_keeps_the_side_that_sweeps_less_hidden_space(monkeypa
         assert other.parameters["side_swept"] == [50, 5]
         assert kept.parameters["steps"] == other.parameters["steps"] == drawn.parameters["steps"]
     assert sides == {-1.0, 1.0}  # both sides were drawn
+    planner.config = replace(planner.config, push_side_min_swept=60)  # 50 is too few to turn
+    for _ in range(10):
+        drawn = make_push(label, prism, rng, camera, None, "sideways", True, 0.0)
+        kept, other = planner._sided_and_cut(drawn, prism, camera, None, ctx)
+        assert kept.parameters["direction_deg"] == drawn.parameters["direction_deg"]
     planner.config = replace(planner.config, push_side="drawn")
     assert planner._sided_and_cut(drawn, prism, camera, None, ctx) == (drawn, None)
+    with pytest.raises(ValueError, match="push_side_min_swept"):
+        PlannerConfig(push_side_min_swept=-1)
     with pytest.raises(ValueError, match="push_side"):
         PlannerConfig(push_side="left")
     with pytest.raises(ValueError, match="push_reveal_margin"):

@@ -75,7 +75,7 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "arm_clearance": False, "safe_return": False,
                               "push_unreachable_target": False, "avoid_futile_slides": False,
                               "avoid_futile_pushes": False, "push_side": "drawn",
-                              "push_reveal_margin": None,
+                              "push_side_min_swept": 0, "push_reveal_margin": None,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
                               "free_speed_fraction": 0.5, "information_share": 0.0,
                               "render_samples": 4, "noslip_iterations": 3,
@@ -101,6 +101,7 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "simulation.first_settle": "awake",
                                 "avoid_futile_pushes": False,
                                 "planner.push_side": "drawn",
+                                "planner.push_side_min_swept": 0,
                                 "planner.push_reveal_margin": None}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""

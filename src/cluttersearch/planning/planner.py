@@ -85,6 +85,10 @@ class PlannerConfig:
     into the hidden space beside the object (where the ball may lie); the other sides are
     tried, as a pass of their own, only when no kept candidate of a round is feasible
     (before turned pushes)."""
+    push_side_min_swept: int = 0
+    """With push_side "clearer": a drawn push is put on its other side only when it sweeps at
+    least this many hidden voxels (and the other side fewer); 0: whenever the other side
+    sweeps fewer. About 450 is the target ball's volume (9.5 cm) at 1 cm voxels."""
     push_reveal_margin: float | None = None
     """Metres: when set, a push's stroke is cut (primitives.capped_push) so that its object
     moves at most its own extent along the push plus this much: just beside where it stood,
@@ -175,6 +179,9 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         from .primitives import PUSH_DIRECTIONS
 
+        if self.push_side_min_swept < 0:
+            raise ValueError(f"PlannerConfig.push_side_min_swept {self.push_side_min_swept!r}: "
+                             "expected voxels >= 0")
         if self.push_reveal_margin is not None and not 0.0 <= self.push_reveal_margin <= 0.5:
             raise ValueError(f"PlannerConfig.push_reveal_margin {self.push_reveal_margin!r}: "
                              "expected metres in [0, 0.5] or None")
@@ -769,7 +776,7 @@ class ActionPlanner:
         through = shadow_point if shadow_point is not None else prism.centroid_xy
         other = build(sideways_mirror(angle, camera_xy, through))
         swept = (int(reward.sweep(ctx, kept)), int(reward.sweep(ctx, other)))
-        if swept[1] < swept[0]:
+        if swept[1] < swept[0] and swept[0] >= cfg.push_side_min_swept:
             kept, other, swept = other, kept, swept[::-1]
         kept.parameters["side_swept"] = [swept[0], swept[1]]
         other.parameters["side_swept"] = [swept[1], swept[0]]
