@@ -2,6 +2,7 @@
 track, memory, complete, shadows, plan, execute, over one episode per seed and agent.
 
     python benchmarks/bench_step.py [--scene D1] [--seeds 0 1 2] [--agents baseline full]
+        [--set planner.push_side=clearer ...]
 
 Each agent's "decision" is segment + map + track + memory + complete + shadows + plan (what it
 spends between a frame and its action). The memory row is what memory adds over the baseline
@@ -15,7 +16,8 @@ import argparse
 
 import numpy as np
 
-from cluttersearch.agent import AGENTS
+from cluttersearch.agent import AGENTS, AgentConfig
+from cluttersearch.config import ConfigError, parse_assignments, with_settings
 from cluttersearch.experiments.episode import run_sim_episode
 from cluttersearch.world.scene import find_scene, load_scene
 
@@ -30,15 +32,21 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--agents", nargs="+", default=["baseline", "memory", "completion",
                                                          "full"], choices=AGENTS)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a setting of `cluttersearch config` for every agent")
     args = parser.parse_args()
+    try:
+        config = with_settings(AgentConfig(), parse_assignments(args.set), "--set")
+    except ConfigError as error:
+        parser.error(str(error))
     scene = load_scene(find_scene(args.scene))
     for agent in dict.fromkeys(["baseline", *args.agents]):  # warm-up: numba, caches
-        run_sim_episode(scene, agent, seed=99, max_actions=1)
+        run_sim_episode(scene, agent, seed=99, max_actions=1, config=config)
     steps: dict[str, list[dict[str, float]]] = {}
     for agent in dict.fromkeys(["baseline", *args.agents]):
         rows = []
         for seed in args.seeds:
-            record = run_sim_episode(scene, agent, seed=seed)
+            record = run_sim_episode(scene, agent, seed=seed, config=config)
             rows += [s["timing_s"] for s in record["steps"]]
             print(f"{agent} seed {seed}: success={record['success']} "
                   f"actions={record['actions']}")
