@@ -9,8 +9,8 @@ two give the same voxels, and how far the per-voxel free space is from the exact
     python benchmarks/bench_integration.py [--repeats 15]
 
 Each timed call of `integrate` gets a Belief made before the clock starts (as pyoctomap's
-OcTree is), and the frames after the first reuse the head camera's lattice projection
-(raycast.lattice_projection: the camera does not move between frames); both sides' figures
+OcTree is), and the frames after the first reuse the head camera's voxel footprints
+(raycast.voxel_footprints: the camera does not move between frames); both sides' figures
 are medians over the repeats, each side's first call (compilation, first allocation)
 left out.
 """

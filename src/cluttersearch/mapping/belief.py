@@ -211,9 +211,16 @@ def voxels_by_label(labels: np.ndarray) -> dict[int, np.ndarray]:
     if len(flat) == 0:  # an empty segmentation: no object voxels
         return {}
     starts = np.flatnonzero(np.r_[True, voxel_labels[1:] != voxel_labels[:-1]])
-    ends = np.r_[starts[1:], len(flat)].astype(np.int64)
-    return {int(voxel_labels[a]): np.column_stack(np.unravel_index(flat[a:b], labels.shape))
-            for a, b in zip(starts, ends, strict=True)}
+    return _grouped(flat, np.r_[starts, len(flat)], voxel_labels[starts], labels.shape)
+
+
+def _grouped(flat: np.ndarray, bounds: np.ndarray, values: np.ndarray,
+             shape: tuple[int, ...]) -> dict[int, np.ndarray]:
+    """Flat voxel indices (M,) grouped by label: values[n]'s voxels are flat[bounds[n]:
+    bounds[n + 1]] -> label -> (K, 3) int64 indices."""
+    return {int(values[n]): np.column_stack(np.unravel_index(flat[bounds[n]:bounds[n + 1]],
+                                                             shape))
+            for n in range(len(values))}
 
 
 def index_objects(belief: Belief, target_label: int = 0) -> None:
@@ -223,9 +230,7 @@ def index_objects(belief: Belief, target_label: int = 0) -> None:
     threshold = np.float32(logit(belief.sensor.occupancy_threshold))  # numpy's comparison
     flat, starts, values = occupied_label_order(belief.labels, belief.log_odds, belief.observed,
                                                 belief.completed, threshold)
-    shape = belief.labels.shape
-    belief.object_voxels = {int(values[n]): np.column_stack(np.unravel_index(
-        flat[starts[n]:starts[n + 1]], shape)) for n in range(len(values))}
+    belief.object_voxels = _grouped(flat, starts, values, belief.labels.shape)
     belief.target_label = target_label if target_label in belief.object_voxels else 0
 
 

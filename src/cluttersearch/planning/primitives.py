@@ -92,23 +92,27 @@ def make_push(label: int, prism: Prism, rng: np.random.Generator,
     sideways, the authors'), so that the hand starts on the object's seen side, never in
     its shadow; near_start as push_candidate."""
     if directions == "sideways" and camera_xy is not None:
-        through = (np.asarray(shadow_point, np.float64)[:2] if shadow_point is not None
-                   else prism.centroid_xy)
-        ray = through - np.asarray(camera_xy, np.float64)
+        through = shadow_point if shadow_point is not None else prism.centroid_xy
         side = 1.0 if rng.random() < 0.5 else -1.0
         turn = float(np.deg2rad(rng.uniform(0.0, turn_deg))) if turn_deg > 0.0 else 0.0
-        angle = float(np.arctan2(ray[1], ray[0]) + side * (np.pi / 2 - turn))
+        angle = float(viewing_ray_angle(camera_xy, through) + side * (np.pi / 2 - turn))
     else:
         angle = float(rng.uniform(-np.pi, np.pi))
     steps = int(rng.integers(PUSH_STEPS[0], PUSH_STEPS[1] + 1))
     return push_candidate(label, prism, angle, steps, near_start)
 
 
+def viewing_ray_angle(camera_xy: np.ndarray, through_xy: np.ndarray) -> float:
+    """Heading (radians, table frame) of the camera's viewing ray from camera_xy through
+    through_xy ((2,) metres each, or longer: the first two taken)."""
+    ray = np.asarray(through_xy, np.float64)[:2] - np.asarray(camera_xy, np.float64)[:2]
+    return float(np.arctan2(ray[1], ray[0]))
+
+
 def sideways_mirror(angle: float, camera_xy: np.ndarray, through_xy: np.ndarray) -> float:
     """The heading (radians, table frame) mirrored about the camera's viewing ray through
     `through_xy` (2,) metres: a sideways push's other side, turned as much from the ray."""
-    ray = np.asarray(through_xy, np.float64)[:2] - np.asarray(camera_xy, np.float64)[:2]
-    return float(2.0 * np.arctan2(ray[1], ray[0]) - angle)
+    return float(2.0 * viewing_ray_angle(camera_xy, through_xy) - angle)
 
 
 def capped_push(label: int, prism: Prism, angle: float, steps: int, near_start: bool,
