@@ -168,6 +168,7 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "push_turn_deg": config.planner.push_turn_deg,
            "push_side": config.planner.push_side,
            "push_side_min_swept": config.planner.push_side_min_swept,
+           "sweep_completed": config.planner.sweep_completed,
            "push_reveal_margin": config.planner.push_reveal_margin,
            "information_share": config.planner.information_share,
            "target_hue_range": [float(v) for v in config.detector.hue_range],

@@ -71,3 +71,39 @@ def test_a_push_s_stroke_counts_where_the_hand_runs():
     assert reward.sweep(ctx, push) > 0
     ctx_far = _scene((0.0, 0.2), occluder=2)
     assert reward.sweep(ctx_far, push) == 0
+
+
+def _completed_scene(at: tuple[float, float], label: int) -> reward.SceneContext:
+    """_scene's object, no shadow voxels, and a 6 x 6 x 8 cm block of completed voxels of
+    object `label` centred at `at` (metres)."""
+    ctx = _scene((0.0, 0.0), occluder=1)
+    belief = ctx.belief
+    si, sj = _index(*at)
+    block = np.array([(a, b, c) for a in range(si - 3, si + 3) for b in range(sj - 3, sj + 3)
+                      for c in range(0, 8)], np.int64)
+    belief.labels[tuple(block.T)] = label
+    belief.completed[tuple(block.T)] = True
+    belief.object_voxels[label] = np.concatenate([belief.object_voxels.get(label, block[:0]),
+                                                  block])
+    empty = np.zeros((0, 3), np.int64)
+    return reward.SceneContext(belief, Shadows(empty, np.zeros(0, np.int32)), np.eye(4),
+                               np.eye(3), 1, 1, np.zeros((0, 3)), np.zeros(0, np.int32),
+                               np.zeros((0, 3)), np.zeros(0, bool), {1: np.zeros(3)})
+
+
+def test_with_sweep_completed_a_neighbour_s_completed_back_is_hidden_space_at_risk():
+    ctx = _completed_scene((0.15, 0.0), label=2)
+    assert reward.sweep(ctx, _slide((0.20, 0.0))) == 0  # shadows only: completed is not hidden
+    ctx = _completed_scene((0.15, 0.0), label=2)
+    ctx.sweep_completed = True
+    assert reward.sweep(ctx, _slide((0.20, 0.0))) == 6 * 6 * 8
+    assert reward.sweep(ctx, _slide((-0.20, 0.0))) == 0
+
+
+def test_with_sweep_completed_the_object_s_own_completed_back_beside_it_is_left_out():
+    own = _completed_scene((0.035, 0.0), label=1)
+    own.sweep_completed = True
+    other = _completed_scene((0.035, 0.0), label=2)
+    other.sweep_completed = True
+    assert reward.sweep(own, _slide((0.20, 0.0))) == 0
+    assert reward.sweep(other, _slide((0.20, 0.0))) > 0

@@ -89,6 +89,12 @@ class PlannerConfig:
     """With push_side "clearer": a drawn push is put on its other side only when it sweeps at
     least this many hidden voxels (and the other side fewer); 0: whenever the other side
     sweeps fewer. About 450 is the target ball's volume (9.5 cm) at 1 cm voxels."""
+    sweep_completed: bool = False
+    """Whether the hidden voxels a candidate sweeps (planning.reward.sweep: push_side
+    "clearer", push_side_min_swept and sweep_weight read it) include completed ones:
+    completion's guess of an object's unseen back is space no camera saw, where the ball may
+    lie, and without this a completed agent's sweep counts none of the ball's place that the
+    network filled. Off (the default, before 0.16.0): shadow voxels only."""
     push_reveal_margin: float | None = None
     """Metres: when set, a push's stroke is cut (primitives.capped_push) so that its object
     moves at most its own extent along the push plus this much: just beside where it stood,
@@ -437,6 +443,7 @@ class ActionPlanner:
             return []
         cfg = self.config
         ctx = reward.build_context(belief, shadows, observation)
+        ctx.sweep_completed = self.config.sweep_completed
         prisms = self.prisms(belief)
         candidates = []
         if belief.target_label in prisms:
@@ -461,6 +468,7 @@ class ActionPlanner:
         """`exact` for each candidate in turn, lazily, with the reward context and obstacle
         grid of the belief made once: yields (action or None, why not)."""
         ctx = reward.build_context(belief, shadows, observation)
+        ctx.sweep_completed = self.config.sweep_completed
         occupied_all = (belief.labels > 0).astype(np.uint8)
         for candidate in candidates:
             yield self._try_exact(candidate, ctx, belief, occupied_all,
@@ -560,6 +568,7 @@ class ActionPlanner:
         if not belief.object_voxels:
             return PlanResult(None, "the belief holds no object segments")
         ctx = reward.build_context(belief, shadows, observation)
+        ctx.sweep_completed = self.config.sweep_completed
         prisms = self.prisms(belief)
         self._prisms_now = prisms  # for _shortened_push
         occupied_all = (belief.labels > 0).astype(np.uint8)

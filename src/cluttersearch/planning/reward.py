@@ -22,7 +22,10 @@
   or strokes the hand along (`mapping.sweep`), where a hidden target would be knocked
   (before 0.3.0 nothing kept a Slide from dragging through the shadow that hid the ball).
   The moved object's own shadow within OWN_DEPTH of where it stands is left out: that is
-  mostly the object's own unseen back, which any motion of it sweeps.
+  mostly the object's own unseen back, which any motion of it sweeps. With
+  SceneContext.sweep_completed the completed voxels count as hidden too (completion's guess
+  of an object's back is still space no camera saw, where the ball may lie), the moved
+  object's own within OWN_DEPTH left out as its shadow is.
 """
 
 from __future__ import annotations
@@ -72,6 +75,7 @@ class SceneContext:
     shadow_fronts: np.ndarray | None = None  # (S,) shadow_pixels' front, 0 outside the image
     by_pixel: tuple | None = None  # (order (S_in,), start (H*W+1,)): shadow voxels per pixel
     per_label: dict[int, tuple] = field(default_factory=dict)  # see _label_terms
+    sweep_completed: bool = False  # sweep counts completed voxels as hidden (PlannerConfig)
 
 
 def build_context(belief: BeliefLayers, shadows: Shadows, observation: Observation
@@ -295,6 +299,17 @@ def _low_shadow(ctx: SceneContext) -> np.ndarray:
     return ctx.shadow_centres[:, 2] < SWEEP_HEIGHT
 
 
+def _low_completed(ctx: SceneContext) -> np.ndarray:
+    """(C, 3) int64: the completed voxels whose centre lies below SWEEP_HEIGHT (sensed ones
+    excluded: a voxel both sensed and completed is seen)."""
+    belief = ctx.belief
+    grid = belief.grid
+    below = int(np.ceil((SWEEP_HEIGHT - grid.origin[2]) / grid.voxel_size - 0.5))
+    below = min(max(below, 0), grid.shape[2])
+    completed = belief.completed[:, :, :below] & ~belief.sensed_occupied[:, :, :below]
+    return np.argwhere(completed)
+
+
 def _column_counts(shape: tuple[int, ...], voxels: np.ndarray) -> np.ndarray:
     """(nx, ny) int64: how many of the (N, 3) voxels lie in each column."""
     return np.bincount(voxels[:, 0] * shape[1] + voxels[:, 1],
@@ -306,6 +321,8 @@ def sweep(ctx: SceneContext, candidate: Candidate) -> int:
     grid = ctx.belief.grid
     if ctx.hidden_low is None:
         ctx.hidden_low = _column_counts(grid.shape, ctx.shadows.voxels[_low_shadow(ctx)])
+        if ctx.sweep_completed:
+            ctx.hidden_low += _column_counts(grid.shape, _low_completed(ctx))
     if not ctx.hidden_low.any():
         return 0
     label = candidate.label
@@ -314,6 +331,10 @@ def sweep(ctx: SceneContext, candidate: Candidate) -> int:
         voxels = belief.object_voxels.get(label, np.zeros((0, 3), np.int64))
         voxels = voxels[~belief.remembered[tuple(voxels.T)]] if len(voxels) else voxels
         own = ctx.shadows.voxels[_low_shadow(ctx) & (ctx.shadows.occluders == label)]
+        if ctx.sweep_completed:
+            mine = _low_completed(ctx)
+            mine = mine[belief.labels[tuple(mine.T)] == label]
+            own = np.concatenate([own, mine])
         near = dilate(footprint(grid, voxels), grid, OWN_DEPTH)
         ctx.own_near[label] = _column_counts(grid.shape, own) * near
         ctx.footprints[label] = Footprint.of(grid, voxels)
