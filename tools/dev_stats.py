@@ -22,6 +22,16 @@ from cluttersearch.experiments.compare import load_episodes
 from cluttersearch.experiments.mechanisms import repeated_pushes
 
 
+def _last_action(record: dict) -> str:
+    """The last step's primitive, and which planner pass chose it (a failed episode's)."""
+    step = record["steps"][-1]
+    reason = step.get("plan_reason", "")
+    how = ("other side" if "on their other side" in reason else
+           "turned" if "pushes turned" in reason else
+           "target" if step.get("object_is_target") else "")
+    return f"{step['primitive']} ({how})" if how else step["primitive"]
+
+
 def load(root: Path) -> dict[str, dict[tuple[str, int], dict]]:
     """agent -> (scene, seed) -> finished record, from ROOT/AGENT/SCENE/seedN/episode.json."""
     return {folder.name: load_episodes(folder) for folder in sorted(Path(root).iterdir())
@@ -55,10 +65,16 @@ def describe(agent: str, records: dict) -> None:
     pushed = sum("out of reach: pushed" in s.get("plan_reason", "") for r in rs
                  for s in r["steps"])
     turned = sum("pushes turned" in s.get("plan_reason", "") for r in rs for s in r["steps"])
-    if relaxed or pushed or turned:
+    others = sum("on their other side" in s.get("plan_reason", "") for r in rs
+                 for s in r["steps"])
+    if relaxed or pushed or turned or others:
         print(f"{'':14s} planned without the contact checks {relaxed} times; out-of-reach "
               f"target pushed {pushed} times; turned pushes (no sideways one feasible) "
-              f"{turned} of {sum(len(r['steps']) for r in rs)} steps")
+              f"{turned}, pushes on their other side (no clearer one feasible) {others} of "
+              f"{sum(len(r['steps']) for r in rs)} steps")
+    last = Counter(_last_action(r) for r in rs if r.get("failure") and r["steps"])
+    if last:
+        print(f"{'':14s} the last action of each failed episode: {dict(last)}")
     if stalls or homes:
         print(f"{'':14s} stall guard cut short: {dict(stalls)}; ways home: {dict(homes)}")
     if mech:
