@@ -164,6 +164,12 @@ class PlannerConfig:
     """Plan the primitives (grasps, push contact) on each object's sensed voxels only; its
     completed voxels still count as obstacles and as known space. Off: the paper's way, the
     completed object is the object."""
+    seen_grasps: bool = False
+    """An object whose prism (with its completion) admits no grasp (wider than the hand
+    opens, along every closing direction) gets the grasps of the prism of its sensed voxels
+    for its Slides (and pick-and-place), the Slide still moving the whole object: where the
+    network overfills an occluder's back, the object the baseline slides away is otherwise
+    left to Pushes alone. Off (the default, before 0.16.0): no grasp, no Slide."""
     shorten_pushes: bool = True
     """A Push whose stroke or retreat leaves every arm's reach (IK fails there) is tried
     again cut short (ActionPlanner._shortened_push: ending before the farthest waypoint an
@@ -177,6 +183,13 @@ class PlannerConfig:
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the
     sensor "seen" of them, as every other grasp (finger_clearance)."""
+    collision_voxels: str = "every"
+    """Which voxels of the other objects the reward's collision term counts the hand
+    against: "every" one this frame's objects hold, completed ones included (the default,
+    as the authors, whose objects are their completed shapes), or the ones the sensor
+    "seen" (completion's guesses left out, as the open-finger and arm-link checks): a push
+    stroking through a neighbour's completed back, where the network may have claimed the
+    hidden ball's place, then costs nothing."""
     start_clearance: str = "every"
     """What the hand at a candidate's start pose (a Pick's or Slide's grasp, a Push's first
     pose down) must clear besides the table: "every" occupied voxel (the default; a grasp's
@@ -194,7 +207,8 @@ class PlannerConfig:
                              "expected metres in [0, 0.5] or None")
         for name, allowed in (("push_directions", PUSH_DIRECTIONS), ("push_side", PUSH_SIDES),
                               ("target_clearance", TARGET_CLEARANCE),
-                              ("start_clearance", TARGET_CLEARANCE)):
+                              ("start_clearance", TARGET_CLEARANCE),
+                              ("collision_voxels", TARGET_CLEARANCE)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"PlannerConfig.{name} {getattr(self, name)!r}: expected one "
                                  f"of {', '.join(allowed)}")
@@ -351,6 +365,7 @@ class ActionPlanner:
         self._seen: dict[int, np.ndarray] = {}  # _seen_obstacles_except, same belief
         self._start_all: np.ndarray | None = None  # _start_obstacles of a whole object
         self._prisms_now: dict[int, Prism] | None = None  # this step's prisms (_plan)
+        self._seen_prisms: dict[int, Prism] = {}  # label -> its sensed voxels' (seen_grasps)
         self._target_zone_for: BeliefLayers | None = None  # the belief _target_zone was made from
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
         self._contact_checks = True  # off while `plan` tries again without them
@@ -404,11 +419,17 @@ class ActionPlanner:
         completion (remembered voxels are space, not part of the object acted on, as the
         authors'); an object memory alone holds is not acted on."""
         out = {}
+        self._seen_prisms = {}
+        g = belief.grid
         for k, v in belief.object_voxels.items():
             current = v[~belief.remembered[tuple(v.T)]]
             if len(current):
-                out[k] = object_prism(belief.grid.centers(self._prism_voxels(belief, current)),
-                                      belief.grid.voxel_size)
+                out[k] = object_prism(g.centers(self._prism_voxels(belief, current)),
+                                      g.voxel_size)
+                if self.config.seen_grasps:
+                    seen = current[~belief.completed[tuple(current.T)]]
+                    if 0 < len(seen) < len(current):
+                        self._seen_prisms[k] = object_prism(g.centers(seen), g.voxel_size)
         return out
 
     def target_picks(self, belief: BeliefLayers, prisms: dict[int, Prism], rng: np.random.Generator,
@@ -747,6 +768,9 @@ class ActionPlanner:
                     continue
                 if label not in grasps_of:
                     grasps_of[label] = prism_grasps(prism, self.max_opening)
+                    if not grasps_of[label] and label in self._seen_prisms:  # seen_grasps
+                        grasps_of[label] = prism_grasps(self._seen_prisms[label],
+                                                        self.max_opening)
                 grasps = [g for g in grasps_of[label]
                           if not self._is_futile(g)][: cfg.grasps_per_slide]
                 if not grasps:
@@ -974,11 +998,14 @@ class ActionPlanner:
         return tuple(cfg.weights)
 
     def _collision_obstacles(self, belief: BeliefLayers, label: int) -> np.ndarray:
-        """The collision term's obstacles: other objects' voxels this frame confirms."""
+        """The collision term's obstacles: other objects' voxels this frame confirms
+        (PlannerConfig.collision_voxels: completed ones too, or the seen ones only)."""
         self._reset_cache(belief)
         if label not in self._collision:
-            self._collision[label] = (self._obstacles_except(belief, label)
-                                      & ~belief.remembered).astype(np.uint8)
+            other = (self._seen_obstacles_except(belief, label)
+                     if self.config.collision_voxels == "seen"
+                     else self._obstacles_except(belief, label))
+            self._collision[label] = (other & ~belief.remembered).astype(np.uint8)
         return self._collision[label]
 
     def _seen_obstacles_except(self, belief: BeliefLayers, label: int) -> np.ndarray:
