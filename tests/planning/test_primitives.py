@@ -310,3 +310,68 @@ def test_push_side_both_makes_each_drawn_push_and_its_mirror_candidates():
             for drawn, mirror in zip(pushes[1::2], pushes[0::2], strict=True):
                 assert drawn.parameters["side_swept"] == mirror.parameters["side_swept"][::-1]
     assert counts["both"] == 2 * counts["drawn"] > 0
+
+
+def test_seen_grasps_gives_an_object_completed_too_wide_to_grasp_its_sensed_prism_s_grasps():
+    """An object seen 4 cm wide that completion fills out to 30 cm admits no grasp of its
+    prism; with seen_grasps its Slides grasp its sensed part, and a grasp of it is planned
+    where the sensed part stands (the Slide moving the whole object)."""
+    from dataclasses import replace
+
+    from cluttersearch.mapping.belief import Belief
+    from cluttersearch.mapping.shadows import Shadows
+    from cluttersearch.planning.selection import ObjectSelector
+
+    scene, world, obs, _, _, planner, _, _ = one_box_world()
+    grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
+    belief = Belief(grid)
+    i, j, _ = grid.index_of(np.array([[0.0, 0.0, 0.0]]))[0]
+    seen = np.array([(a, b, c) for a in range(i - 2, i + 2) for b in range(j - 2, j + 2)
+                     for c in range(0, 10)])
+    wide = np.array([(a, b, c) for a in range(i - 2, i + 28) for b in range(j - 15, j + 15)
+                     for c in range(0, 10)])
+    belief.labels[tuple(wide.T)] = 1
+    belief.observed[tuple(seen.T)] = True
+    belief.log_odds[tuple(seen.T)] = 5.0
+    belief.completed[tuple(wide.T)] = True
+    belief.completed[tuple(seen.T)] = False
+    belief.object_voxels = {1: wide}
+    shadow = np.array([(a, b, 12) for a in range(i + 30, i + 33) for b in range(j, j + 3)])
+    shadows = Shadows(shadow, np.full(len(shadow), 1, np.int32))
+    slides = {}
+    for on in (False, True):
+        planner.config = replace(planner.config, seen_grasps=on, push_samples=0,
+                                 slide_samples=4)
+        prisms = planner.prisms(belief)
+        slides[on] = planner._sample_candidates(ObjectSelector(belief, shadows), prisms,
+                                                np.random.default_rng(0))
+    assert slides[False] == []
+    assert slides[True] and all(c.primitive == "slide" for c in slides[True])
+    for cand in slides[True]:
+        grasp = np.asarray(cand.parameters["grasp"][:2])
+        assert np.linalg.norm(grasp - grid.centers(np.array([[i, j, 0]]))[0, :2]) < 0.04
+
+
+def test_collision_voxels_seen_leaves_completed_voxels_out_of_the_collision_term():
+    from dataclasses import replace
+
+    from cluttersearch.mapping.belief import Belief
+
+    scene, world, obs, _, _, planner, _, _ = one_box_world()
+    grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
+    belief = Belief(grid)
+    seen, completed = np.array([[10, 10, 2]]), np.array([[12, 10, 2]])
+    belief.labels[tuple(np.vstack([seen, completed]).T)] = 2
+    belief.observed[tuple(seen.T)] = True
+    belief.log_odds[tuple(seen.T)] = 5.0
+    belief.completed[tuple(completed.T)] = True
+    belief.object_voxels = {2: np.vstack([seen, completed])}
+    counted = {}
+    for which in ("every", "seen"):
+        planner.config = replace(planner.config, collision_voxels=which)
+        planner._reset_cache(Belief(grid))  # a fresh cache for each setting
+        counted[which] = planner._collision_obstacles(belief, 1)
+    assert counted["every"][tuple(completed[0])] and counted["every"][tuple(seen[0])]
+    assert not counted["seen"][tuple(completed[0])] and counted["seen"][tuple(seen[0])]
+    with pytest.raises(ValueError, match="collision_voxels"):
+        PlannerConfig(collision_voxels="some")
