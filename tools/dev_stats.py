@@ -87,6 +87,13 @@ def describe(agent: str, records: dict) -> None:
                      f"{len(room)} hidden steps)" if room else "")
         print(f"{'':14s} per step: target believed free {free:.3f}, ghost voxels "
               f"{ghosts:.1f}, shadow blamed on unseen objects {unseen:.3f}{room_text}")
+        hidden = [m for m in mech if m.get("target_occluder_candidates") is not None]
+        if hidden:
+            slideless = np.mean(["slide" not in m["target_occluder_candidates"]
+                                 for m in hidden])
+            acted = np.mean([bool(m.get("acted_on_target_occluder")) for m in hidden])
+            print(f"{'':14s} hidden steps {len(hidden)}: the target's occluder without a "
+                  f"Slide candidate {slideless:.2f}, moved {acted:.2f}")
 
 
 def paired(a: dict, b: dict, label: str) -> None:
