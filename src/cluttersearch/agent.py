@@ -169,7 +169,6 @@ def describe(spec: AgentSpec, config: AgentConfig) -> dict:
            "push_side": config.planner.push_side,
            "push_side_min_swept": config.planner.push_side_min_swept,
            "sweep_completed": config.planner.sweep_completed,
-           "collision_voxels": config.planner.collision_voxels,
            "seen_grasps": config.planner.seen_grasps,
            "push_reveal_margin": config.planner.push_reveal_margin,
            "information_share": config.planner.information_share,

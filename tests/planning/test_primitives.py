@@ -351,27 +351,3 @@ def test_seen_grasps_gives_an_object_completed_too_wide_to_grasp_its_sensed_pris
         grasp = np.asarray(cand.parameters["grasp"][:2])
         assert np.linalg.norm(grasp - grid.centers(np.array([[i, j, 0]]))[0, :2]) < 0.04
 
-
-def test_collision_voxels_seen_leaves_completed_voxels_out_of_the_collision_term():
-    from dataclasses import replace
-
-    from cluttersearch.mapping.belief import Belief
-
-    scene, world, obs, _, _, planner, _, _ = one_box_world()
-    grid = VoxelGrid.over_box(scene.workspace.lower, scene.workspace.upper, 0.01)
-    belief = Belief(grid)
-    seen, completed = np.array([[10, 10, 2]]), np.array([[12, 10, 2]])
-    belief.labels[tuple(np.vstack([seen, completed]).T)] = 2
-    belief.observed[tuple(seen.T)] = True
-    belief.log_odds[tuple(seen.T)] = 5.0
-    belief.completed[tuple(completed.T)] = True
-    belief.object_voxels = {2: np.vstack([seen, completed])}
-    counted = {}
-    for which in ("every", "seen"):
-        planner.config = replace(planner.config, collision_voxels=which)
-        planner._reset_cache(Belief(grid))  # a fresh cache for each setting
-        counted[which] = planner._collision_obstacles(belief, 1)
-    assert counted["every"][tuple(completed[0])] and counted["every"][tuple(seen[0])]
-    assert not counted["seen"][tuple(completed[0])] and counted["seen"][tuple(seen[0])]
-    with pytest.raises(ValueError, match="collision_voxels"):
-        PlannerConfig(collision_voxels="some")

@@ -76,8 +76,7 @@ ADDED_KEYS: dict[str, Any] = {"sensed_prisms": False, "rays": "per-point", "phys
                               "push_unreachable_target": False, "avoid_futile_slides": False,
                               "avoid_futile_pushes": False, "push_side": "drawn",
                               "push_side_min_swept": 0, "push_reveal_margin": None,
-                              "sweep_completed": False, "collision_voxels": "every",
-                              "seen_grasps": False,
+                              "sweep_completed": False, "seen_grasps": False,
                               "near_push_start": False, "push_turn_deg": 0.0, "target_room": 0.0,
                               "free_speed_fraction": 0.5, "information_share": 0.0,
                               "render_samples": 4, "noslip_iterations": 3,
@@ -106,7 +105,6 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.push_side_min_swept": 0,
                                 "planner.push_reveal_margin": None,
                                 "planner.sweep_completed": False,
-                                "planner.collision_voxels": "every",
                                 "planner.seen_grasps": False}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""

@@ -183,13 +183,6 @@ class PlannerConfig:
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the
     sensor "seen" of them, as every other grasp (finger_clearance)."""
-    collision_voxels: str = "every"
-    """Which voxels of the other objects the reward's collision term counts the hand
-    against: "every" one this frame's objects hold, completed ones included (the default,
-    as the authors, whose objects are their completed shapes), or the ones the sensor
-    "seen" (completion's guesses left out, as the open-finger and arm-link checks): a push
-    stroking through a neighbour's completed back, where the network may have claimed the
-    hidden ball's place, then costs nothing."""
     start_clearance: str = "every"
     """What the hand at a candidate's start pose (a Pick's or Slide's grasp, a Push's first
     pose down) must clear besides the table: "every" occupied voxel (the default; a grasp's
@@ -207,8 +200,7 @@ class PlannerConfig:
                              "expected metres in [0, 0.5] or None")
         for name, allowed in (("push_directions", PUSH_DIRECTIONS), ("push_side", PUSH_SIDES),
                               ("target_clearance", TARGET_CLEARANCE),
-                              ("start_clearance", TARGET_CLEARANCE),
-                              ("collision_voxels", TARGET_CLEARANCE)):
+                              ("start_clearance", TARGET_CLEARANCE)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"PlannerConfig.{name} {getattr(self, name)!r}: expected one "
                                  f"of {', '.join(allowed)}")
@@ -998,14 +990,11 @@ class ActionPlanner:
         return tuple(cfg.weights)
 
     def _collision_obstacles(self, belief: BeliefLayers, label: int) -> np.ndarray:
-        """The collision term's obstacles: other objects' voxels this frame confirms
-        (PlannerConfig.collision_voxels: completed ones too, or the seen ones only)."""
+        """The collision term's obstacles: other objects' voxels this frame confirms."""
         self._reset_cache(belief)
         if label not in self._collision:
-            other = (self._seen_obstacles_except(belief, label)
-                     if self.config.collision_voxels == "seen"
-                     else self._obstacles_except(belief, label))
-            self._collision[label] = (other & ~belief.remembered).astype(np.uint8)
+            self._collision[label] = (self._obstacles_except(belief, label)
+                                      & ~belief.remembered).astype(np.uint8)
         return self._collision[label]
 
     def _seen_obstacles_except(self, belief: BeliefLayers, label: int) -> np.ndarray:
