@@ -270,13 +270,6 @@ def test_push_side_clearer_keeps_the_side_that_sweeps_less_hidden_space(monkeypa
         drawn = make_push(label, prism, rng, camera, None, "sideways", True, 0.0)
         kept, other = planner._sided_and_cut(drawn, prism, camera, None, ctx)
         assert kept.parameters["direction_deg"] == drawn.parameters["direction_deg"]
-    planner.config = replace(planner.config, push_side="both")  # the mirror, unswapped
-    for _ in range(10):
-        drawn = make_push(label, prism, rng, camera, None, "sideways", True, 0.0)
-        kept, other = planner._sided_and_cut(drawn, prism, camera, None, ctx)
-        assert kept.parameters["direction_deg"] == drawn.parameters["direction_deg"]
-        assert (np.sin(np.deg2rad(kept.parameters["direction_deg"]))
-                * np.sin(np.deg2rad(other.parameters["direction_deg"]))) < 0
     planner.config = replace(planner.config, push_side="drawn")
     assert planner._sided_and_cut(drawn, prism, camera, None, ctx) == (drawn, None)
     with pytest.raises(ValueError, match="push_side_min_swept"):
@@ -285,31 +278,6 @@ def test_push_side_clearer_keeps_the_side_that_sweeps_less_hidden_space(monkeypa
         PlannerConfig(push_side="left")
     with pytest.raises(ValueError, match="push_reveal_margin"):
         PlannerConfig(push_reveal_margin=-0.1)
-
-
-def test_push_side_both_makes_each_drawn_push_and_its_mirror_candidates():
-    """With push_side "both" every sampled sideways push comes with its mirror about the
-    viewing ray among the candidates (none kept back for a fallback pass)."""
-    from dataclasses import replace
-
-    from cluttersearch.planning import reward
-    from cluttersearch.planning.selection import ObjectSelector
-
-    scene, world, obs, belief, shadows, planner, label, prism = one_box_world()
-    ctx = reward.build_context(belief, shadows, obs)
-    camera = obs.camera_position[:2]
-    counts = {}
-    for side in ("drawn", "both"):
-        planner.config = replace(planner.config, push_side=side, slide_samples=0)
-        selector = ObjectSelector(belief, shadows)
-        pushes = planner._sample_candidates(selector, {label: prism},
-                                            np.random.default_rng(0), camera, 0.0, ctx)
-        counts[side] = len(pushes)
-        assert planner._other_sides == []
-        if side == "both":
-            for drawn, mirror in zip(pushes[1::2], pushes[0::2], strict=True):
-                assert drawn.parameters["side_swept"] == mirror.parameters["side_swept"][::-1]
-    assert counts["both"] == 2 * counts["drawn"] > 0
 
 
 def test_seen_grasps_gives_an_object_completed_too_wide_to_grasp_its_sensed_prism_s_grasps():

@@ -84,8 +84,7 @@ class PlannerConfig:
     (planning.reward.sweep; a tie keeps the drawn one), so that the hand does not stroke
     into the hidden space beside the object (where the ball may lie); the other sides are
     tried, as a pass of their own, only when no kept candidate of a round is feasible
-    (before turned pushes); "both": the drawn push and its mirror are both candidates, for
-    the reward to choose between (with sweep_weight, what each side sweeps weighs in)."""
+    (before turned pushes)."""
     push_side_min_swept: int = 0
     """With push_side "clearer": a drawn push is put on its other side only when it sweeps at
     least this many hidden voxels (and the other side fewer); 0: whenever the other side
@@ -206,7 +205,7 @@ class PlannerConfig:
                                  f"of {', '.join(allowed)}")
 
 
-PUSH_SIDES = ("drawn", "clearer", "both")
+PUSH_SIDES = ("drawn", "clearer")
 """PlannerConfig.push_side's values."""
 MIN_SHORT_PUSH_M = 0.05  # metres a shortened push must still move its object
 MAX_PUSH_SHORTENINGS = 4  # times one push is cut shorter (shorten_pushes)
@@ -750,10 +749,7 @@ class ActionPlanner:
                                      cfg.push_directions, cfg.near_push_start, turn_deg)
                     push, other = self._sided_and_cut(push, prism, camera_xy,
                                                       selector.last_point, ctx)
-                    if other is not None and cfg.push_side == "both":
-                        if not self._is_futile_push(other):
-                            candidates.append(other)
-                    elif other is not None:
+                    if other is not None:
                         self._other_sides.append(other)
                     if not self._is_futile_push(push):
                         candidates.append(push)
@@ -782,11 +778,10 @@ class ActionPlanner:
         """The sampled push, cut to PlannerConfig.push_reveal_margin and put on the side
         push_side says (the push itself when both are at their defaults), and with
         "clearer" the other side (None otherwise), which `_plan` tries only when no kept
-        one is feasible; with "both" the drawn push and its mirror, unswapped. Both record
-        the hidden voxels each side sweeps as parameters["side_swept"] (this one's, the
-        other's)."""
+        one is feasible. Both record the hidden voxels each side sweeps as
+        parameters["side_swept"] (this one's, the other's)."""
         cfg = self.config
-        margin, clearer = cfg.push_reveal_margin, cfg.push_side in ("clearer", "both")
+        margin, clearer = cfg.push_reveal_margin, cfg.push_side == "clearer"
         if margin is None and not clearer:
             return push, None
         angle = float(np.deg2rad(push.parameters["direction_deg"]))
@@ -806,8 +801,7 @@ class ActionPlanner:
         through = shadow_point if shadow_point is not None else prism.centroid_xy
         other = build(sideways_mirror(angle, camera_xy, through))
         swept = (int(reward.sweep(ctx, kept)), int(reward.sweep(ctx, other)))
-        if (cfg.push_side == "clearer" and swept[1] < swept[0]
-                and swept[0] >= cfg.push_side_min_swept):
+        if swept[1] < swept[0] and swept[0] >= cfg.push_side_min_swept:
             kept, other, swept = other, kept, swept[::-1]
         kept.parameters["side_swept"] = [swept[0], swept[1]]
         other.parameters["side_swept"] = [swept[1], swept[0]]
