@@ -166,9 +166,12 @@ class PlannerConfig:
     seen_grasps: bool = False
     """An object whose prism (with its completion) admits no grasp (wider than the hand
     opens, along every closing direction) gets the grasps of the prism of its sensed voxels
-    for its Slides (and pick-and-place), the Slide still moving the whole object: where the
-    network overfills an occluder's back, the object the baseline slides away is otherwise
-    left to Pushes alone. Off (the default, before 0.16.0): no grasp, no Slide."""
+    for its Slides (and pick-and-place): where the network overfills an occluder's back, the
+    object the baseline slides away is otherwise left to Pushes alone. Such a grasp doubts
+    the completion, so the candidate's information counts what moving the sensed part
+    reveals, its completed voxels left standing (reward.information_of_seen_part; the
+    candidate's parameters say "seen_grasp"). Off (the default, before 0.16.0): no grasp,
+    no Slide."""
     shorten_pushes: bool = True
     """A Push whose stroke or retreat leaves every arm's reach (IK fails there) is tried
     again cut short (ActionPlanner._shortened_push: ending before the farthest waypoint an
@@ -735,6 +738,7 @@ class ActionPlanner:
         candidates: list[Candidate] = []
         self._other_sides = []  # push_side "clearer": the sides not kept, for _plan's pass
         grasps_of: dict[int, list[Grasp]] = {}  # label -> its prism's grasps, this step
+        seen_grasp: set[int] = set()  # labels whose grasps came from their sensed prism
         kinds = [("push", cfg.push_samples), ("slide", cfg.slide_samples)]
         if cfg.pick_place_non_targets:
             kinds.append(("pick", cfg.pick_samples))
@@ -759,6 +763,7 @@ class ActionPlanner:
                     if not grasps_of[label] and label in self._seen_prisms:  # seen_grasps
                         grasps_of[label] = prism_grasps(self._seen_prisms[label],
                                                         self.max_opening)
+                        seen_grasp.add(label)
                 grasps = [g for g in grasps_of[label]
                           if not self._is_futile(g)][: cfg.grasps_per_slide]
                 if not grasps:
@@ -767,9 +772,12 @@ class ActionPlanner:
                 for g in grasps:  # same goal for every grasp of this sample
                     sub = np.random.default_rng(seed)
                     if kind == "slide":
-                        candidates.append(make_slide(label, prism, g, self.workspace, sub))
+                        cand = make_slide(label, prism, g, self.workspace, sub)
                     else:
-                        candidates.append(make_pick(label, prism, g, self.workspace, sub, False))
+                        cand = make_pick(label, prism, g, self.workspace, sub, False)
+                    if label in seen_grasp:  # the grasp doubts the completion: its part moves
+                        cand.parameters["seen_grasp"] = True
+                    candidates.append(cand)
         return candidates
 
     def _sided_and_cut(self, push: Candidate, prism: Prism, camera_xy: np.ndarray | None,
@@ -971,7 +979,9 @@ class ActionPlanner:
         collisions = reward.count_colliding(sets, obstacles, belief)
         cfg = self.config
         swept = reward.sweep(ctx, cand) if cfg.sweep_weight else 0
-        return reward.combine(reward.information(ctx, cand), reward.dispersion(ctx, cand),
+        info = (reward.information_of_seen_part(ctx, cand) if cand.parameters.get("seen_grasp")
+                else reward.information(ctx, cand))
+        return reward.combine(info, reward.dispersion(ctx, cand),
                               reward.direction(ctx, cand), collisions,
                               self.weights(len(ctx.shadows.voxels)), swept, cfg.sweep_weight)
 

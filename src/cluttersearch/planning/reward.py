@@ -76,6 +76,7 @@ class SceneContext:
     by_pixel: tuple | None = None  # (order (S_in,), start (H*W+1,)): shadow voxels per pixel
     per_label: dict[int, tuple] = field(default_factory=dict)  # see _label_terms
     sweep_completed: bool = False  # sweep counts completed voxels as hidden (PlannerConfig)
+    occupied_completed: np.ndarray | None = None  # (N,) bool: occupied_centres completed
 
 
 def build_context(belief: BeliefLayers, shadows: Shadows, observation: Observation
@@ -234,6 +235,26 @@ def information(ctx: SceneContext, candidate: Candidate) -> int:
 def information_reference(ctx: SceneContext, candidate: Candidate) -> int:
     """`information` drawn directly: every voxel into a fresh z-buffer for each candidate."""
     moving = ctx.occupied_labels == candidate.label
+    moved = np.vstack([ctx.occupied_centres[~moving],
+                       _apply(candidate.motion, ctx.occupied_centres[moving])])
+    zbuf = _zbuffer(ctx, moved)
+    revealed = _visible(ctx, zbuf, ctx.shadow_centres) & ~ctx.visible_now
+    own = ctx.shadows.occluders == candidate.label
+    if np.any(own):
+        moved_shadow = _visible(ctx, zbuf, _apply(candidate.motion, ctx.shadow_centres[own]))
+        revealed[own] |= moved_shadow & ~ctx.visible_now[own]
+    return int(np.count_nonzero(revealed))
+
+
+def information_of_seen_part(ctx: SceneContext, candidate: Candidate) -> int:
+    """`information` with only the object's sensed voxels moving and its completed ones left
+    standing (still occluding): for a grasp of the sensed part of an object completion made
+    too wide to grasp (PlannerConfig.seen_grasps), which doubts that completion. Drawn
+    directly, as information_reference (such candidates are few)."""
+    if ctx.occupied_completed is None:
+        index = ctx.belief.grid.index_of(ctx.occupied_centres)
+        ctx.occupied_completed = ctx.belief.completed[tuple(index.T)]
+    moving = (ctx.occupied_labels == candidate.label) & ~ctx.occupied_completed
     moved = np.vstack([ctx.occupied_centres[~moving],
                        _apply(candidate.motion, ctx.occupied_centres[moving])])
     zbuf = _zbuffer(ctx, moved)
