@@ -143,3 +143,28 @@ def test_an_arms_first_pose_reach_is_remembered_and_the_same():
         assert len(arm._first) == 1 and len(calls) == 3
     finally:
         planner_module.FIRST_POSE_MEMO = old
+
+
+def test_information_of_the_seen_part_leaves_completed_voxels_standing():
+    """Without completed voxels it is the information term; with the object's back marked
+    completed, the back stays and still occludes, so moving the object reveals less (over
+    the motions: one may reveal a little more, its moved part covering less where it lands)."""
+    obs, belief, shadows = two_boxes()
+    rng = np.random.default_rng(5)
+    motions = [(int(rng.integers(1, 3)), _motion(rng)) for _ in range(30)]
+    ctx = reward.build_context(belief, shadows, obs)
+    plain = []
+    for label, T in motions:
+        cand = Candidate("slide", label, T, [], {}, np.eye(4), True, np.zeros(2))
+        plain.append(reward.information_reference(ctx, cand))
+        assert reward.information_of_seen_part(ctx, cand) == plain[-1]
+    for label in (1, 2):  # the far half of each box: completion's guess
+        voxels = belief.object_voxels[label]
+        back = voxels[voxels[:, 1] >= np.median(voxels[:, 1])]
+        belief.completed[tuple(back.T)] = True
+    ctx = reward.build_context(belief, shadows, obs)
+    seen_part = []
+    for label, T in motions:
+        cand = Candidate("slide", label, T, [], {}, np.eye(4), True, np.zeros(2))
+        seen_part.append(reward.information_of_seen_part(ctx, cand))
+    assert sum(seen_part) < 0.9 * sum(plain)
