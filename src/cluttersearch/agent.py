@@ -275,6 +275,7 @@ class Agent:
         self._grasped: tuple[np.ndarray, np.ndarray] | None = None  # the last Slide's object
         # voxels (M, 3) as seen and its grasp point (3,) metres, until the next frame
         self._futile_grasps: list[np.ndarray] = []  # grasp points of Slides that moved nothing
+        self._no_seen_grasps: set[int] = set()  # object ids a sensed-part grasp did not move
         self._pushed: tuple[np.ndarray, Action] | None = None  # the last Push's object voxels
         # (M, 3) as seen and the Push, until the next frame
         self._futile_pushes: list[np.ndarray] = []  # (x, y metres, direction radians) of
@@ -298,8 +299,9 @@ class Agent:
         t = time.perf_counter()
         futile = np.array(self._futile_grasps) if self._futile_grasps else None
         futile_pushes = np.array(self._futile_pushes) if self._futile_pushes else None
+        no_seen = {k for k, i in seen.object_ids.items() if i and i in self._no_seen_grasps}
         plan = self.planner.plan(seen.belief, seen.shadows, observation, rng, seen.target_grasps,
-                                 futile, futile_pushes)
+                                 futile, futile_pushes, no_seen)
         seen.timing_s["plan"] = time.perf_counter() - t
         if plan.action is not None and plan.action.is_target and seen.target.fit is not None:
             plan.action.parameters["ball_centre"] = np.round(seen.target.fit.centre, 4).tolist()
@@ -457,6 +459,8 @@ class Agent:
         self._grasped = None
         if len(voxels) and np.mean(labels[tuple(voxels.T)] > 0) >= FUTILE_STILL_SHARE:
             self._futile_grasps.append(grasp)
+            if self._last is not None and self._last[0].parameters.get("seen_grasp"):
+                self._no_seen_grasps.add(self._last[1])  # its sensed part does not carry it
 
     def _note_futile_push(self, segment_voxels: dict[int, np.ndarray], ids: dict[int, int]
                           ) -> None:

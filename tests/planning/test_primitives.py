@@ -315,6 +315,10 @@ def test_seen_grasps_gives_an_object_completed_too_wide_to_grasp_its_sensed_pris
                                                 np.random.default_rng(0))
     assert slides[False] == []
     assert slides[True] and all(c.primitive == "slide" for c in slides[True])
+    assert all(c.parameters["seen_grasp"] for c in slides[True])
+    planner._no_seen_grasps = {1}  # a Slide on its sensed part moved nothing: no more
+    assert planner._sample_candidates(ObjectSelector(belief, shadows), planner.prisms(belief),
+                                      np.random.default_rng(0)) == []
     for cand in slides[True]:
         grasp = np.asarray(cand.parameters["grasp"][:2])
         assert np.linalg.norm(grasp - grid.centers(np.array([[i, j, 0]]))[0, :2]) < 0.04

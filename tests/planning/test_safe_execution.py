@@ -212,6 +212,12 @@ def test_a_slide_that_moved_nothing_is_not_repeated_at_its_grasp():
     agent.will_execute(action, {1: 1}, belief)
     agent._note_futile_slide(np.zeros_like(belief.labels))  # it has gone: the slide worked
     assert len(agent._futile_grasps) == 1
+    assert agent._no_seen_grasps == set()  # a grasp of its prism, not of a sensed part
+    seen_part = Action("slide", 1, {**slide.parameters, "seen_grasp": True},
+                       RewardTerms(0, 0, 0, 0, 0))
+    agent.will_execute(seen_part, {1: 7}, belief)
+    agent._note_futile_slide(belief.labels)
+    assert agent._no_seen_grasps == {7}  # object 7's sensed part does not carry it
 
 
 def test_a_push_that_moved_its_object_too_little_is_not_repeated():

@@ -170,8 +170,9 @@ class PlannerConfig:
     object the baseline slides away is otherwise left to Pushes alone. Such a grasp doubts
     the completion, so the candidate's information counts what moving the sensed part
     reveals, its completed voxels left standing (reward.information_of_seen_part; the
-    candidate's parameters say "seen_grasp"). Off (the default, before 0.16.0): no grasp,
-    no Slide."""
+    candidate's parameters say "seen_grasp"); after one such Slide moved nothing (the agent's
+    avoid_futile_slides test), the object gets none again. Off (the default, before
+    0.16.0): no grasp, no Slide."""
     shorten_pushes: bool = True
     """A Push whose stroke or retreat leaves every arm's reach (IK fails there) is tried
     again cut short (ActionPlanner._shortened_push: ending before the farthest waypoint an
@@ -360,6 +361,7 @@ class ActionPlanner:
         self._start_all: np.ndarray | None = None  # _start_obstacles of a whole object
         self._prisms_now: dict[int, Prism] | None = None  # this step's prisms (_plan)
         self._seen_prisms: dict[int, Prism] = {}  # label -> its sensed voxels' (seen_grasps)
+        self._no_seen_grasps: set[int] = set()  # `plan`'s no_seen_grasps
         self._target_zone_for: BeliefLayers | None = None  # the belief _target_zone was made from
         self._target_zone = np.zeros((0, 0), bool)  # (nx, ny) the visible target's columns
         self._contact_checks = True  # off while `plan` tries again without them
@@ -420,7 +422,7 @@ class ActionPlanner:
             if len(current):
                 out[k] = object_prism(g.centers(self._prism_voxels(belief, current)),
                                       g.voxel_size)
-                if self.config.seen_grasps:
+                if self.config.seen_grasps and k not in self._no_seen_grasps:
                     seen = current[~belief.completed[tuple(current.T)]]
                     if 0 < len(seen) < len(current):
                         self._seen_prisms[k] = object_prism(g.centers(seen), g.voxel_size)
@@ -494,7 +496,8 @@ class ActionPlanner:
     def plan(self, belief: BeliefLayers, shadows: Shadows, observation: Observation,
              rng: np.random.Generator, target_grasps: list[Grasp] | None = None,
              futile_grasps: np.ndarray | None = None,
-             futile_pushes: np.ndarray | None = None) -> PlanResult:
+             futile_pushes: np.ndarray | None = None,
+             no_seen_grasps: set[int] | None = None) -> PlanResult:
         """The action for this belief (module docstring), with its way home planned
         (PlannerConfig.safe_return). target_grasps: the target's grasps from its known shape
         (None: planned on the prism of its voxels); futile_grasps: (K, 3) metres, grasp points
@@ -502,7 +505,9 @@ class ActionPlanner:
         grasps within FUTILE_GRASP_RADIUS of one; futile_pushes: (K, 3), start (x, y metres,
         table frame) and direction (radians) of earlier Pushes that did not move their
         object: no Push starts within FUTILE_PUSH_RADIUS of one heading within
-        FUTILE_PUSH_DEG of its direction."""
+        FUTILE_PUSH_DEG of its direction; no_seen_grasps: labels of objects a Slide on a
+        grasp of their sensed part did not move (seen_grasps gives them no more such grasps)."""
+        self._no_seen_grasps = set(no_seen_grasps or ())
         self._futile = (np.zeros((0, 3)) if futile_grasps is None
                         else np.asarray(futile_grasps, np.float64).reshape(-1, 3))
         self._futile_pushes = (np.zeros((0, 3)) if futile_pushes is None
