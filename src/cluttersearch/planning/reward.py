@@ -234,7 +234,12 @@ def information(ctx: SceneContext, candidate: Candidate) -> int:
 
 def information_reference(ctx: SceneContext, candidate: Candidate) -> int:
     """`information` drawn directly: every voxel into a fresh z-buffer for each candidate."""
-    moving = ctx.occupied_labels == candidate.label
+    return _revealed_directly(ctx, candidate, ctx.occupied_labels == candidate.label)
+
+
+def _revealed_directly(ctx: SceneContext, candidate: Candidate, moving: np.ndarray) -> int:
+    """Shadow voxels revealed when the occupied voxels `moving` ((N,) bool over
+    occupied_centres) follow the candidate's motion, drawn into a fresh z-buffer."""
     moved = np.vstack([ctx.occupied_centres[~moving],
                        _apply(candidate.motion, ctx.occupied_centres[moving])])
     zbuf = _zbuffer(ctx, moved)
@@ -254,16 +259,8 @@ def information_of_seen_part(ctx: SceneContext, candidate: Candidate) -> int:
     if ctx.occupied_completed is None:
         index = ctx.belief.grid.index_of(ctx.occupied_centres)
         ctx.occupied_completed = ctx.belief.completed[tuple(index.T)]
-    moving = (ctx.occupied_labels == candidate.label) & ~ctx.occupied_completed
-    moved = np.vstack([ctx.occupied_centres[~moving],
-                       _apply(candidate.motion, ctx.occupied_centres[moving])])
-    zbuf = _zbuffer(ctx, moved)
-    revealed = _visible(ctx, zbuf, ctx.shadow_centres) & ~ctx.visible_now
-    own = ctx.shadows.occluders == candidate.label
-    if np.any(own):
-        moved_shadow = _visible(ctx, zbuf, _apply(candidate.motion, ctx.shadow_centres[own]))
-        revealed[own] |= moved_shadow & ~ctx.visible_now[own]
-    return int(np.count_nonzero(revealed))
+    return _revealed_directly(ctx, candidate, (ctx.occupied_labels == candidate.label)
+                              & ~ctx.occupied_completed)
 
 
 def dispersion(ctx: SceneContext, candidate: Candidate) -> float:
