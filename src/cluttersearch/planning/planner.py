@@ -460,8 +460,7 @@ class ActionPlanner:
         if not belief.object_voxels:
             return []
         cfg = self.config
-        ctx = reward.build_context(belief, shadows, observation)
-        ctx.sweep_completed = self.config.sweep_completed
+        ctx = reward.build_context(belief, shadows, observation, self.config.sweep_completed)
         prisms = self.prisms(belief)
         candidates = []
         if belief.target_label in prisms:
@@ -485,8 +484,7 @@ class ActionPlanner:
                    observation: Observation, rng: np.random.Generator):
         """`exact` for each candidate in turn, lazily, with the reward context and obstacle
         grid of the belief made once: yields (action or None, why not)."""
-        ctx = reward.build_context(belief, shadows, observation)
-        ctx.sweep_completed = self.config.sweep_completed
+        ctx = reward.build_context(belief, shadows, observation, self.config.sweep_completed)
         occupied_all = (belief.labels > 0).astype(np.uint8)
         for candidate in candidates:
             yield self._try_exact(candidate, ctx, belief, occupied_all,
@@ -588,8 +586,7 @@ class ActionPlanner:
         motion_rng = rng.spawn(1)[0]  # approach paths; leaves rng's own stream as it is
         if not belief.object_voxels:
             return PlanResult(None, "the belief holds no object segments")
-        ctx = reward.build_context(belief, shadows, observation)
-        ctx.sweep_completed = self.config.sweep_completed
+        ctx = reward.build_context(belief, shadows, observation, self.config.sweep_completed)
         prisms = self.prisms(belief)
         self._prisms_now = prisms  # for _shortened_push
         occupied_all = (belief.labels > 0).astype(np.uint8)

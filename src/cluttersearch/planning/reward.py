@@ -79,8 +79,10 @@ class SceneContext:
     occupied_completed: np.ndarray | None = None  # (N,) bool: occupied_centres completed
 
 
-def build_context(belief: BeliefLayers, shadows: Shadows, observation: Observation
-                  ) -> SceneContext:
+def build_context(belief: BeliefLayers, shadows: Shadows, observation: Observation,
+                  sweep_completed: bool = False) -> SceneContext:
+    """The step's shared arrays; sweep_completed: `sweep` counts completed voxels as hidden
+    (PlannerConfig.sweep_completed)."""
     grid = belief.grid
     occ = np.argwhere(belief.occupied)
     h, w = observation.depth.shape
@@ -93,7 +95,8 @@ def build_context(belief: BeliefLayers, shadows: Shadows, observation: Observati
         height=height, occupied_centres=grid.centers(occ),
         occupied_labels=belief.labels[occ[:, 0], occ[:, 1], occ[:, 2]],
         shadow_centres=grid.centers(shadows.voxels), visible_now=np.zeros(0, bool),
-        centroids={k: belief.object_centroid(k) for k in belief.object_voxels})
+        centroids={k: belief.object_centroid(k) for k in belief.object_voxels},
+        sweep_completed=sweep_completed)
     ctx.occupied_camera = _to_camera(ctx, ctx.occupied_centres)
     ctx.shadow_pixels = _pixels(ctx, ctx.shadow_centres)
     zbuf = _zbuffer(ctx, ctx.occupied_centres)
