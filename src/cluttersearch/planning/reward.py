@@ -76,6 +76,7 @@ class SceneContext:
     by_pixel: tuple | None = None  # (order (S_in,), start (H*W+1,)): shadow voxels per pixel
     per_label: dict[int, tuple] = field(default_factory=dict)  # see _label_terms
     sweep_completed: bool = False  # sweep counts completed voxels as hidden (PlannerConfig)
+    completed_low: np.ndarray | None = None  # (C, 3) _low_completed, with sweep_completed
     occupied_completed: np.ndarray | None = None  # (N,) bool: occupied_centres completed
 
 
@@ -324,11 +325,8 @@ def _low_completed(ctx: SceneContext) -> np.ndarray:
     """(C, 3) int64: the completed voxels whose centre lies below SWEEP_HEIGHT (sensed ones
     excluded: a voxel both sensed and completed is seen)."""
     belief = ctx.belief
-    grid = belief.grid
-    below = int(np.ceil((SWEEP_HEIGHT - grid.origin[2]) / grid.voxel_size - 0.5))
-    below = min(max(below, 0), grid.shape[2])
-    completed = belief.completed[:, :, :below] & ~belief.sensed_occupied[:, :, :below]
-    return np.argwhere(completed)
+    voxels = np.argwhere(belief.completed & ~belief.sensed_occupied)
+    return voxels[belief.grid.centers(voxels)[:, 2] < SWEEP_HEIGHT]  # as _low_shadow
 
 
 def _column_counts(shape: tuple[int, ...], voxels: np.ndarray) -> np.ndarray:
@@ -343,7 +341,8 @@ def sweep(ctx: SceneContext, candidate: Candidate) -> int:
     if ctx.hidden_low is None:
         ctx.hidden_low = _column_counts(grid.shape, ctx.shadows.voxels[_low_shadow(ctx)])
         if ctx.sweep_completed:
-            ctx.hidden_low += _column_counts(grid.shape, _low_completed(ctx))
+            ctx.completed_low = _low_completed(ctx)
+            ctx.hidden_low += _column_counts(grid.shape, ctx.completed_low)
     if not ctx.hidden_low.any():
         return 0
     label = candidate.label
@@ -352,9 +351,8 @@ def sweep(ctx: SceneContext, candidate: Candidate) -> int:
         voxels = belief.object_voxels.get(label, np.zeros((0, 3), np.int64))
         voxels = voxels[~belief.remembered[tuple(voxels.T)]] if len(voxels) else voxels
         own = ctx.shadows.voxels[_low_shadow(ctx) & (ctx.shadows.occluders == label)]
-        if ctx.sweep_completed:
-            mine = _low_completed(ctx)
-            mine = mine[belief.labels[tuple(mine.T)] == label]
+        if ctx.completed_low is not None:
+            mine = ctx.completed_low[belief.labels[tuple(ctx.completed_low.T)] == label]
             own = np.concatenate([own, mine])
         near = dilate(footprint(grid, voxels), grid, OWN_DEPTH)
         ctx.own_near[label] = _column_counts(grid.shape, own) * near
