@@ -323,3 +323,21 @@ def test_seen_grasps_gives_an_object_completed_too_wide_to_grasp_its_sensed_pris
         grasp = np.asarray(cand.parameters["grasp"][:2])
         assert np.linalg.norm(grasp - grid.centers(np.array([[i, j, 0]]))[0, :2]) < 0.04
 
+
+
+def test_seen_grasps_close_across_the_camera_s_view_only():
+    """A sensed-part grasp takes the width the camera saw: with the camera at -x, a grasp
+    closing along y (across the ray) is kept and one closing along x (the depth completion
+    guesses) is not; without a camera position both are kept."""
+    from cluttersearch.planning.planner import across_view
+    from cluttersearch.planning.prism import Grasp, object_prism
+
+    prism = object_prism(np.array([[x, y, 0.05] for x in (0.0, 0.01) for y in (0.0, 0.01)]),
+                         0.01)
+    along_y = Grasp(np.array([0.005, 0.005, 0.06]), np.pi / 2, 0.02, 0.02)
+    along_x = Grasp(np.array([0.005, 0.005, 0.06]), 0.0, 0.02, 0.02)
+    tilted = Grasp(np.array([0.005, 0.005, 0.06]), np.deg2rad(65.0), 0.02, 0.02)
+    camera = np.array([-1.0, 0.005])
+    assert across_view(along_y, prism, camera) and across_view(tilted, prism, camera)
+    assert not across_view(along_x, prism, camera)
+    assert across_view(along_x, prism, None)

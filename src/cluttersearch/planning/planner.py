@@ -248,6 +248,25 @@ def fingers_collide(grasp: Grasp, opening: float, obstacles: np.ndarray, grid,
         spheres_hit_voxels(fingers, obstacles, grid.origin, grid.voxel_size)))
 
 
+SEEN_GRASP_MAX_RAY_COS = 0.5  # |cos| of the angle between a sensed-part grasp's closing
+# direction and the camera's ray through the object: at most 0.5, within 30 degrees of across
+
+
+def across_view(grasp: Grasp, prism: Prism, camera_xy: np.ndarray | None) -> bool:
+    """Whether `grasp` closes across the camera's view of `prism` (within 30 degrees of
+    perpendicular to the ray from camera_xy (2,) metres, table frame, to the prism's
+    centroid): the width the fingers take there is the one the camera saw, not the depth
+    that completion guesses. True without a camera position."""
+    if camera_xy is None:
+        return True
+    ray = prism.centroid_xy - np.asarray(camera_xy, np.float64)
+    norm = float(np.linalg.norm(ray))
+    if norm < 1e-9:
+        return True
+    closing = np.array([np.cos(grasp.yaw), np.sin(grasp.yaw)])
+    return abs(float(closing @ ray)) / norm <= SEEN_GRASP_MAX_RAY_COS
+
+
 def finger_spheres(grasp: Grasp, opening: float) -> np.ndarray:
     """(6, 4) spheres (x, y, z, r metres, table frame) covering both open fingers of a
     top-down grasp at `opening` metres, before they close."""
@@ -763,8 +782,10 @@ class ActionPlanner:
                 if label not in grasps_of:
                     grasps_of[label] = prism_grasps(prism, self.max_opening)
                     if not grasps_of[label] and label in self._seen_prisms:  # seen_grasps
-                        grasps_of[label] = prism_grasps(self._seen_prisms[label],
-                                                        self.max_opening)
+                        seen_prism = self._seen_prisms[label]
+                        grasps_of[label] = [
+                            grasp for grasp in prism_grasps(seen_prism, self.max_opening)
+                            if across_view(grasp, seen_prism, camera_xy)]
                         seen_grasp.add(label)
                 grasps = [g for g in grasps_of[label]
                           if not self._is_futile(g)][: cfg.grasps_per_slide]
