@@ -166,13 +166,16 @@ class PlannerConfig:
     seen_grasps: bool = False
     """An object whose prism (with its completion) admits no grasp (wider than the hand
     opens, along every closing direction) gets the grasps of the prism of its sensed voxels
-    for its Slides (and pick-and-place): where the network overfills an occluder's back, the
-    object the baseline slides away is otherwise left to Pushes alone. Such a grasp doubts
-    the completion, so the candidate's information counts what moving the sensed part
-    reveals, its completed voxels left standing (reward.information_of_seen_part; the
-    candidate's parameters say "seen_grasp"); after one such Slide moved nothing (the agent's
-    avoid_futile_slides test), the object gets none again. Off (the default, before
-    0.16.0): no grasp, no Slide."""
+    that close across the camera's view of it (across_view: the width the camera saw, not
+    the depth completion guesses) for its Slides (and pick-and-place): where the network
+    overfills an occluder's back, the object the baseline slides away is otherwise left to
+    Pushes alone. Such a grasp doubts the completion, so the candidate's information counts
+    what moving the sensed part reveals, its completed voxels left standing
+    (reward.information_of_seen_part; the candidate's parameters say "seen_grasp"); after
+    one such Slide moved nothing (the agent's avoid_futile_slides test), the object gets
+    none again. Off (the default, before 0.16.0): no grasp, no Slide. Since 0.17.0 only the
+    grasps across the view (on devd the earlier forms' sensed-part Slides cost 1.1-1.3
+    actions, docs/decision-layer.md)."""
     shorten_pushes: bool = True
     """A Push whose stroke or retreat leaves every arm's reach (IK fails there) is tried
     again cut short (ActionPlanner._shortened_push: ending before the farthest waypoint an
