@@ -449,3 +449,23 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
         job = EpisodeJob("baseline", "A", "A", 0, tmp_path, changed,
                          describe(check_agent_name("baseline"), changed))
         assert _finished(path, job) is None, key
+
+
+def test_a_record_of_a_setting_s_earlier_form_is_not_reused(tmp_path):
+    """seen_grasps changed its form in 0.17.0: a 0.16.0 record made with it is run again, a
+    0.17.0 one is reused, and a 0.16.0 record made without it is reused."""
+    from cluttersearch.agent import AgentConfig, check_agent_name, describe
+    from cluttersearch.config import with_settings
+    from cluttersearch.experiments.campaign import EpisodeJob, _finished
+
+    path = tmp_path / "episode.json"
+    for on in (True, False):
+        config = with_settings(AgentConfig(), {"planner.seen_grasps": on}, "test")
+        job = EpisodeJob("completion", "A", "A", 0, tmp_path, config,
+                         describe(check_agent_name("completion"), config))
+        for version, reused in (("0.16.0", not on), ("0.17.0", True), ("0.17.1", True)):
+            path.write_text(json.dumps({**job.expected, "scene": "A", "seed": 0,
+                                        "agent": "completion", "success": True, "actions": 1,
+                                        "failure": None, "steps": [], "wall_time_s": 1.0,
+                                        "version": version}))
+            assert (_finished(path, job) is not None) == reused, (on, version)

@@ -110,6 +110,20 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
 were written: a record whose tree lacks one was made with this value."""
 
 
+BEHAVIOUR_CHANGED: dict[str, tuple[str, Any]] = {"seen_grasps": ("0.17.0", True)}
+"""Described keys whose meaning changed at a version, with the value it changed for: a record
+written before that version with that value was made by another form of the setting and is
+not reused (0.17.0: seen_grasps keeps only the sensed-part grasps across the camera's view)."""
+
+
+def _version(text: Any) -> tuple[int, ...]:
+    """'0.16.0' -> (0, 16, 0); anything unreadable -> (0,)."""
+    try:
+        return tuple(int(part) for part in str(text).split(".")[:3])
+    except ValueError:
+        return (0,)
+
+
 def _table(tree: dict[str, Any], key: str, create: bool) -> tuple[dict[str, Any] | None, str]:
     """The table of a config tree that holds the dotted `key` (its missing parents made when
     `create`; None when a parent is missing or not a table) and the key's last name."""
@@ -178,6 +192,9 @@ def _finished(path: Path, job: EpisodeJob, progress=print) -> dict[str, Any] | N
             # completion_model_sha256 (records before 0.7.0 name it by its path)
         if _recorded(record, key) != value:
             return None  # another scene file, agent, segmenter, variant, or weights
+    for key, (since, value) in BEHAVIOUR_CHANGED.items():
+        if _recorded(record, key) == value and _version(record.get("version")) < _version(since):
+            return None  # the setting's earlier form
     return record
 
 
