@@ -341,3 +341,31 @@ def test_seen_grasps_close_across_the_camera_s_view_only():
     assert across_view(along_y, prism, camera) and across_view(tilted, prism, camera)
     assert not across_view(along_x, prism, camera)
     assert across_view(along_x, prism, None)
+
+
+def test_push_side_inward_keeps_the_side_heading_toward_the_workspace_centre():
+    """With push_side "inward" each sampled sideways push of an object near the table's +y
+    edge is the one of it and its mirror that heads toward the workspace's centre (-y), the
+    other kept for the fallback pass; near the -y edge the other way."""
+    from dataclasses import replace
+
+    from cluttersearch.planning.prism import object_prism
+
+    scene, world, obs, belief, shadows, planner, label, _ = one_box_world()
+    camera = obs.camera_position[:2]
+    planner.config = replace(planner.config, push_side="inward")
+    rng = np.random.default_rng(5)
+    centre_y = sum(planner.workspace.y) / 2
+    for y, sign in ((centre_y + 0.3, -1.0), (centre_y - 0.3, 1.0)):
+        cube = np.array([[x, y + dy, z] for x in (0.0, 0.03) for dy in (0.0, 0.03)
+                         for z in (0.02, 0.08)])
+        prism = object_prism(cube, 0.01)
+        sides = set()
+        for _ in range(20):
+            drawn = make_push(label, prism, rng, camera, None, "sideways", True, 0.0)
+            sides.add(np.sign(np.sin(np.deg2rad(drawn.parameters["direction_deg"]))))
+            kept, other = planner._sided_and_cut(drawn, prism, camera, None, None)
+            assert np.sign(np.sin(np.deg2rad(kept.parameters["direction_deg"]))) == sign
+            assert np.sign(np.sin(np.deg2rad(other.parameters["direction_deg"]))) == -sign
+            assert kept.parameters["steps"] == drawn.parameters["steps"]
+        assert sides == {-1.0, 1.0}  # both sides were drawn

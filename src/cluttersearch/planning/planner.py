@@ -84,7 +84,9 @@ class PlannerConfig:
     (planning.reward.sweep; a tie keeps the drawn one), so that the hand does not stroke
     into the hidden space beside the object (where the ball may lie); the other sides are
     tried, as a pass of their own, only when no kept candidate of a round is feasible
-    (before turned pushes)."""
+    (before turned pushes). "inward": of the two, the one heading more toward the
+    workspace's centre (the other tried as "clearer"'s): where the cluster stands near the
+    table's edge, a push toward it can throw a ball hidden on that side off the table."""
     push_side_min_swept: int = 0
     """With push_side "clearer": a drawn push is put on its other side only when it sweeps at
     least this many hidden voxels (and the other side fewer); 0: whenever the other side
@@ -212,7 +214,7 @@ class PlannerConfig:
                                  f"of {', '.join(allowed)}")
 
 
-PUSH_SIDES = ("drawn", "clearer")
+PUSH_SIDES = ("drawn", "clearer", "inward")
 """PlannerConfig.push_side's values."""
 MIN_SHORT_PUSH_M = 0.05  # metres a shortened push must still move its object
 MAX_PUSH_SHORTENINGS = 4  # times one push is cut shorter (shorten_pushes)
@@ -253,6 +255,13 @@ def fingers_collide(grasp: Grasp, opening: float, obstacles: np.ndarray, grid,
 
 SEEN_GRASP_MAX_RAY_COS = 0.5  # |cos| of the angle between a sensed-part grasp's closing
 # direction and the camera's ray through the object: at most 0.5, within 30 degrees of across
+
+
+def inward_component(push: Candidate, to_centre: np.ndarray) -> float:
+    """How far a push's heading points along `to_centre` (2,) (from its object toward the
+    workspace's centre, table frame): the cosine's numerator, metres."""
+    angle = np.deg2rad(push.parameters["direction_deg"])
+    return float(np.cos(angle) * to_centre[0] + np.sin(angle) * to_centre[1])
 
 
 def across_view(grasp: Grasp, prism: Prism, camera_xy: np.ndarray | None) -> bool:
@@ -624,7 +633,7 @@ class ActionPlanner:
         excluded: set[int] = set(unseen)
         # turned pushes only when no sideways candidate is feasible; with push_side
         # "clearer", the pushes' other sides before them
-        passes = [(0.0, False)] + ([(0.0, True)] if cfg.push_side == "clearer" else [])
+        passes = [(0.0, False)] + ([(0.0, True)] if cfg.push_side != "drawn" else [])
         passes += [(cfg.push_turn_deg, False)] if cfg.push_turn_deg > 0 else []
         for _ in range(cfg.selection_rounds):
             remaining = {k: w for k, w in (blockers or {}).items() if k not in excluded}
@@ -811,12 +820,13 @@ class ActionPlanner:
                        ) -> tuple[Candidate, Candidate | None]:
         """The sampled push, cut to PlannerConfig.push_reveal_margin and put on the side
         push_side says (the push itself when both are at their defaults), and with
-        "clearer" the other side (None otherwise), which `_plan` tries only when no kept
-        one is feasible. Both record the hidden voxels each side sweeps as
-        parameters["side_swept"] (this one's, the other's)."""
+        "clearer" or "inward" the other side (None otherwise), which `_plan` tries only when
+        no kept one is feasible. With "clearer" both record the hidden voxels each side
+        sweeps as parameters["side_swept"] (this one's, the other's)."""
         cfg = self.config
         margin, clearer = cfg.push_reveal_margin, cfg.push_side == "clearer"
-        if margin is None and not clearer:
+        inward = cfg.push_side == "inward"
+        if margin is None and not (clearer or inward):
             return push, None
         angle = float(np.deg2rad(push.parameters["direction_deg"]))
         steps = int(push.parameters["steps"])
@@ -829,11 +839,18 @@ class ActionPlanner:
                                hi - lo + margin)
 
         kept = build(angle) if margin is not None else push
-        if not (clearer and ctx is not None and camera_xy is not None
+        if not ((inward or (clearer and ctx is not None)) and camera_xy is not None
                 and cfg.push_directions == "sideways"):
             return kept, None
         through = shadow_point if shadow_point is not None else prism.centroid_xy
         other = build(sideways_mirror(angle, camera_xy, through))
+        if inward:
+            w = self.workspace
+            to_centre = (np.array([(w.x[0] + w.x[1]) / 2, (w.y[0] + w.y[1]) / 2])
+                         - prism.centroid_xy)
+            if inward_component(other, to_centre) > inward_component(kept, to_centre):
+                kept, other = other, kept
+            return kept, other
         swept = (int(reward.sweep(ctx, kept)), int(reward.sweep(ctx, other)))
         if swept[1] < swept[0] and swept[0] >= cfg.push_side_min_swept:
             kept, other, swept = other, kept, swept[::-1]
