@@ -1,7 +1,7 @@
 """Per-agent figures of a campaign folder: successes, mean actions, target Picks (lifted, aimed
 at another object, planned on a ball fit), failure reasons, pushes repeated on one object,
-the actions by primitive and the targets lost off the table at a Push, and the mechanism
-counters.
+the actions by primitive and the episodes whose target left the workspace at a Push, and
+the mechanism counters.
 
     python tools/dev_stats.py runs/dev/v2 [--against runs/dev/ref]
 
@@ -77,7 +77,7 @@ def describe(agent: str, records: dict) -> None:
     lost = sum(r.get("failure") == "target left the workspace" and bool(r["steps"])
                and r["steps"][-1]["primitive"] == "push" for r in rs)
     print(f"{'':14s} actions: {kinds['push']} Pushes, {kinds['slide']} Slides, {kinds['pick']} "
-          f"Picks; the target off the table at a Push in {lost} episodes "
+          f"Picks; the target out of the workspace at a Push in {lost} episodes "
           f"({100 * lost / max(1, kinds['push']):.1f} per 100 Pushes)")
     last = Counter(_last_action(r) for r in rs if r.get("failure") and r["steps"])
     if last:

@@ -85,7 +85,7 @@ class PlannerConfig:
     into the hidden space beside the object (where the ball may lie); the other sides are
     tried, as a pass of their own, only when no kept candidate of a round is feasible
     (before turned pushes). "inward": of the two, the one heading more toward the
-    workspace's centre (the other tried as "clearer"'s): where the cluster stands near the
+    workspace's centre (the other tried as with "clearer"): where the cluster stands near the
     table's edge, a push toward it can throw a ball hidden on that side off the table."""
     push_side_min_swept: int = 0
     """With push_side "clearer": a drawn push is put on its other side only when it sweeps at
@@ -257,13 +257,6 @@ SEEN_GRASP_MAX_RAY_COS = 0.5  # |cos| of the angle between a sensed-part grasp's
 # direction and the camera's ray through the object: at most 0.5, within 30 degrees of across
 
 
-def inward_component(push: Candidate, to_centre: np.ndarray) -> float:
-    """How far a push's heading points along `to_centre` (2,) (from its object toward the
-    workspace's centre, table frame): the cosine's numerator, metres."""
-    angle = np.deg2rad(push.parameters["direction_deg"])
-    return float(np.cos(angle) * to_centre[0] + np.sin(angle) * to_centre[1])
-
-
 def across_view(grasp: Grasp, prism: Prism, camera_xy: np.ndarray | None) -> bool:
     """Whether `grasp` closes across the camera's view of `prism` (within 30 degrees of
     perpendicular to the ray from camera_xy (2,) metres, table frame, to the prism's
@@ -277,6 +270,13 @@ def across_view(grasp: Grasp, prism: Prism, camera_xy: np.ndarray | None) -> boo
         return True
     closing = np.array([np.cos(grasp.yaw), np.sin(grasp.yaw)])
     return abs(float(closing @ ray)) / norm <= SEEN_GRASP_MAX_RAY_COS
+
+
+def inward_component(push: Candidate, to_centre: np.ndarray) -> float:
+    """How far a push's heading points along `to_centre` (2,) (from its object toward the
+    workspace's centre, table frame): the cosine's numerator, metres."""
+    angle = np.deg2rad(push.parameters["direction_deg"])
+    return float(np.cos(angle) * to_centre[0] + np.sin(angle) * to_centre[1])
 
 
 def finger_spheres(grasp: Grasp, opening: float) -> np.ndarray:
@@ -632,7 +632,7 @@ class ActionPlanner:
         unseen = set(belief.object_voxels) - set(prisms)  # objects memory alone holds
         excluded: set[int] = set(unseen)
         # turned pushes only when no sideways candidate is feasible; with push_side
-        # "clearer", the pushes' other sides before them
+        # "clearer" or "inward", the pushes' other sides before them
         passes = [(0.0, False)] + ([(0.0, True)] if cfg.push_side != "drawn" else [])
         passes += [(cfg.push_turn_deg, False)] if cfg.push_turn_deg > 0 else []
         for _ in range(cfg.selection_rounds):
