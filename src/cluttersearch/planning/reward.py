@@ -77,7 +77,8 @@ class SceneContext:
     per_label: dict[int, tuple] = field(default_factory=dict)  # see _label_terms
     sweep_completed: bool = False  # sweep counts completed voxels as hidden (PlannerConfig)
     completed_low: np.ndarray | None = None  # (C, 3) _low_completed, with sweep_completed
-    occupied_completed: np.ndarray | None = None  # (N,) bool: occupied_centres completed
+    occupied_completed: np.ndarray | None = None  # (N,) bool: which occupied_centres the
+    # completer added (build_context; information_of_seen_part reads it)
 
 
 def build_context(belief: BeliefLayers, shadows: Shadows, observation: Observation,
@@ -95,6 +96,7 @@ def build_context(belief: BeliefLayers, shadows: Shadows, observation: Observati
         camera_from_world=np.linalg.inv(observation.world_from_camera), K=K, width=width,
         height=height, occupied_centres=grid.centers(occ),
         occupied_labels=belief.labels[occ[:, 0], occ[:, 1], occ[:, 2]],
+        occupied_completed=belief.completed[occ[:, 0], occ[:, 1], occ[:, 2]],
         shadow_centres=grid.centers(shadows.voxels), visible_now=np.zeros(0, bool),
         centroids={k: belief.object_centroid(k) for k in belief.object_voxels},
         sweep_completed=sweep_completed)
@@ -260,9 +262,6 @@ def information_of_seen_part(ctx: SceneContext, candidate: Candidate) -> int:
     standing (still occluding): for a grasp of the sensed part of an object completion made
     too wide to grasp (PlannerConfig.seen_grasps), which doubts that completion. Drawn
     directly, as information_reference (such candidates are few)."""
-    if ctx.occupied_completed is None:
-        index = ctx.belief.grid.index_of(ctx.occupied_centres)
-        ctx.occupied_completed = ctx.belief.completed[tuple(index.T)]
     return _revealed_directly(ctx, candidate, (ctx.occupied_labels == candidate.label)
                               & ~ctx.occupied_completed)
 
