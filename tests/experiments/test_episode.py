@@ -16,6 +16,7 @@ from cluttersearch.agent import (
 from cluttersearch.cli import main
 from cluttersearch.completion import WEIGHTS_DIR
 from cluttersearch.experiments.episode import public, run_sim_episode
+from cluttersearch.experiments.provenance import platform_info
 from cluttersearch.world.scene import load_scene
 from tests.conftest import SCENES
 
@@ -40,6 +41,7 @@ def test_baseline_retrieves_the_target_in_scene_a(scene_a, tmp_path):
                 "uses_simulator_truth", "pick_place_non_targets"):
         assert key in written
     assert written["robot"] == "dual-iiwa7" and written["pick_place_non_targets"] is False
+    assert written["platform"] == json.loads(json.dumps(platform_info()))  # where it ran
     assert all(s["primitive"] in ("push", "slide") for s in written["steps"][:-1])
     for step in written["steps"]:
         assert set(step["reward"]) == {"information", "dispersion", "direction", "collision",

@@ -30,6 +30,7 @@ from ..types import Referee, StepRecord, World
 from ..world.scene import Scene
 from ..world.sim import SimReferee, SimulationUnstable, SimWorld
 from .mechanisms import step_counters
+from .provenance import platform_info
 from .records import dumps
 
 log = logging.getLogger(__name__)
@@ -238,7 +239,7 @@ def run_sim_episode(scene: Scene, agent_name: str = "baseline", seed: int = 0,
             "render_samples": world.simulation.render_samples,
             "noslip_iterations": world.simulation.noslip_iterations,
             "first_settle": world.simulation.first_settle,
-            "version": __version__,
+            "version": __version__, "platform": platform_info(),
             "steps": [],
         }
         record = run_episode(world, agent, SimReferee(world, LIFT_HEIGHT), agent_rng,
