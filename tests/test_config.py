@@ -105,7 +105,7 @@ def test_experiment_cli_refuses_a_bad_file_before_any_work(tmp_path, capsys):
 
 def test_the_resolved_tree_is_json_and_names_the_shipped_model_by_file():
     tree = resolved(AgentConfig())
-    assert tree["completion_model"] == "shipped:c_free_occluded.onnx"
+    assert tree["completion_model"] == "shipped:f_free_scenes.onnx"
     assert tree["planner"]["motion"]["max_samples"] == AgentConfig().planner.motion.max_samples
     json.dumps(tree, allow_nan=False)
 

@@ -73,7 +73,9 @@ class AgentConfig:
     sensor: SensorModel = field(default_factory=SensorModel)
     detector: ColorTargetDetector = field(default_factory=ColorTargetDetector)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
-    completion_model: str | None = None  # ONNX file; None = the shipped free-space model
+    completion_model: str | None = None
+    """ONNX file; None: completion.AGENT_MODEL, `f_free_scenes.onnx` since 0.18.0 (before,
+    `c_free_occluded.onnx`)."""
     completion_threshold: float | None = None
     """On the network output: a hidden voxel is completed occupied at or above it (higher
     completes less). None: infer.AGENT_THRESHOLD, 0.95 (calibrated occupancy probability
@@ -137,9 +139,9 @@ class AgentConfig:
 
     def __post_init__(self) -> None:
         if self.completion_model is None:
-            from .completion import WEIGHTS_DIR
+            from .completion import AGENT_MODEL
 
-            self.completion_model = str(WEIGHTS_DIR / "c_free_occluded.onnx")
+            self.completion_model = str(AGENT_MODEL)
         if self.completion_threshold is None:
             from .completion.infer import AGENT_THRESHOLD
 

@@ -371,7 +371,7 @@ def test_a_record_is_reused_wherever_the_checkout_lay_and_only_for_the_same_weig
 
     config = AgentConfig()
     expected = describe(check_agent_name("completion"), config)
-    assert expected["completion_model"] == "shipped:c_free_occluded.onnx"
+    assert expected["completion_model"] == "shipped:f_free_scenes.onnx"
     job = EpisodeJob("completion", "C1", "C1", 0, tmp_path, config, expected)
     path = tmp_path / "episode.json"
 
@@ -383,7 +383,7 @@ def test_a_record_is_reused_wherever_the_checkout_lay_and_only_for_the_same_weig
 
     # a record made in another checkout (before 0.7.0 records named the model by its path)
     write(completion_model="/elsewhere/src/cluttersearch/completion/weights/"
-                           "c_free_occluded.onnx")
+                           "f_free_scenes.onnx")
     assert _finished(path, job) is not None
     write(completion_model_sha256="0" * 64)  # other weights: run again
     assert _finished(path, job) is None

@@ -163,8 +163,8 @@ def test_completion_agent_retrieves_the_target_and_records_its_model(scene_a, tm
 
     record = run_sim_episode(scene_a, "completion", seed=1, out_dir=tmp_path)
     assert record["success"], record["failure"]
-    default = WEIGHTS_DIR / "c_free_occluded.onnx"
-    assert record["completion_model"] == "shipped:c_free_occluded.onnx"  # not the checkout
+    default = WEIGHTS_DIR / "f_free_scenes.onnx"
+    assert record["completion_model"] == "shipped:f_free_scenes.onnx"  # not the checkout
     assert record["completion_model_sha256"] == file_sha256(default)
     assert record["completion_threshold"] == pytest.approx(0.95)  # infer.AGENT_THRESHOLD
     assert all("complete" in step["timing_s"] for step in record["steps"])

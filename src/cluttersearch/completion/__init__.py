@@ -5,6 +5,10 @@ networks (`model`, needs the [train] extra), training (`train`), torch-free infe
 from pathlib import Path
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+AGENT_MODEL = WEIGHTS_DIR / "f_free_scenes.onnx"
+"""The completion agents' network: free space, trained on the agent's own inputs as well
+(docs/completion.md); since 0.18.0, before `c_free_occluded.onnx`, which overfills the
+occluders into the ball's place (docs/decision-layer.md, "The network that overfills less")."""
 
 
 def model_name(path) -> str:

@@ -22,12 +22,12 @@ from scipy import ndimage
 from ..mapping.belief import Belief
 from ..sensing.camera import backproject, valid_depth
 from ..types import Observation, Segmentation
-from . import WEIGHTS_DIR
+from . import AGENT_MODEL
 from .grid import ObjectGrid, grid_for_bounds
 from .infer import AGENT_THRESHOLD, OnnxCompleter, enforce_constraints
 from .kernels import gather_free, slot_bounds, slot_occupancy, write_completed
 
-DEFAULT_MODEL = WEIGHTS_DIR / "c_free_occluded.onnx"
+DEFAULT_MODEL = AGENT_MODEL
 MIN_POINTS = 20
 
 
