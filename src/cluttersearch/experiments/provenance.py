@@ -3,8 +3,8 @@
 An episode is fixed by its seed on one machine: rerun there, it repeats step for step. On
 another CPU or another build of the numeric libraries the contact simulation's last bits
 differ, and after a few actions the same seed gives another episode (docs/experiments.md,
-"Reproducibility"). The record says where it was made, so that a reader comparing two runs
-knows whether they can be identical or only alike.
+"Reproducibility across machines"). The record says where it was made, so that a reader
+comparing two runs knows whether they can be identical or only alike.
 """
 
 from __future__ import annotations
