@@ -14,39 +14,36 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
 from scipy import stats
 
 from cluttersearch.experiments.compare import load_episodes
+from cluttersearch.experiments.paired import Records, paired
 
 
 def pooled(agent: str, pairs: list[tuple[Path, Path]], reference_agent: str) -> str:
-    """The pooled line for agent (in each first root) against reference_agent (second)."""
-    only_here = only_there = n = 0
-    diffs: list[int] = []
-    for root, reference in pairs:
-        here = load_episodes(root / agent)
-        there = load_episodes(reference / reference_agent)
-        for key in sorted(set(here) & set(there)):
-            n += 1
-            a, b = here[key]["success"], there[key]["success"]
-            only_here += a and not b
-            only_there += b and not a
-            if a and b:
-                diffs.append(here[key]["actions"] - there[key]["actions"])
-    if n == 0:
+    """The pooled line for agent (in each first root) against reference_agent (second): the
+    sets' records merged under keys that name their set, then experiments.paired.paired."""
+    here: Records = {}
+    there: Records = {}
+    for i, (root, reference) in enumerate(pairs):
+        here |= {(f"{i}:{scene}", seed): r
+                 for (scene, seed), r in load_episodes(root / agent).items()}
+        there |= {(f"{i}:{scene}", seed): r
+                  for (scene, seed), r in load_episodes(reference / reference_agent).items()}
+    result = paired(here, there, {scene for scene, _ in here})
+    if result.pairs == 0:
         raise SystemExit(f"no episode of {agent} pairs with {reference_agent}'s")
-    split = only_here + only_there
-    p_successes = stats.binomtest(only_here, split, 0.5).pvalue if split else 1.0
-    line = (f"{agent} against {reference_agent}: {n} pairs; successes only here {only_here}, "
-            f"only there {only_there} (McNemar p = {p_successes:.3f})")
-    if len(diffs) < 2:
-        return line + f"; {len(diffs)} both solved"
-    d = np.asarray(diffs, dtype=float)
-    test = stats.ttest_1samp(d, 0.0)
-    ci = test.confidence_interval(0.95)
-    return (line + f"; actions here - there {d.mean():+.2f} over {len(d)} both solved "
-            f"(95 % CI {ci.low:+.2f} to {ci.high:+.2f}, paired t p = {test.pvalue:.3f})")
+    line = (f"{agent} against {reference_agent}: {result.pairs} pairs; successes only here "
+            f"{result.only_first}, only there {result.only_second} "
+            f"(McNemar p = {result.mcnemar_p:.3f})")
+    if result.both < 2:
+        return line + f"; {result.both} both solved"
+    both = [k for k in here if k in there and here[k]["success"] and there[k]["success"]]
+    ci = stats.ttest_1samp([here[k]["actions"] - there[k]["actions"] for k in both],
+                           0.0).confidence_interval(0.95)
+    return (line + f"; actions here - there {result.mean_difference:+.2f} over {result.both} "
+            f"both solved (95 % CI {ci.low:+.2f} to {ci.high:+.2f}, paired t p = "
+            f"{result.t_p:.3f})")
 
 
 def main() -> None:
