@@ -13,6 +13,10 @@ and what the stall guard cut short. How the lost balls of the development set we
 
     python tools/trace_episode.py runs/dev/scenes/sparse-7102.toml baseline 1 \
         --set execution.free_speed_fraction=1.0 --set execution.stall_checks=segment
+
+--contacts also names, for each segment, the robot bodies that touched each object
+(("left_finger_right", "object_5"): how the failed target Picks of docs/decision-layer.md,
+"Paths planned with the hand the arm carries", were traced).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import fields, replace
 
+import mujoco
 import numpy as np
 
 from cluttersearch.agent import AgentConfig, make_agent
@@ -47,6 +52,33 @@ def config_without(off: list[str]) -> tuple[AgentConfig, bool]:
     return config, "stall_guard" not in off
 
 
+def watch_contacts(world: SimWorld, names: dict[int, str], touched: set[tuple[str, str]]
+                   ) -> None:
+    """After every physics step, add (robot body, object name) to `touched` for each contact
+    between a robot geom and an object's geom (mujoco.mj_step wrapped for this process)."""
+    model = world.model
+    labels = world.geom_labels[:-1]
+    static = {0, *(model.geom_bodyid[g] for g in range(model.ngeom)
+                   if model.body_rootid[model.geom_bodyid[g]] == 0
+                   and model.body_jntnum[model.geom_bodyid[g]] == 0)}
+    robot = np.array([labels[g] == 0 and model.geom_bodyid[g] not in static
+                      for g in range(model.ngeom)])
+    step = mujoco.mj_step
+
+    def stepped(m, d, *rest):
+        step(m, d, *rest)
+        if d.ncon:
+            pairs = d.contact.geom[:d.ncon]
+            for a, b in pairs:
+                for r, o in ((a, b), (b, a)):
+                    if robot[r] and labels[o] > 0:
+                        touched.add((mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY,
+                                                       int(model.geom_bodyid[r])) or "?",
+                                     names[int(labels[o])]))
+
+    mujoco.mj_step = stepped
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("scene")
@@ -55,6 +87,9 @@ def main() -> None:
     parser.add_argument("--off", nargs="*", default=[], metavar="SWITCH")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a setting (cluttersearch config), repeatable")
+    parser.add_argument("--contacts", action="store_true",
+                        help="also say which robot bodies touched which objects in each "
+                        "segment (slower: every physics step's contacts are read)")
     args = parser.parse_args()
     scene = load_scene(find_scene(args.scene))
     config, guard = config_without(args.off)
@@ -68,6 +103,9 @@ def main() -> None:
         agent = make_agent(args.agent, scene.workspace, world.robot, config, world.target_shape())
         names = {o.label: o.name for o in world.object_states()}
         follow = world.follow
+        touched: set[tuple[str, str]] = set()
+        if args.contacts:
+            watch_contacts(world, names, touched)
 
         def traced(arm: str, segment):
             before = {o.label: o.position.copy() for o in world.object_states()}
@@ -81,7 +119,9 @@ def main() -> None:
             flag = "  STALLED" if stalled else ""
             print(f"    {segment.label:14s} lag {lag:.3f} rad{flag}; moved {moved or '-'}"
                   + (f"; target now {np.round(target.position, 3).tolist()}"
-                     if target.name in moved else ""))
+                     if target.name in moved else "")
+                  + (f"; touched {sorted(touched)}" if touched else ""))
+            touched.clear()
             return stalled
 
         world.follow = traced

@@ -342,3 +342,38 @@ def test_a_push_whose_stroke_leaves_the_reach_is_tried_again_shorter():
             again = planner._shortened_push(again, f"left arm: waypoint {first + 30}: IK did "
                                             "not converge") or again
         assert planner._shortened_push(again, fail) is None  # cut often enough
+
+
+@pytest.mark.parametrize("open_paths", [False, True])
+def test_paths_are_planned_with_the_fingers_the_arm_runs_them_with(monkeypatch, open_paths):
+    """PlannerConfig.open_hand_paths: the approach path with the first phase's opening, the
+    way home with the last opening the action set (a Slide's release); closed when off."""
+    box = block(0.0, -0.3, 3, 0.10)
+    belief = belief_of({1: box})
+    prism = object_prism(GRID.centers(box), 0.01)
+    grasp = Grasp(np.array([0.0, -0.3, 0.08]), 0.0, 0.06, 0.06)
+    slide = slide_candidate(1, prism, grasp, np.array([0.1, -0.3]), 0.0)
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(open_hand_paths=open_paths))
+    openings = []
+    for arm in planner.arms:
+        plan = arm.motion.plan
+
+        def recorded(*args, _plan=plan, **kwargs):
+            openings.append(args[6] if len(args) > 6 else kwargs.get("finger_opening", 0.0))
+            return _plan(*args, **kwargs)
+
+        monkeypatch.setattr(arm.motion, "plan", recorded)
+    monkeypatch.setattr(planner, "_score", lambda *args: RewardTerms(1.0, 0, 0, 0, 1.0))
+    from cluttersearch.planning.planner import PlanResult
+
+    current = {a.name: a.arm.parked_q.copy() for a in planner.arms}
+    action, why = planner._try_exact(slide, None, belief, (belief.labels > 0).astype(np.uint8),
+                                     current, PlanResult(None, ""), np.random.default_rng(0))
+    assert action is not None, why
+    first = slide.phases[0].gripper_opening
+    assert first > 0.05  # a Slide's fingers come down open
+    assert openings == [first if open_paths else 0.0]
+    planner.plan_home(action, belief, Shadows(np.zeros((0, 3), np.int64), np.zeros(0, np.int32)),
+                      np.random.default_rng(0))
+    released = [s.gripper_opening for s in action.segments[:-1] if s.gripper_opening is not None]
+    assert openings[1:] and all(o == (released[-1] if open_paths else 0.0) for o in openings[1:])

@@ -185,3 +185,27 @@ def test_the_summed_volume_shortcut_gives_the_voxel_walks_answer():
                 assert clear == (not spheres_hit_voxels(s, obstacles, origin, res).any())
                 outcomes.add(clear)
     assert outcomes == {True, False}
+
+
+def test_paths_are_checked_with_the_fingers_as_open_as_given(arm):
+    """A voxel where an open finger is, and no closed one: the configuration is valid with
+    the fingers closed and not with them open, and a plan to it says so."""
+    q = iiwa7.READY_CONFIGURATION.copy()
+    closed, opened = arm.spheres.at(q, 0.0), arm.spheres.at(q, 0.10)
+    assert np.linalg.norm(opened[:, :3] - closed[:, :3], axis=1).max() > 0.03  # fingers spread
+    # the open sphere farthest outside every closed one
+    gap = (np.linalg.norm(opened[:, None, :3] - closed[None, :, :3], axis=2)
+           - closed[None, :, 3]).min(axis=1)
+    centre = opened[np.argmax(gap)]
+    assert gap.max() > 0.03
+    grid = np.zeros((80, 80, 60), np.uint8)
+    ijk = np.floor((centre[:3] - WALL_ORIGIN) / 0.01).astype(int)
+    grid[tuple(ijk)] = 1
+    assert arm.config_valid(q, grid, WALL_ORIGIN, 0.01)
+    assert not arm.config_valid(q, grid, WALL_ORIGIN, 0.01, 0.10)
+    start = q.copy()
+    start[0] += 0.5
+    path, why = arm.plan(start, q, grid, WALL_ORIGIN, 0.01, np.random.default_rng(0), 0.10)
+    assert path is None and "goal configuration collides" in why
+    path, _ = arm.plan(start, q, grid, WALL_ORIGIN, 0.01, np.random.default_rng(0))
+    assert path is not None

@@ -105,7 +105,8 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.push_side_min_swept": 0,
                                 "planner.push_reveal_margin": None,
                                 "planner.sweep_completed": False,
-                                "planner.seen_grasps": False}
+                                "planner.seen_grasps": False,
+                                "planner.open_hand_paths": False}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 

@@ -187,6 +187,15 @@ class PlannerConfig:
     (the paper's, and the default before): such a push is infeasible; on development scenes
     the pushes of an object near the reach's edge all failed so at waypoint 15-22 and the
     planner moved other objects."""
+    open_hand_paths: bool = False
+    """The approach path from home to a candidate's first pose, and the way home after it,
+    are planned (RRT-Connect) with the fingers as far apart as the arm carries them there:
+    the first phase's opening on the way out (the fingers open as the arm leaves home), the
+    last opening the action set on the way home. Off (the default, and before 0.19.0):
+    both were planned with the fingers closed, while the arm ran them open; on development
+    scenes an open finger of a Pick touched a neighbour on the way to above the ball,
+    which knocked the ball away before the hand came down (tools/trace_episode.py
+    --contacts)."""
     target_clearance: str = "every"
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the
@@ -424,6 +433,11 @@ class ActionPlanner:
             out[:, :, 3] = local[:, 3]
         return out
 
+    def _path_opening(self, opening: float | None) -> float:
+        """Metres between the fingers that a planned path (approach, way home) is checked
+        with: `opening` under PlannerConfig.open_hand_paths, else closed (0)."""
+        return float(opening or 0.0) if self.config.open_hand_paths else 0.0
+
     def _fingers_checked(self) -> bool:
         """Whether the open fingers are checked on the way down (finger_clearance, unless
         `plan` is trying again without the contact checks)."""
@@ -588,18 +602,23 @@ class ActionPlanner:
         g = belief.grid
         occupied, hidden = self._home_obstacles(belief, shadows, action)
         how = "none"
+        opening = 0.0  # the fingers' opening in effect, segment by segment
         for segments in (action.segments, action.recover):
             for k, seg in enumerate(segments):
+                if seg.gripper_opening is not None:
+                    opening = seg.gripper_opening
                 if seg.label != "return-home":
                     continue
                 start, goal = seg.joint_path[0], seg.joint_path[-1]
                 path, how = None, "straight: no collision-free path found"
+                width = self._path_opening(opening)
                 for obstacles, name in ((hidden, "around objects and hidden space"),
                                         (occupied, "around objects")):
-                    if not arm.motion.config_valid(start, obstacles, g.origin, g.voxel_size):
+                    if not arm.motion.config_valid(start, obstacles, g.origin, g.voxel_size,
+                                                   width):
                         continue
                     path, _ = arm.motion.plan(start, goal, obstacles, g.origin, g.voxel_size,
-                                              rng)
+                                              rng, width)
                     if path is not None:
                         how = name
                         break
@@ -907,7 +926,8 @@ class ActionPlanner:
                 continue
             arm, joint_phases = arm_plan
             approach, why = arm.motion.plan(current[arm.name], joint_phases[0][0], occupied_all,
-                                            grid.origin, grid.voxel_size, motion_rng)
+                                            grid.origin, grid.voxel_size, motion_rng,
+                                            self._path_opening(cand.phases[0].gripper_opening))
             if approach is None:
                 result.notes.append(f"{cand.primitive} on {cand.label} ({arm.name} arm): {why}")
                 continue
@@ -929,7 +949,8 @@ class ActionPlanner:
         whys = []
         for terms, arm, joint_phases in scored:
             approach, why = arm.motion.plan(current[arm.name], joint_phases[0][0], occupied_all,
-                                            g.origin, g.voxel_size, motion_rng)
+                                            g.origin, g.voxel_size, motion_rng,
+                                            self._path_opening(cand.phases[0].gripper_opening))
             if approach is not None:
                 return self._action(cand, terms, arm, approach, joint_phases, belief), ""
             whys.append(f"{arm.name} arm: {why}")

@@ -40,24 +40,27 @@ class JointSpacePlanner:
         return not bool(np.any(spheres[:, 2] - spheres[:, 3] < self.table_z + TABLE_CLEARANCE))
 
     def config_valid(self, q: np.ndarray, obstacles: np.ndarray, grid_origin: np.ndarray,
-                     voxel_size: float) -> bool:
-        s = self.spheres.at(q)
+                     voxel_size: float, finger_opening: float = 0.0) -> bool:
+        """Whether configuration q (7,) radians, the fingers `finger_opening` metres apart,
+        clears the fixed obstacles and the obstacle voxel grid."""
+        s = self.spheres.at(q, finger_opening)
         if not self.static_valid(s):
             return False
         return not bool(np.any(spheres_hit_voxels(s, obstacles, grid_origin, voxel_size)))
 
     def plan(self, start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
-             grid_origin: np.ndarray, voxel_size: float, rng: np.random.Generator
-             ) -> tuple[np.ndarray | None, str]:
+             grid_origin: np.ndarray, voxel_size: float, rng: np.random.Generator,
+             finger_opening: float = 0.0) -> tuple[np.ndarray | None, str]:
         """-> ((N, 7) path from start to goal, "") or (None, reason). obstacles: uint8
-        voxel grid with its origin (world frame, metres) and voxel_size (metres)."""
+        voxel grid with its origin (world frame, metres) and voxel_size (metres);
+        finger_opening: metres between the fingers while the arm moves (0: closed)."""
 
         obstacles = np.ascontiguousarray(obstacles, np.uint8)
         grid_origin = np.asarray(grid_origin, np.float64)
         sums = occupancy_sums(obstacles)  # config_valid's answer, without walking empty boxes
 
         def valid(q: np.ndarray) -> bool:
-            s = self.spheres.at(q)
+            s = self.spheres.at(q, finger_opening)
             return self.static_valid(s) and bool(
                 spheres_clear_of_voxels(s, obstacles, sums, grid_origin, voxel_size))
 
