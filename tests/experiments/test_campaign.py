@@ -389,6 +389,27 @@ def test_a_record_is_reused_wherever_the_checkout_lay_and_only_for_the_same_weig
     assert _finished(path, job) is None
 
 
+def test_an_agent_without_the_network_is_reused_whatever_network_is_named(tmp_path):
+    """completion_model is compared only for the agents that complete with it."""
+    from cluttersearch.agent import AgentConfig, check_agent_name, describe
+    from cluttersearch.completion import AGENT_MODEL
+    from cluttersearch.config import with_settings
+    from cluttersearch.experiments.campaign import EpisodeJob, _finished
+
+    other = str(AGENT_MODEL.parent / "c_free_occluded.onnx")
+    for agent, reused in (("baseline", True), ("memory", True), ("completion", False)):
+        made_with = with_settings(AgentConfig(), {"completion_model": other}, "test")
+        path = tmp_path / agent / "episode.json"
+        path.parent.mkdir()
+        path.write_text(json.dumps({**describe(check_agent_name(agent), made_with),
+                                    "scene": "A", "seed": 0, "success": True, "actions": 1,
+                                    "failure": None, "steps": [], "wall_time_s": 1.0}))
+        config = AgentConfig()
+        job = EpisodeJob(agent, "A", "A", 0, path.parent, config,
+                         describe(check_agent_name(agent), config))
+        assert (_finished(path, job) is not None) == reused, agent
+
+
 def test_a_record_written_before_a_setting_was_renamed_is_reused_under_its_new_name(tmp_path):
     from cluttersearch.agent import AgentConfig, check_agent_name, describe
     from cluttersearch.experiments.campaign import EpisodeJob, _finished
@@ -437,7 +458,8 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
                "simulation.noslip_iterations": 0, "simulation.first_settle": "sleep",
                "avoid_futile_pushes": True, "planner.push_side": "clearer",
                "planner.push_side_min_swept": 450, "planner.push_reveal_margin": 0.03,
-               "planner.sweep_completed": True, "planner.seen_grasps": True}
+               "planner.sweep_completed": True, "planner.seen_grasps": True,
+               "planner.open_hand_paths": True}
     assert set(another) == set(CONFIG_ADDED)
     for key, before in CONFIG_ADDED.items():
         same = with_settings(AgentConfig(), CONFIG_ADDED, "test")

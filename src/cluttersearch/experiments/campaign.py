@@ -165,6 +165,14 @@ def _recorded(record: dict[str, Any], key: str) -> Any:
     return record.get(key, default)
 
 
+def _without_network(tree: Any) -> Any:
+    """A config tree without `completion_model`: what an agent that does not complete with
+    the network is compared on (its episodes do not depend on which network is named)."""
+    if not isinstance(tree, dict):
+        return tree
+    return {k: v for k, v in tree.items() if k != "completion_model"}
+
+
 def episode_path(out_root: Path, agent: str, scene_name: str, seed: int) -> Path:
     return Path(out_root) / agent / scene_name / f"seed{seed}" / "episode.json"
 
@@ -191,7 +199,10 @@ def _finished(path: Path, job: EpisodeJob, progress=print) -> dict[str, Any] | N
         if key == "completion_model":
             continue  # a model is the same model wherever its file lies: compared by
             # completion_model_sha256 (records before 0.7.0 name it by its path)
-        if _recorded(record, key) != value:
+        recorded = _recorded(record, key)
+        if key == "config" and "completion_model" not in job.expected:
+            recorded, value = _without_network(recorded), _without_network(value)
+        if recorded != value:
             return None  # another scene file, agent, segmenter, variant, or weights
     for key, (since, value) in BEHAVIOUR_CHANGED.items():
         if _recorded(record, key) == value and _version(record.get("version")) < _version(since):
