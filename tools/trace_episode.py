@@ -14,7 +14,8 @@ and what the stall guard cut short. How the lost balls of the development set we
     python tools/trace_episode.py runs/dev/scenes/sparse-7102.toml baseline 1 \
         --set execution.free_speed_fraction=1.0 --set execution.stall_checks=segment
 
---contacts also names, for each segment, the robot bodies that touched each object
+--notes prints the planner's notes of each decision (why the target's grasps or other
+candidates were dropped). --contacts also names, for each segment, the robot bodies that touched each object
 (("left_finger_right", "object_5"): how the failed target Picks of docs/decision-layer.md,
 "Paths planned with the hand the arm carries", were traced).
 """
@@ -87,6 +88,9 @@ def main() -> None:
     parser.add_argument("--off", nargs="*", default=[], metavar="SWITCH")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a setting (cluttersearch config), repeatable")
+    parser.add_argument("--notes", action="store_true",
+                        help="also print the planner's notes of each decision (why candidates "
+                        "were dropped)")
     parser.add_argument("--contacts", action="store_true",
                         help="also say which robot bodies touched which objects in each "
                         "segment (slower: every physics step's contacts are read)")
@@ -134,6 +138,9 @@ def main() -> None:
                      f"{' (target)' if a is not None and a.is_target else ''}")
                   + f" - {decision.plan.reason}; target at {np.round(t, 3).tolist()}, "
                   f"{'seen' if decision.belief.target_label else 'not seen'}")
+            if args.notes:
+                for note in decision.plan.notes:
+                    print(f"    note: {note}")
 
         record = {"scene": scene.name}
         record = run_episode(world, agent, SimReferee(world, 0.10), agent_rng,
