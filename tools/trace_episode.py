@@ -15,9 +15,9 @@ and what the stall guard cut short. How the lost balls of the development set we
         --set execution.free_speed_fraction=1.0 --set execution.stall_checks=segment
 
 --notes prints the planner's notes of each decision (why the target's grasps or other
-candidates were dropped). --contacts also names, for each segment, the robot bodies that touched each object
-(("left_finger_right", "object_5"): how the failed target Picks of docs/decision-layer.md,
-"Paths planned with the hand the arm carries", were traced).
+candidates were dropped). --contacts also names, for each segment, the robot bodies that
+touched each object (("left_finger_right", "object_5"): how the failed target Picks of
+docs/decision-layer.md, "Paths planned with the hand the arm carries", were traced).
 """
 
 from __future__ import annotations

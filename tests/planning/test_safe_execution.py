@@ -377,3 +377,66 @@ def test_paths_are_planned_with_the_fingers_the_arm_runs_them_with(monkeypatch, 
                       np.random.default_rng(0))
     released = [s.gripper_opening for s in action.segments[:-1] if s.gripper_opening is not None]
     assert openings[1:] and all(o == (released[-1] if open_paths else 0.0) for o in openings[1:])
+
+
+def _finger_blockers_reference(grasps, obstacles, labels, grid, descent):
+    """Obviously correct: every label, every grasp, the whole grid."""
+    from cluttersearch.robot.collision import spheres_hit_voxels
+
+    out = {}
+    for label in np.unique(labels[labels > 0]):
+        mask = ((labels == label) & (obstacles > 0)).astype(np.uint8)
+        for grasp in grasps:
+            fingers = open_finger_spheres(grasp, grasp_opening(grasp), descent)
+            if np.any(spheres_hit_voxels(fingers, mask, grid.origin, grid.voxel_size)):
+                out[int(label)] = out.get(int(label), 0) + 1
+    return out
+
+
+def test_finger_blockers_match_the_reference():
+    from cluttersearch.planning.planner import finger_blockers
+
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        objects = {1: block(0.0, -0.3, 3, 0.10)}
+        for label in range(2, 6):
+            x, y = rng.uniform(-0.1, 0.1), -0.3 + rng.uniform(-0.1, 0.1)
+            objects[label] = block(x, y, int(rng.integers(1, 3)), rng.uniform(0.04, 0.15))
+        belief = belief_of(objects)
+        obstacles = ((belief.labels > 0) & (belief.labels != 1)).astype(np.uint8)
+        grasps = [Grasp(np.array([0.0, -0.3, 0.08]), yaw, 0.06, 0.06)
+                  for yaw in np.linspace(0, np.pi, 6, endpoint=False)]
+        for descent in (0.0, APPROACH_HEIGHT):
+            assert finger_blockers(grasps, obstacles, belief.labels, GRID, descent) == \
+                _finger_blockers_reference(grasps, obstacles, belief.labels, GRID, descent)
+
+
+def test_the_neighbours_the_targets_fingers_hit_are_its_blockers():
+    """PlannerConfig.finger_blockers: a box whose every grasp is dropped because a finger
+    would land on a low neighbour beside it names those neighbours as blockers, weighed by
+    the grasps each blocks; without it they count only as what the hand hits or what hides
+    the box."""
+    from cluttersearch.planning.planner import PlanResult
+
+    target = block(0.0, -0.3, 3, 0.10)
+    # low columns where the fingers land on each side, along x and along y
+    neighbours = {2: block(0.055, -0.3, 1, 0.06), 3: block(-0.055, -0.3, 1, 0.06),
+                  4: block(0.0, -0.245, 1, 0.06), 5: block(0.0, -0.355, 1, 0.06)}
+    belief = belief_of({1: target, **neighbours})
+    belief.target_label = 1
+    found = {}
+    for on in (False, True):
+        planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(finger_blockers=on))
+        prisms = planner.prisms(belief)
+        notes = []
+        picks = planner.target_picks(belief, prisms, np.random.default_rng(0), None, notes)
+        assert picks == [] and "grasps dropped" in notes[0]
+        assert ("blocked by" in notes[0]) == on
+        dropped = int(notes[0].split()[0])
+        done, found[on] = planner._plan_target(1, belief, prisms, None, None, {},
+                                               PlanResult(None, ""), np.random.default_rng(0),
+                                               np.random.default_rng(0), None)
+        assert done is None
+    counts = {k: found[True].get(k, 0.0) - found[False].get(k, 0.0) for k in neighbours}
+    assert dropped >= 2 and sum(counts.values()) >= dropped  # each blocked by one at least
+    assert all(c >= 0 for c in counts.values())

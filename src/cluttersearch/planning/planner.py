@@ -187,6 +187,15 @@ class PlannerConfig:
     (the paper's, and the default before): such a push is infeasible; on development scenes
     the pushes of an object near the reach's edge all failed so at waypoint 15-22 and the
     planner moved other objects."""
+    finger_blockers: bool = False
+    """When the visible target's grasps are dropped because its open fingers would hit a
+    neighbour (target_clearance), the neighbours they would hit are its blockers, each
+    weighed by the number of dropped grasps it blocks (with the objects its hand hits and
+    those hiding it, as always): the planner moves what keeps the fingers from the ball.
+    Off (the default, and before 0.19.0): only the objects the hand itself would hit or that
+    hide the ball are blockers; in 0.18.0's test a ball resting on and between objects had
+    all 12 grasps dropped by its fingers, no blocker, and the agent pushed other objects for
+    ten actions (docs/decision-layer.md, "0.18.0's test")."""
     open_hand_paths: bool = False
     """The approach path from home to a candidate's first pose, and the way home after it,
     are planned (RRT-Connect) with the fingers as far apart as the arm carries them there:
@@ -251,6 +260,31 @@ def open_finger_spheres(grasp: Grasp, opening: float, descent: float = 0.0) -> n
     out = np.repeat(base[None], len(lifts), axis=0)
     out[:, :, 2] += lifts[:, None]
     return out.reshape(-1, 4)
+
+
+def finger_blockers(grasps: list[Grasp], obstacles: np.ndarray, labels: np.ndarray, grid,
+                    descent: float = 0.0) -> dict[int, int]:
+    """label -> how many of `grasps` its voxels block: the obstacle voxels (uint8 grid) of
+    that object label (labels: int grid on `grid`) that the grasp's open fingers, on their
+    way down from `descent` metres above it, overlap (fingers_collide, per object; the
+    table blocks no object's count)."""
+    out: dict[int, int] = {}
+    masks: dict[int, np.ndarray] = {}
+    shape = np.array(grid.shape)
+    for grasp in grasps:
+        fingers = open_finger_spheres(grasp, grasp_opening(grasp), descent)
+        lo = np.floor((fingers[:, :3] - fingers[:, 3:] - grid.origin) / grid.voxel_size)
+        hi = np.floor((fingers[:, :3] + fingers[:, 3:] - grid.origin) / grid.voxel_size)
+        lo = np.clip(lo.min(axis=0).astype(int) - 1, 0, shape)
+        hi = np.clip(hi.max(axis=0).astype(int) + 2, 0, shape)
+        box = tuple(slice(a, b) for a, b in zip(lo, hi, strict=True))
+        near = np.unique(labels[box][obstacles[box] > 0])
+        for label in (int(v) for v in near if v > 0):
+            if label not in masks:
+                masks[label] = ((labels == label) & (obstacles > 0)).astype(np.uint8)
+            if np.any(spheres_hit_voxels(fingers, masks[label], grid.origin, grid.voxel_size)):
+                out[label] = out.get(label, 0) + 1
+    return out
 
 
 def fingers_collide(grasp: Grasp, opening: float, obstacles: np.ndarray, grid,
@@ -407,6 +441,7 @@ class ActionPlanner:
         self._contact_checks = True  # off while `plan` tries again without them
         self._futile = np.zeros((0, 3))  # `plan`'s futile_grasps
         self._futile_pushes = np.zeros((0, 3))  # `plan`'s futile_pushes
+        self._finger_blockers: dict[int, int] = {}  # target_picks': label -> grasps it blocks
         self._other_sides: list[Candidate] = []  # _sample_candidates' pushes not kept
         first = self.arms[0]
         q = first.arm.parked_q
@@ -488,11 +523,18 @@ class ActionPlanner:
                      if self.config.target_clearance == "seen"
                      else self._obstacles_except(belief, target))
         descent = APPROACH_HEIGHT if self._fingers_checked() else 0.0
-        clear = [grasp for grasp in grasps
-                 if not fingers_collide(grasp, grasp_opening(grasp), obstacles, g, descent)]
-        if notes is not None and len(clear) < len(grasps):
-            notes.append(f"{len(grasps) - len(clear)} of the target's {len(grasps)} grasps "
-                         "dropped: the open fingers would hit a neighbour or the table")
+        clear, dropped = [], []
+        for grasp in grasps:
+            hit = fingers_collide(grasp, grasp_opening(grasp), obstacles, g, descent)
+            (dropped if hit else clear).append(grasp)
+        self._finger_blockers = (
+            finger_blockers(dropped, obstacles, belief.labels, g, descent)
+            if self.config.finger_blockers and dropped else {})
+        if notes is not None and dropped:
+            notes.append(f"{len(dropped)} of the target's {len(grasps)} grasps "
+                         "dropped: the open fingers would hit a neighbour or the table"
+                         + (f" (blocked by {self._finger_blockers})"
+                            if self._finger_blockers else ""))
         return [make_pick(target, prisms[target], grasp, self.workspace, rng, True)
                 for grasp in clear]
 
@@ -718,6 +760,8 @@ class ActionPlanner:
                                   result.checked, result.notes, result.candidates), None
             whys.append(why)
         blockers = self._blockers(belief, prisms[target], picks)
+        for label, count in self._finger_blockers.items():
+            blockers[label] = blockers.get(label, 0.0) + float(count)
         if whys and cfg.push_unreachable_target and all(_out_of_reach(why) for why in whys):
             action = self._push_within_reach(target, prisms[target], ctx, belief,
                                              occupied_all, current, result, motion_rng)
