@@ -193,7 +193,7 @@ class PlannerConfig:
     weighed by the number of dropped grasps it blocks (with the objects its hand hits and
     those hiding it, as always): the planner moves what keeps the fingers from the ball.
     Off (the default, and before 0.19.0): only the objects the hand itself would hit or that
-    hide the ball are blockers; in 0.18.0's test a ball resting on and between objects had
+    hide the ball are blockers; in 0.18.0's test a ball resting on other objects had
     all 12 grasps dropped by its fingers, no blocker, and the agent pushed other objects for
     ten actions (docs/decision-layer.md, "0.18.0's test")."""
     open_hand_paths: bool = False
