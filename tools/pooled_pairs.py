@@ -6,7 +6,11 @@ interval). How the pooled lines of docs/decision-layer.md are made.
         runs/dev/devd-f:runs/dev/devd-def18
 
 Each ROOT:REFERENCE pairs ROOT/AGENT with REFERENCE/AGENT (or --against-agent's folder
-there) episode by episode (same scene and seed).
+there) episode by episode (same scene and seed). AGENT may name several, comma-separated,
+pooled the same way (each agent paired with itself):
+
+    python tools/pooled_pairs.py baseline,completion,full,oracle-target \
+        runs/dev/devd-fb:runs/dev/devd-ref19
 """
 
 from __future__ import annotations
@@ -25,11 +29,15 @@ def pooled(agent: str, pairs: list[tuple[Path, Path]], reference_agent: str) -> 
     sets' records merged under keys that name their set, then experiments.paired.paired."""
     here: Records = {}
     there: Records = {}
+    agents = agent.split(",")
+    references = [reference_agent] * len(agents) if "," not in reference_agent else \
+        reference_agent.split(",")
     for i, (root, reference) in enumerate(pairs):
-        here |= {(f"{i}:{scene}", seed): r
-                 for (scene, seed), r in load_episodes(root / agent).items()}
-        there |= {(f"{i}:{scene}", seed): r
-                  for (scene, seed), r in load_episodes(reference / reference_agent).items()}
+        for name, against in zip(agents, references, strict=True):
+            here |= {(f"{i}:{name}:{scene}", seed): r
+                     for (scene, seed), r in load_episodes(root / name).items()}
+            there |= {(f"{i}:{name}:{scene}", seed): r
+                      for (scene, seed), r in load_episodes(reference / against).items()}
     result = paired(here, there, {scene for scene, _ in here})
     if result.pairs == 0:
         raise SystemExit(f"no episode of {agent} pairs with {reference_agent}'s")
