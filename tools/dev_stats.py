@@ -77,7 +77,7 @@ def describe(agent: str, records: dict) -> None:
     in_view = sum(1 for r in rs for s in r["steps"] if not s.get("target_pick")
                   and s.get("mechanisms") and s["mechanisms"].get("target_shadow_share") is None)
     print(f"{'':14s} the target detected and not picked (a detection in the frame, the action "
-          f"not a target Pick): {in_view} of {sum(len(r['steps']) for r in rs)} steps")
+          f"not a target Pick): {in_view} of {sum(kinds.values())} steps")
     lost = sum(r.get("failure") == "target left the workspace" and bool(r["steps"])
                and r["steps"][-1]["primitive"] == "push" for r in rs)
     print(f"{'':14s} actions: {kinds['push']} Pushes, {kinds['slide']} Slides, {kinds['pick']} "

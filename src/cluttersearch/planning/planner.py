@@ -441,7 +441,6 @@ class ActionPlanner:
         self._contact_checks = True  # off while `plan` tries again without them
         self._futile = np.zeros((0, 3))  # `plan`'s futile_grasps
         self._futile_pushes = np.zeros((0, 3))  # `plan`'s futile_pushes
-        self._finger_blockers: dict[int, int] = {}  # target_picks': label -> grasps it blocks
         self._other_sides: list[Candidate] = []  # _sample_candidates' pushes not kept
         first = self.arms[0]
         q = first.arm.parked_q
@@ -509,12 +508,13 @@ class ActionPlanner:
         return out
 
     def target_picks(self, belief: BeliefLayers, prisms: dict[int, Prism], rng: np.random.Generator,
-                     target_grasps: list[Grasp] | None, notes: list[str] | None = None
-                     ) -> list[Candidate]:
+                     target_grasps: list[Grasp] | None, notes: list[str] | None = None,
+                     blockers: dict[int, float] | None = None) -> list[Candidate]:
         """The target's Pick candidates: on `target_grasps` (the known shape fitted to the
         detection) when given, else on the prism of its voxels; grasps whose open fingers
         would hit the table or a neighbour's voxels (PlannerConfig.target_clearance) are
-        dropped (and noted)."""
+        dropped (and noted); under PlannerConfig.finger_blockers, `blockers` (label ->
+        weight) gains the dropped grasps each neighbour blocks."""
         target = belief.target_label
         grasps = (prism_grasps(prisms[target], self.max_opening) if target_grasps is None
                   else target_grasps)
@@ -527,14 +527,15 @@ class ActionPlanner:
         for grasp in grasps:
             hit = fingers_collide(grasp, grasp_opening(grasp), obstacles, g, descent)
             (dropped if hit else clear).append(grasp)
-        self._finger_blockers = (
-            finger_blockers(dropped, obstacles, belief.labels, g, descent)
-            if self.config.finger_blockers and dropped else {})
+        hit_by_fingers = (finger_blockers(dropped, obstacles, belief.labels, g, descent)
+                          if self.config.finger_blockers and dropped else {})
+        if blockers is not None:
+            for label, count in hit_by_fingers.items():
+                blockers[label] = blockers.get(label, 0.0) + float(count)
         if notes is not None and dropped:
             notes.append(f"{len(dropped)} of the target's {len(grasps)} grasps "
                          "dropped: the open fingers would hit a neighbour or the table"
-                         + (f" (blocked by {self._finger_blockers})"
-                            if self._finger_blockers else ""))
+                         + (f" (blocked by {hit_by_fingers})" if hit_by_fingers else ""))
         return [make_pick(target, prisms[target], grasp, self.workspace, rng, True)
                 for grasp in clear]
 
@@ -750,7 +751,8 @@ class ActionPlanner:
         """The visible target: a feasible Pick (or a push toward reach, or the verdict that it
         is out of reach) as a finished PlanResult, else None and the objects blocking it."""
         cfg = self.config
-        picks = self.target_picks(belief, prisms, rng, target_grasps, result.notes)
+        by_fingers: dict[int, float] = {}  # PlannerConfig.finger_blockers
+        picks = self.target_picks(belief, prisms, rng, target_grasps, result.notes, by_fingers)
         whys = []
         for cand in picks:
             action, why = self._try_exact(cand, ctx, belief, occupied_all, current, result,
@@ -760,8 +762,8 @@ class ActionPlanner:
                                   result.checked, result.notes, result.candidates), None
             whys.append(why)
         blockers = self._blockers(belief, prisms[target], picks)
-        for label, count in self._finger_blockers.items():
-            blockers[label] = blockers.get(label, 0.0) + float(count)
+        for label, count in by_fingers.items():
+            blockers[label] = blockers.get(label, 0.0) + count
         if whys and cfg.push_unreachable_target and all(_out_of_reach(why) for why in whys):
             action = self._push_within_reach(target, prisms[target], ctx, belief,
                                              occupied_all, current, result, motion_rng)
