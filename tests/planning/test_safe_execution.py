@@ -379,6 +379,40 @@ def test_paths_are_planned_with_the_fingers_the_arm_runs_them_with(monkeypatch, 
     assert openings[1:] and all(o == (released[-1] if open_paths else 0.0) for o in openings[1:])
 
 
+@pytest.mark.parametrize("closed", [False, True])
+def test_closed_hand_paths_carry_the_fingers_closed_and_open_them_at_the_first_pose(closed):
+    """PlannerConfig.closed_hand_paths: the approach path and the way home run with the
+    fingers closed (as planned) and the first phase opens them, held OPEN_AT_FIRST_POSE_S;
+    off, the approach path carries the first phase's opening and the way home keeps the
+    last. Both on is a clear error."""
+    from cluttersearch.planning.planner import OPEN_AT_FIRST_POSE_S, PlanResult
+
+    box = block(0.0, -0.3, 3, 0.10)
+    belief = belief_of({1: box})
+    prism = object_prism(GRID.centers(box), 0.01)
+    grasp = Grasp(np.array([0.0, -0.3, 0.08]), 0.0, 0.06, 0.06)
+    slide = slide_candidate(1, prism, grasp, np.array([0.1, -0.3]), 0.0)
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(closed_hand_paths=closed))
+    planner._score = lambda *args: RewardTerms(1.0, 0, 0, 0, 1.0)
+    current = {a.name: a.arm.parked_q.copy() for a in planner.arms}
+    action, why = planner._try_exact(slide, None, belief, (belief.labels > 0).astype(np.uint8),
+                                     current, PlanResult(None, ""), np.random.default_rng(0))
+    assert action is not None, why
+    first = slide.phases[0].gripper_opening
+    path, approach, home = action.segments[0], action.segments[1], action.segments[-1]
+    assert (path.label, approach.label, home.label) == ("approach-path", "approach",
+                                                        "return-home")
+    assert approach.gripper_opening == first > 0.05
+    if closed:
+        assert path.gripper_opening == 0.0 and home.gripper_opening == 0.0
+        assert approach.hold_s >= OPEN_AT_FIRST_POSE_S
+    else:
+        assert path.gripper_opening == first and home.gripper_opening is None
+        assert approach.hold_s == slide.phases[0].hold_s
+    with pytest.raises(ValueError, match="closed_hand_paths and open_hand_paths"):
+        PlannerConfig(closed_hand_paths=True, open_hand_paths=True)
+
+
 def _finger_blockers_reference(grasps, obstacles, labels, grid, descent):
     """Obviously correct: every label, every grasp, the whole grid."""
     from cluttersearch.robot.collision import spheres_hit_voxels

@@ -107,7 +107,8 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.sweep_completed": False,
                                 "planner.seen_grasps": False,
                                 "planner.open_hand_paths": False,
-                                "planner.finger_blockers": False}
+                                "planner.finger_blockers": False,
+                                "planner.closed_hand_paths": False}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 

@@ -205,6 +205,15 @@ class PlannerConfig:
     scenes an open finger of a Pick touched a neighbour on the way to above the ball,
     which knocked the ball away before the hand came down (tools/trace_episode.py
     --contacts)."""
+    closed_hand_paths: bool = False
+    """The arm carries its fingers closed along the planned paths (the approach from home
+    to a candidate's first pose, and the way home), as RRT-Connect checked them, and opens
+    them at the first pose, held there OPEN_AT_FIRST_POSE_S. Off (the default, and before
+    0.19.0): the fingers open as the arm leaves home and stay as the action left them on the
+    way home, while both paths were checked with the fingers closed; on development scenes an
+    open finger of a Pick touched a neighbour on the way to above the ball (tools/
+    trace_episode.py --contacts). open_hand_paths plans around the open fingers instead; the
+    two are exclusive."""
     target_clearance: str = "every"
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the
@@ -224,6 +233,9 @@ class PlannerConfig:
         if self.push_reveal_margin is not None and not 0.0 <= self.push_reveal_margin <= 0.5:
             raise ValueError(f"PlannerConfig.push_reveal_margin {self.push_reveal_margin!r}: "
                              "expected metres in [0, 0.5] or None")
+        if self.closed_hand_paths and self.open_hand_paths:
+            raise ValueError("PlannerConfig.closed_hand_paths and open_hand_paths: at most one "
+                             "can be on (closed fingers on the paths, or paths planned open)")
         for name, allowed in (("push_directions", PUSH_DIRECTIONS), ("push_side", PUSH_SIDES),
                               ("target_clearance", TARGET_CLEARANCE),
                               ("start_clearance", TARGET_CLEARANCE)):
@@ -240,6 +252,7 @@ TARGET_CLEARANCE = ("every", "seen")
 """PlannerConfig.target_clearance's and start_clearance's values."""
 REACH_PUSH_TURNS = tuple(np.deg2rad([0.0, 25.0, -25.0, 50.0, -50.0]))  # radians, in order
 FIRST_POSE_MEMO = 4096  # first poses whose reach an ArmPlanner remembers
+OPEN_AT_FIRST_POSE_S = 0.2  # seconds held at the first pose while the fingers open
 FUTILE_GRASP_RADIUS = 0.03  # metres around a grasp that moved nothing
 FUTILE_PUSH_RADIUS = 0.05  # metres around the start of a push that did not move its object
 FUTILE_PUSH_DEG = 30.0  # degrees around its direction
@@ -1173,18 +1186,24 @@ class ActionPlanner:
                 approach: np.ndarray, joint_phases: list[np.ndarray], belief: BeliefLayers
                 ) -> Action:
         first_opening = cand.phases[0].gripper_opening
+        closed = self.config.closed_hand_paths
+        path_opening = 0.0 if closed else first_opening  # what the approach path carries
         clear_until = None
         if self.config.clear_margin is not None:
             approach, clear_until = clear_approach(
-                approach, lambda q: arm.spheres.at(q, first_opening or 0.0),
+                approach, lambda q: arm.spheres.at(q, path_opening or 0.0),
                 self._near_grid(belief), belief.grid, self.config.clear_margin)
-        segments = [TrajectorySegment(approach, first_opening, "approach-path",
+        segments = [TrajectorySegment(approach, path_opening, "approach-path",
                                       clear_until=clear_until)]
-        for phase, q in zip(cand.phases, joint_phases, strict=True):
-            segments.append(TrajectorySegment(q, phase.gripper_opening, phase.label, phase.hold_s))
+        for k, (phase, q) in enumerate(zip(cand.phases, joint_phases, strict=True)):
+            hold = phase.hold_s
+            if k == 0 and closed and phase.gripper_opening:  # the fingers open here
+                hold = max(hold, OPEN_AT_FIRST_POSE_S)
+            segments.append(TrajectorySegment(q, phase.gripper_opening, phase.label, hold))
         is_target = cand.label == belief.target_label and cand.primitive == "pick"
         last = joint_phases[-1][-1]
-        home = TrajectorySegment(np.array([last.copy(), arm.arm.parked_q]), None, "return-home")
+        home = TrajectorySegment(np.array([last.copy(), arm.arm.parked_q]),
+                                 0.0 if closed else None, "return-home")
         recover = []
         if is_target:  # it ends holding the target up; when it did not lift it, let go, go home
             recover = [TrajectorySegment(np.array([last.copy()]), first_opening, "release",
