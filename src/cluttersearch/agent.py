@@ -117,7 +117,9 @@ class AgentConfig:
     0 (the default): every shadow voxel counts. Measured at 0.6 on development scenes
     (docs/decision-layer.md): completion, full and oracle-shape then need fewer actions than
     the baseline, but mostly because the baseline and memory need more (memory +0.95
-    actions, p = 0.03, against the default), so it is off."""
+    actions, p = 0.03, against the default), so it is off; measured again in 0.19.0 on a
+    dense development set, where it helps the baseline more than full (the completed agents'
+    room loses the ball's place on 13-18 % of their hidden steps): off by its rule."""
     execution: ExecutionConfig = field(default_factory=ExecutionConfig)
     """How the robot runs the planned paths (read by the world, not the agent)."""
     simulation: SimulationConfig = field(default_factory=SimulationConfig)

@@ -115,3 +115,14 @@ def _big(tmp):
     path = tmp / "big.toml"
     path.write_text("# " + "x" * 2_000_000 + "\n")
     return path
+
+
+def test_scene_errors_cross_processes_whole():
+    """A worker's SceneError reaches the campaign with its problems, not one character each;
+    a single message is one problem."""
+    import pickle
+
+    error = SceneError(["a.toml: object 'x' settled off the table", "a.toml: another"])
+    back = pickle.loads(pickle.dumps(error))
+    assert back.problems == error.problems and str(back) == str(error)
+    assert SceneError("a.toml: one problem").problems == ["a.toml: one problem"]

@@ -85,9 +85,14 @@ DEFAULT_ROBOT_BASE = (0.5, 0.0, 0.0)  # the one-arm model's base
 class SceneError(ValueError):
     """A scene file is malformed; `problems` holds one message per problem."""
 
-    def __init__(self, problems: list[str]):
-        self.problems = problems
-        super().__init__("\n".join(problems))
+    def __init__(self, problems: list[str] | str):
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__("\n".join(self.problems))
+
+    def __reduce__(self):
+        """Pickled with its problems (a worker process's error reaches the campaign whole;
+        by its message alone it would come back one character per problem)."""
+        return type(self), (self.problems,)
 
 
 @dataclass(frozen=True)
