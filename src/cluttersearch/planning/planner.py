@@ -187,15 +187,16 @@ class PlannerConfig:
     (the paper's, and the default before): such a push is infeasible; on development scenes
     the pushes of an object near the reach's edge all failed so at waypoint 15-22 and the
     planner moved other objects."""
-    finger_blockers: bool = False
+    finger_blockers: bool = True
     """When the visible target's grasps are dropped because its open fingers would hit a
     neighbour (target_clearance), the neighbours they would hit are its blockers, each
     weighed by the number of dropped grasps it blocks (with the objects its hand hits and
     those hiding it, as always): the planner moves what keeps the fingers from the ball.
-    Off (the default, and before 0.19.0): only the objects the hand itself would hit or that
-    hide the ball are blockers; in 0.18.0's test a ball resting on other objects had
-    all 12 grasps dropped by its fingers, no blocker, and the agent pushed other objects for
-    ten actions (docs/decision-layer.md, "0.18.0's test")."""
+    On by default since 0.19.0 (chosen on two development sets, docs/decision-layer.md, "The
+    objects the target's fingers hit are its blockers"). Off (before 0.19.0): only the
+    objects the hand itself would hit or that hide the ball are blockers; in 0.18.0's test a
+    ball resting on other objects had all 12 grasps dropped by its fingers, no blocker, and
+    the agent pushed other objects for ten actions."""
     open_hand_paths: bool = False
     """The approach path from home to a candidate's first pose, and the way home after it,
     are planned (RRT-Connect) with the fingers as far apart as the arm carries them there:
@@ -205,15 +206,17 @@ class PlannerConfig:
     scenes an open finger of a Pick touched a neighbour on the way to above the ball,
     which knocked the ball away before the hand came down (tools/trace_episode.py
     --contacts)."""
-    closed_hand_paths: bool = False
+    closed_hand_paths: bool = True
     """The arm carries its fingers closed along the planned paths (the approach from home
     to a candidate's first pose, and the way home), as RRT-Connect checked them, and opens
-    them at the first pose, held there OPEN_AT_FIRST_POSE_S. Off (the default, and before
-    0.19.0): the fingers open as the arm leaves home and stay as the action left them on the
-    way home, while both paths were checked with the fingers closed; on development scenes an
-    open finger of a Pick touched a neighbour on the way to above the ball (tools/
+    them at the first pose, held there OPEN_AT_FIRST_POSE_S. On by default since 0.19.0
+    (chosen on one development set, confirmed on another: target Picks lift the ball 95 % of
+    the time against 89-91 %, docs/decision-layer.md, "The fingers closed on the planned
+    paths"). Off (before 0.19.0): the fingers open as the arm leaves home and stay as the
+    action left them on the way home, while both paths were checked with the fingers closed;
+    an open finger of a Pick touched a neighbour on the way to above the ball (tools/
     trace_episode.py --contacts). open_hand_paths plans around the open fingers instead; the
-    two are exclusive."""
+    two are exclusive (turn this off to use it)."""
     target_clearance: str = "every"
     """What the target's open fingers must clear besides the table (TARGET_CLEARANCE):
     "every" voxel of its neighbours, completed ones included (the default), or the voxels the
