@@ -353,7 +353,8 @@ def test_paths_are_planned_with_the_fingers_the_arm_runs_them_with(monkeypatch, 
     prism = object_prism(GRID.centers(box), 0.01)
     grasp = Grasp(np.array([0.0, -0.3, 0.08]), 0.0, 0.06, 0.06)
     slide = slide_candidate(1, prism, grasp, np.array([0.1, -0.3]), 0.0)
-    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(open_hand_paths=open_paths))
+    planner = ActionPlanner(dual_iiwa7(), Workspace(),
+                            PlannerConfig(open_hand_paths=open_paths, closed_hand_paths=False))
     openings = []
     for arm in planner.arms:
         plan = arm.motion.plan
