@@ -238,7 +238,8 @@ class PlannerConfig:
                              "expected metres in [0, 0.5] or None")
         if self.closed_hand_paths and self.open_hand_paths:
             raise ValueError("PlannerConfig.closed_hand_paths and open_hand_paths: at most one "
-                             "can be on (closed fingers on the paths, or paths planned open)")
+                             "can be on (closed fingers on the paths, or paths planned open); "
+                             "closed_hand_paths is on by default: set it false to plan open")
         for name, allowed in (("push_directions", PUSH_DIRECTIONS), ("push_side", PUSH_SIDES),
                               ("target_clearance", TARGET_CLEARANCE),
                               ("start_clearance", TARGET_CLEARANCE)):
