@@ -1,7 +1,7 @@
 """Per-agent figures of a campaign folder: successes, mean actions, target Picks (lifted, aimed
 at another object, planned on a ball fit), failure reasons, pushes repeated on one object,
-the actions by primitive and the episodes whose target left the workspace at a Push, and
-the mechanism counters.
+the actions by primitive and the episodes whose target left the workspace at a Push, why no
+Pick of the visible target was feasible (records since 0.20.0), and the mechanism counters.
 
     python tools/dev_stats.py runs/dev/v2 [--against runs/dev/ref]
 
@@ -78,6 +78,23 @@ def describe(agent: str, records: dict) -> None:
                   and s.get("mechanisms") and s["mechanisms"].get("target_shadow_share") is None)
     print(f"{'':14s} the target detected and not picked (a detection in the frame, the action "
           f"not a target Pick): {in_view} of {sum(kinds.values())} steps")
+    unpicked = [(s["target_unpicked"], s["object"]) for r in rs for s in r["steps"]
+                if s.get("target_unpicked") is not None]
+    if unpicked:
+        all_dropped = sum(u["dropped"] == u["grasps"] for u, _ in unpicked)
+        kinds_why = Counter()
+        for u, _ in unpicked:
+            kinds_why.update(u["infeasible"])
+        # JSON keys are strings: blockers as label -> weight
+        named = [({int(k): v for k, v in (u.get("blockers") or {}).items()}, moved)
+                 for u, moved in unpicked]
+        on_blocker = sum(moved in b for b, moved in named)
+        heaviest = sum(bool(b) and moved == max(b, key=b.get) for b, moved in named)
+        print(f"{'':14s} no Pick of the visible target feasible on {len(unpicked)} steps: every "
+              f"grasp dropped by the fingers' clearance on {all_dropped}; the others' "
+              f"reasons {dict(kinds_why.most_common(5))}; blockers named on "
+              f"{sum(bool(b) for b, _ in named)}, the action moved one on {on_blocker}, the "
+              f"heaviest on {heaviest}")
     lost = sum(r.get("failure") == "target left the workspace" and bool(r["steps"])
                and r["steps"][-1]["primitive"] == "push" for r in rs)
     print(f"{'':14s} actions: {kinds['push']} Pushes, {kinds['slide']} Slides, {kinds['pick']} "
@@ -105,6 +122,16 @@ def describe(agent: str, records: dict) -> None:
             acted = np.mean([bool(m.get("acted_on_target_occluder")) for m in hidden])
             print(f"{'':14s} hidden steps {len(hidden)}: the target's occluder without a "
                   f"Slide candidate {slideless:.2f}, moved {acted:.2f}")
+            ranked = [m for m in hidden if m.get("target_occluder_best_reward") is not None
+                      and m.get("chosen_reward") is not None
+                      and not m.get("acted_on_target_occluder")]
+            if ranked:
+                above = sum(m["target_occluder_best_reward"] >= m["chosen_reward"]
+                            for m in ranked)
+                print(f"{'':14s} hidden steps that moved another object though the occluder "
+                      f"had candidates: {len(ranked)}; its best candidate ranked above the "
+                      f"chosen action (so infeasible) on {above}, below it on "
+                      f"{len(ranked) - above}")
 
 
 def paired(a: dict, b: dict, label: str) -> None:
@@ -128,6 +155,9 @@ def main() -> None:
     parser.add_argument("--pair", nargs=2, action="append", default=[], metavar=("A", "B"),
                         help="also pair agent A against agent B within ROOT")
     args = parser.parse_args()
+    for root in (args.root, args.against):
+        if root is not None and not root.is_dir():
+            parser.error(f"{root}: no such campaign folder")
     runs = load(args.root)
     for agent, records in runs.items():
         describe(agent, records)

@@ -203,6 +203,10 @@ class StepRecord:
     """Why the planner chose this action ("best feasible candidate", "target visible: pick",
     "target visible but out of reach: pushed toward the table's centre", and whether it was
     planned without the open-finger and arm-link checks)."""
+    target_unpicked: dict[str, Any] | None = None
+    """When the frame showed the target and no Pick of it was feasible: its grasps, those
+    the open fingers' clearance dropped, the objects blocking them, and the kinds of reasons
+    the others were infeasible (planning.planner.PlanResult.target_unpicked); None else."""
     mechanisms: dict[str, Any] | None = None
     """Evaluation only, from the simulator's truth (experiments.mechanisms): the share of the
     true target believed free, ghost voxels, shadow blamed on unseen objects, each reward

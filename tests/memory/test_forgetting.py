@@ -117,13 +117,16 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     # the upper half unknown, in the shadow of object 1 (above MIN_SHADOW_Z = 5 cm)
     shadows = Shadows(np.array([[30, 30, 6], [30, 30, 7], [10, 10, 7], [10, 11, 7], [30, 30, 4]]),
                       np.array([1, 1, 2, 2, 0], np.int32))
+    def scored(label, kind, total):
+        return SimpleNamespace(candidate=SimpleNamespace(label=label, primitive=kind),
+                               reward=SimpleNamespace(total=total))
+
     decision = SimpleNamespace(belief=belief, shadows=shadows, action=SimpleNamespace(
-                               object_label=2),
+                               object_label=2, reward=SimpleNamespace(total=2.0)),
                                segmentation=SimpleNamespace(segment_ids=[1]),
                                plan=SimpleNamespace(candidates=[
-                                   SimpleNamespace(candidate=SimpleNamespace(label=1,
-                                                                             primitive=kind))
-                                   for kind in ("push", "push", "slide")]),
+                                   scored(1, "push", 0.5), scored(1, "push", 1.5),
+                                   scored(1, "slide", 1.0), scored(2, "push", 2.0)]),
                                target=SimpleNamespace(label=0))
     truth = {1: GRID.centers(np.array([[30, 30, 4], [30, 30, 5]]))}
     observation = SimpleNamespace(ground_truth_target_points=ball,
@@ -135,6 +138,8 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     assert m["target_occluder_share"] == 0.5  # object 1 hides the ball: half the shadow
     assert m["acted_on_target_occluder"] is False  # the action moves object 2
     assert m["target_occluder_candidates"] == {"push": 2, "slide": 1}
+    # the reward preferred object 2's push (2.0) to the occluder's best (1.5)
+    assert m["target_occluder_best_reward"] == 1.5 and m["chosen_reward"] == 2.0
     decision.target = SimpleNamespace(label=3)  # the frame shows the target: not counted
     m = step_counters(decision, observation, ())
     assert m["target_shadow_share"] is None and m["target_completed_share"] is None

@@ -475,3 +475,42 @@ def test_the_neighbours_the_targets_fingers_hit_are_its_blockers():
     counts = {k: found[True].get(k, 0.0) - found[False].get(k, 0.0) for k in neighbours}
     assert dropped >= 2 and sum(counts.values()) >= dropped  # each blocked by one at least
     assert all(c >= 0 for c in counts.values())
+
+
+def test_a_visible_target_with_no_feasible_pick_says_why():
+    """PlanResult.target_unpicked: the box of the test above, every grasp dropped by the
+    fingers' clearance, records its grasps, the dropped ones and the neighbours blocking
+    them (the same counts the blockers gained)."""
+    from cluttersearch.planning.planner import PlanResult
+
+    target = block(0.0, -0.3, 3, 0.10)
+    neighbours = {2: block(0.055, -0.3, 1, 0.06), 3: block(-0.055, -0.3, 1, 0.06),
+                  4: block(0.0, -0.245, 1, 0.06), 5: block(0.0, -0.355, 1, 0.06)}
+    belief = belief_of({1: target, **neighbours})
+    belief.target_label = 1
+    planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(finger_blockers=True))
+    prisms = planner.prisms(belief)
+    result = PlanResult(None, "")
+    done, blockers = planner._plan_target(1, belief, prisms, None, None, {}, result,
+                                          np.random.default_rng(0), np.random.default_rng(0),
+                                          None)
+    unpicked = result.target_unpicked
+    assert done is None and unpicked is not None
+    assert unpicked["grasps"] == unpicked["dropped"] > 0 and unpicked["infeasible"] == {}
+    assert set(unpicked["blocked_by"]) <= set(neighbours) and unpicked["blocked_by"]
+    assert all(blockers[k] >= n for k, n in unpicked["blocked_by"].items())
+    assert unpicked["blockers"] == {k: round(v, 1) for k, v in blockers.items()}
+
+
+def test_why_kinds_names_each_arms_reason():
+    from cluttersearch.planning.planner import why_kinds
+
+    assert why_kinds("left arm: first pose unreachable; right arm: waypoint 3: IK did not "
+                     "converge (error 2 mm, 1 deg): pose unreachable") == [
+        "first pose unreachable", "a waypoint unreachable"]
+    assert why_kinds("the open fingers collide on the way down to the grasp") == [
+        "open fingers collide"]
+    assert why_kinds("left arm: RRT-Connect found no collision-free path in 4000 samples; "
+                     "right arm: its links hit an object at waypoint 2") == [
+        "no approach path", "arm links hit an object"]
+    assert why_kinds("something new") == ["other"]

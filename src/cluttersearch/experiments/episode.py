@@ -144,7 +144,10 @@ def _step_record(index: int, decision: Decision, observe_s: float, execute_s: fl
         memory=(None if decision.memory is None else
                 {k: int(v) for k, v in vars(decision.memory).items()}),
         target_pick=pick, target_refused=_refused(decision),
-        plan_reason=decision.plan.reason, mechanisms=mechanisms)
+        plan_reason=decision.plan.reason,
+        target_unpicked=(None if action.is_target
+                         else getattr(decision.plan, "target_unpicked", None)),
+        mechanisms=mechanisms)
 
 
 def _weights(agent, decision=None) -> tuple[float, ...]:

@@ -25,7 +25,11 @@ them `mechanisms` (docs/episode-format.md):
   that object (None without an action or such an object): how strongly the shadows point at
   the right object, and whether the planner followed; `target_occluder_candidates`: the
   planner's scored candidates on that object by primitive ({} when it has none), which
-  says whether it could have;
+  says whether it could have; `target_occluder_best_reward`: the highest reward (the
+  planner's ranking: estimated, or exact once checked) among those candidates, and
+  `chosen_reward`: the chosen action's exact reward: the occluder's best above the chosen
+  one means its candidates ranked first and were infeasible, below it that the reward
+  preferred another object;
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
@@ -117,6 +121,7 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             values = [w * getattr(s.reward, term) for s in scored]
             spread[term] = round(float(max(values) - min(values)), 4)
     in_shadow = completed = occluder_share = acted = on_occluder = None
+    occluder_best = chosen = None
     if hidden and len(index):
         occluder, in_shadow = target_occluder(grid, shadows, selectable, index)
         in_shadow = round(in_shadow, 4)
@@ -128,6 +133,9 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             acted = None if action is None else bool(action.object_label == occluder)
             on_occluder = dict(Counter(c.candidate.primitive for c in scored
                                        if c.candidate.label == occluder))
+            on_it = [c.reward.total for c in scored if c.candidate.label == occluder]
+            occluder_best = round(float(max(on_it)), 4) if on_it else None
+            chosen = None if action is None else round(float(action.reward.total), 4)
     room = getattr(decision, "room", None)
     in_room = (round(float(np.mean(room[tuple(index.T)])), 4)
                if room is not None and len(index) and hidden else None)
@@ -135,7 +143,9 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             "shadow_unseen_share": round(unseen, 4), "target_room_share": in_room,
             "target_shadow_share": in_shadow, "target_completed_share": completed,
             "target_occluder_share": occluder_share, "acted_on_target_occluder": acted,
-            "target_occluder_candidates": on_occluder, "reward_spread": spread}
+            "target_occluder_candidates": on_occluder,
+            "target_occluder_best_reward": occluder_best, "chosen_reward": chosen,
+            "reward_spread": spread}
 
 
 def repeated_pushes(steps: list[dict[str, Any]]) -> int:

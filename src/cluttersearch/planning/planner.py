@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -355,6 +356,26 @@ TARGET_OUT_OF_REACH = ("the target is visible but out of the robot's reach (no g
                        "IK solution for any arm)")
 
 
+WHY_KINDS = (("start hand pose collides", "start pose collides"),
+             ("open fingers collide", "open fingers collide"),
+             ("first pose unreachable", "first pose unreachable"),
+             ("pose unreachable", "a waypoint unreachable"),
+             ("joint jump", "IK branch switch"),
+             ("hits the table", "arm hits the table, frame or other arm"),
+             ("links hit an object", "arm links hit an object"),
+             ("goal configuration collides", "approach goal collides"),
+             ("no collision-free path", "no approach path"))
+
+
+def why_kinds(why: str) -> list[str]:
+    """The kinds (WHY_KINDS' short names, "other" when none fits) of a candidate's reasons for
+    being infeasible: one per arm for arm reasons ("; "-joined), one for the hand's checks."""
+    kinds = []
+    for part in why.split("; "):
+        kinds.append(next((kind for key, kind in WHY_KINDS if key in part), "other"))
+    return kinds
+
+
 def _out_of_reach(why: str) -> bool:
     """True when every arm's reason ("; "-joined) says IK found no solution."""
     return all("unreachable" in part for part in why.split("; "))
@@ -380,6 +401,11 @@ class PlanResult:
     checked: int = 0
     notes: list[str] = field(default_factory=list)
     candidates: list[ScoredCandidate] = field(default_factory=list)
+    target_unpicked: dict | None = None
+    """When the target was visible and no Pick of it was feasible: its grasps, those dropped
+    because the open fingers would hit a neighbour or the table, the objects blocking them
+    (label -> grasps), why the others were infeasible (`why_kinds` -> count over the grasps
+    and arms), and the blockers the selector was given (label -> weight); None otherwise."""
 
 
 class ArmPlanner:
@@ -526,12 +552,14 @@ class ActionPlanner:
 
     def target_picks(self, belief: BeliefLayers, prisms: dict[int, Prism], rng: np.random.Generator,
                      target_grasps: list[Grasp] | None, notes: list[str] | None = None,
-                     blockers: dict[int, float] | None = None) -> list[Candidate]:
+                     blockers: dict[int, float] | None = None,
+                     tally: dict | None = None) -> list[Candidate]:
         """The target's Pick candidates: on `target_grasps` (the known shape fitted to the
         detection) when given, else on the prism of its voxels; grasps whose open fingers
         would hit the table or a neighbour's voxels (PlannerConfig.target_clearance) are
         dropped (and noted); under PlannerConfig.finger_blockers, `blockers` (label ->
-        weight) gains the dropped grasps each neighbour blocks."""
+        weight) gains the dropped grasps each neighbour blocks; `tally` gains "grasps",
+        "dropped" and "blocked_by" (label -> dropped grasps it blocks)."""
         target = belief.target_label
         grasps = (prism_grasps(prisms[target], self.max_opening) if target_grasps is None
                   else target_grasps)
@@ -546,6 +574,9 @@ class ActionPlanner:
             (dropped if hit else clear).append(grasp)
         hit_by_fingers = (finger_blockers(dropped, obstacles, belief.labels, g, descent)
                           if self.config.finger_blockers and dropped else {})
+        if tally is not None:
+            tally.update(grasps=len(grasps), dropped=len(dropped),
+                         blocked_by={int(k): int(v) for k, v in hit_by_fingers.items()})
         if blockers is not None:
             for label, count in hit_by_fingers.items():
                 blockers[label] = blockers.get(label, 0.0) + float(count)
@@ -747,7 +778,7 @@ class ActionPlanner:
                     if excluded - unseen:
                         reason += f" (objects {sorted(excluded - unseen)} had none)"
                     return PlanResult(action, reason, result.scored, result.checked,
-                                      result.notes, result.candidates)
+                                      result.notes, result.candidates, result.target_unpicked)
                 tried |= {c.label for c in candidates}
             if not tried:
                 break
@@ -755,10 +786,12 @@ class ActionPlanner:
                                 "others")
             excluded.update(tried)
         if not excluded - unseen:
-            return PlanResult(None, "no movable object to act on")
+            return PlanResult(None, "no movable object to act on",
+                              target_unpicked=result.target_unpicked)
         return PlanResult(None, f"no feasible action among {result.scored} candidates "
                           f"({result.checked} checked) on objects {sorted(excluded - unseen)}",
-                          result.scored, result.checked, result.notes, result.candidates)
+                          result.scored, result.checked, result.notes, result.candidates,
+                          result.target_unpicked)
 
     def _plan_target(self, target: int, belief: BeliefLayers, prisms: dict[int, Prism], ctx,
                      occupied_all: np.ndarray, current: np.ndarray, result: PlanResult,
@@ -769,7 +802,9 @@ class ActionPlanner:
         is out of reach) as a finished PlanResult, else None and the objects blocking it."""
         cfg = self.config
         by_fingers: dict[int, float] = {}  # PlannerConfig.finger_blockers
-        picks = self.target_picks(belief, prisms, rng, target_grasps, result.notes, by_fingers)
+        tally: dict = {}
+        picks = self.target_picks(belief, prisms, rng, target_grasps, result.notes, by_fingers,
+                                  tally)
         whys = []
         for cand in picks:
             action, why = self._try_exact(cand, ctx, belief, occupied_all, current, result,
@@ -778,20 +813,23 @@ class ActionPlanner:
                 return PlanResult(action, "target visible: pick", result.scored,
                                   result.checked, result.notes, result.candidates), None
             whys.append(why)
+        tally["infeasible"] = dict(Counter(k for why in whys for k in why_kinds(why)))
         blockers = self._blockers(belief, prisms[target], picks)
         for label, count in by_fingers.items():
             blockers[label] = blockers.get(label, 0.0) + count
+        tally["blockers"] = {int(k): round(float(v), 1) for k, v in blockers.items()}
+        result.target_unpicked = tally
         if whys and cfg.push_unreachable_target and all(_out_of_reach(why) for why in whys):
             action = self._push_within_reach(target, prisms[target], ctx, belief,
                                              occupied_all, current, result, motion_rng)
             if action is not None:
                 return PlanResult(action, "target visible but out of reach: pushed toward "
                                   "the table's centre", result.scored, result.checked,
-                                  result.notes, result.candidates), blockers
+                                  result.notes, result.candidates, tally), blockers
         if whys and not blockers and all(_out_of_reach(why) for why in whys):
             # nothing is in the way: moving other objects cannot make it reachable
             return PlanResult(None, TARGET_OUT_OF_REACH, result.scored, result.checked,
-                              result.notes, result.candidates), blockers
+                              result.notes, result.candidates, tally), blockers
         result.notes.append(f"target visible but not graspable; blockers {blockers}")
         return None, blockers
 
