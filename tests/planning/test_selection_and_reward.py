@@ -242,3 +242,32 @@ def test_the_other_sides_of_clearer_pushes_come_before_turned_pushes(monkeypatch
     monkeypatch.setattr(planner, "_best_feasible", feasible_only("turned"))
     result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
     assert passes == ["clearer side", "other side", "turned"] and result.action == "turned"
+
+
+def test_blockers_first_draws_only_the_blockers_in_an_extra_first_round(monkeypatch):
+    """PlannerConfig.blockers_first: with the visible target blocked, the first round's
+    selector draws blockers only (tau_greedy 1); when they give nothing to try, the paper's
+    rounds follow without them. Off: one round with tau_greedy 0.9 and the blockers."""
+    from cluttersearch.planning.planner import ActionPlanner, PlannerConfig
+    from cluttersearch.robot.model import dual_iiwa7
+    from cluttersearch.world.scene import Workspace
+
+    obs, belief, shadows = two_boxes()
+    belief.target_label = 2  # box 2 is the target, in view, blocked by box 1
+    seen = {}
+    for first in (False, True):
+        planner = ActionPlanner(dual_iiwa7(), Workspace(), PlannerConfig(
+            safe_return=False, finger_clearance=False, arm_clearance=False,
+            blockers_first=first))
+        rounds = seen[first] = []
+
+        def nothing_to_try(selector, prisms, rng, camera_xy=None, turn_deg=0.0, ctx=None,
+                           rounds=rounds):
+            rounds.append((selector.tau_greedy, dict(selector.blockers or {})))
+            return []
+
+        monkeypatch.setattr(planner, "_plan_target", lambda *args: (None, {1: 3.0}))
+        monkeypatch.setattr(planner, "_sample_candidates", nothing_to_try)
+        assert planner.plan(belief, shadows, obs, np.random.default_rng(0)).action is None
+    assert seen[False] == [(0.9, {1: 3.0})]
+    assert seen[True] == [(1.0, {1: 3.0}), (0.9, {})]

@@ -108,7 +108,8 @@ CONFIG_ADDED: dict[str, Any] = {"planner.target_clearance": "every",
                                 "planner.seen_grasps": False,
                                 "planner.open_hand_paths": False,
                                 "planner.finger_blockers": False,
-                                "planner.closed_hand_paths": False}
+                                "planner.closed_hand_paths": False,
+                                "planner.blockers_first": False}
 """Settings (dotted keys of the resolved config tree) added after records with a `config`
 were written: a record whose tree lacks one was made with this value."""
 

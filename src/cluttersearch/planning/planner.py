@@ -188,6 +188,14 @@ class PlannerConfig:
     (the paper's, and the default before): such a push is infeasible; on development scenes
     the pushes of an object near the reach's edge all failed so at waypoint 15-22 and the
     planner moved other objects."""
+    blockers_first: bool = False
+    """When the visible target cannot be picked and has blockers, an extra first selection
+    round draws every candidate from its blockers (as if tau_greedy were 1); the paper's
+    selection_rounds follow, without them, only when no blocker has a feasible action. Off
+    (the paper's):
+    each sample is a blocker with probability tau_greedy, and all compete on reward, which
+    ranks revealing hidden space above freeing the ball (0.19.0's test, read from the
+    episodes: the blockers named and another object moved)."""
     finger_blockers: bool = True
     """When the visible target's grasps are dropped because its open fingers would hit a
     neighbour (target_clearance), the neighbours they would hit are its blockers, each
@@ -745,10 +753,12 @@ class ActionPlanner:
         # "clearer" or "inward", the pushes' other sides before them
         passes = [(0.0, False)] + ([(0.0, True)] if cfg.push_side != "drawn" else [])
         passes += [(cfg.push_turn_deg, False)] if cfg.push_turn_deg > 0 else []
-        for _ in range(cfg.selection_rounds):
+        first_blockers = bool(cfg.blockers_first and blockers)  # an extra first round
+        for round_index in range(cfg.selection_rounds + first_blockers):
             remaining = {k: w for k, w in (blockers or {}).items() if k not in excluded}
-            selector = ObjectSelector(belief, shadows, cfg.tau_greedy, remaining or None,
-                                      frozenset(excluded))
+            only_blockers = first_blockers and round_index == 0 and bool(remaining)
+            selector = ObjectSelector(belief, shadows, 1.0 if only_blockers else cfg.tau_greedy,
+                                      remaining or None, frozenset(excluded))
             tried: set[int] = set()
             for turn, other_sides in passes:
                 if other_sides:
@@ -780,6 +790,8 @@ class ActionPlanner:
                     return PlanResult(action, reason, result.scored, result.checked,
                                       result.notes, result.candidates, result.target_unpicked)
                 tried |= {c.label for c in candidates}
+            if only_blockers:  # none of the blockers can be moved: the paper's rounds
+                tried |= set(remaining)
             if not tried:
                 break
             result.notes.append(f"no feasible action on objects {sorted(tried)}; sampling "
