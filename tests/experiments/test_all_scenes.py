@@ -17,6 +17,7 @@ from tests.conftest import SCENES
 STEP_KEYS = {"index", "primitive", "object", "object_is_target", "arm", "reward", "parameters",
              "timing_s", "candidates_scored", "candidates_checked", "object_id", "objects_seen",
              "memory", "recovered", "target_pick", "target_refused", "plan_reason",
+             "target_unpicked",
              "mechanisms"}
 QUICK_LIMIT = 2  # actions: enough to check every stage; whole episodes are measured elsewhere
 
@@ -38,6 +39,8 @@ def test_episode_conforms(name, agent):
     assert len(record["steps"]) == record["actions"]
     for step in record["steps"]:
         assert set(step) == STEP_KEYS
+        assert step["target_unpicked"] is None or set(step["target_unpicked"]) == {
+            "grasps", "dropped", "blocked_by", "infeasible", "blockers"}
         assert step["primitive"] in ("push", "slide", "pick")
         assert step["arm"] in ("left", "right")
         # the paper's primitives: clutter moves by Push and Slide; Pick is the retrieval

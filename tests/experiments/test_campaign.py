@@ -460,7 +460,7 @@ def test_a_record_from_before_a_setting_existed_is_reused_only_for_that_settings
                "planner.push_side_min_swept": 450, "planner.push_reveal_margin": 0.03,
                "planner.sweep_completed": True, "planner.seen_grasps": True,
                "planner.open_hand_paths": True, "planner.finger_blockers": True,
-               "planner.closed_hand_paths": True}
+               "planner.closed_hand_paths": True, "planner.blockers_first": True}
     assert set(another) == set(CONFIG_ADDED)
     for key, before in CONFIG_ADDED.items():
         same = with_settings(AgentConfig(), CONFIG_ADDED, "test")
