@@ -271,3 +271,8 @@ def test_blockers_first_draws_only_the_blockers_in_an_extra_first_round(monkeypa
         assert planner.plan(belief, shadows, obs, np.random.default_rng(0)).action is None
     assert seen[False] == [(0.9, {1: 3.0})]
     assert seen[True] == [(1.0, {1: 3.0}), (0.9, {})]
+    monkeypatch.setattr(planner, "_best_feasible", lambda *args: "push box 1")
+    monkeypatch.setattr(planner, "_sample_candidates", lambda *args, **kw: [
+        Candidate("push", 1, np.eye(4), [], {}, np.eye(4), False, np.zeros(2))])
+    result = planner.plan(belief, shadows, obs, np.random.default_rng(0))
+    assert result.action == "push box 1" and "blockers first" in result.reason

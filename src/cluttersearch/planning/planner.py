@@ -188,14 +188,15 @@ class PlannerConfig:
     (the paper's, and the default before): such a push is infeasible; on development scenes
     the pushes of an object near the reach's edge all failed so at waypoint 15-22 and the
     planner moved other objects."""
-    blockers_first: bool = False
+    blockers_first: bool = True
     """When the visible target cannot be picked and has blockers, an extra first selection
     round draws every candidate from its blockers (as if tau_greedy were 1); the paper's
-    selection_rounds follow, without them, only when no blocker has a feasible action. Off
-    (the paper's):
-    each sample is a blocker with probability tau_greedy, and all compete on reward, which
-    ranks revealing hidden space above freeing the ball (0.19.0's test, read from the
-    episodes: the blockers named and another object moved)."""
+    selection_rounds follow, without them, only when no blocker has a feasible action. On by
+    default since 0.20.0 (chosen on devd, confirmed on devv: docs/decision-layer.md, "The
+    ball's blockers first"). Off (the paper's, and before 0.20.0): each sample is a blocker
+    with probability tau_greedy, and all compete on reward, which ranks revealing hidden
+    space above freeing the ball (0.19.0's test, read from the episodes: the blockers named
+    and another object moved)."""
     finger_blockers: bool = True
     """When the visible target's grasps are dropped because its open fingers would hit a
     neighbour (target_clearance), the neighbours they would hit are its blockers, each
@@ -785,6 +786,8 @@ class ActionPlanner:
                         reason += f" (pushes turned up to {turn:g} degrees: no sideways one was)"
                     if other_sides:
                         reason += " (pushes on their other side: no clearer one was feasible)"
+                    if only_blockers:
+                        reason += " (the visible target's blockers first)"
                     if excluded - unseen:
                         reason += f" (objects {sorted(excluded - unseen)} had none)"
                     return PlanResult(action, reason, result.scored, result.checked,
