@@ -131,10 +131,10 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             occluder_share = round(float(np.mean(shadows.occluders[selectable] == occluder)), 4)
             action = getattr(decision, "action", None)
             acted = None if action is None else bool(action.object_label == occluder)
-            on_occluder = dict(Counter(c.candidate.primitive for c in scored
-                                       if c.candidate.label == occluder))
-            on_it = [c.reward.total for c in scored if c.candidate.label == occluder]
-            occluder_best = round(float(max(on_it)), 4) if on_it else None
+            on_it = [c for c in scored if c.candidate.label == occluder]
+            on_occluder = dict(Counter(c.candidate.primitive for c in on_it))
+            occluder_best = (round(float(max(c.reward.total for c in on_it)), 4) if on_it
+                             else None)
             chosen = None if action is None else round(float(action.reward.total), 4)
     room = getattr(decision, "room", None)
     in_room = (round(float(np.mean(room[tuple(index.T)])), 4)

@@ -379,10 +379,8 @@ WHY_KINDS = (("start hand pose collides", "start pose collides"),
 def why_kinds(why: str) -> list[str]:
     """The kinds (WHY_KINDS' short names, "other" when none fits) of a candidate's reasons for
     being infeasible: one per arm for arm reasons ("; "-joined), one for the hand's checks."""
-    kinds = []
-    for part in why.split("; "):
-        kinds.append(next((kind for key, kind in WHY_KINDS if key in part), "other"))
-    return kinds
+    return [next((kind for key, kind in WHY_KINDS if key in part), "other")
+            for part in why.split("; ")]
 
 
 def _out_of_reach(why: str) -> bool:
