@@ -132,6 +132,20 @@ def describe(agent: str, records: dict) -> None:
                       f"had candidates: {len(ranked)}; its best candidate ranked above the "
                       f"chosen action (so infeasible) on {above}, below it on "
                       f"{len(ranked) - above}")
+                below = [m for m in ranked if m.get("target_occluder_best_terms")
+                         and m.get("chosen_terms")
+                         and m["target_occluder_best_reward"] < m["chosen_reward"]]
+                if below:  # which weighted term the ranking turned on (recorded since 0.21.0)
+                    terms = below[0]["chosen_terms"]
+                    gaps = {t: np.mean([m["target_occluder_best_terms"][t] - m["chosen_terms"][t]
+                                        for m in below]) for t in terms}
+                    decided = Counter(min(terms, key=lambda t: m["target_occluder_best_terms"][t]
+                                          - m["chosen_terms"][t]) for m in below)
+                    print(f"{'':14s} where it ranked below ({len(below)}), the occluder's best "
+                          "minus the chosen, per weighted term: "
+                          + ", ".join(f"{t} {g:+.3f}" for t, g in gaps.items())
+                          + "; the term most against it: "
+                          + ", ".join(f"{t} {n}" for t, n in decided.most_common()))
 
 
 def paired(a: dict, b: dict, label: str) -> None:

@@ -11,6 +11,8 @@ pooled the same way (each agent paired with itself):
 
     python tools/pooled_pairs.py baseline,completion,full,oracle-target \
         runs/dev/devd-fb:runs/dev/devd-ref19
+
+--scenes keeps only the named scenes (e.g. `--scenes D1 D2 D3`).
 """
 
 from __future__ import annotations
@@ -20,13 +22,15 @@ from pathlib import Path
 
 from scipy import stats
 
-from cluttersearch.experiments.compare import load_episodes
+from cluttersearch.experiments.compare import CompareError, load_episodes
 from cluttersearch.experiments.paired import Records, paired
 
 
-def pooled(agent: str, pairs: list[tuple[Path, Path]], reference_agent: str) -> str:
+def pooled(agent: str, pairs: list[tuple[Path, Path]], reference_agent: str,
+           scenes: set[str] | None = None) -> str:
     """The pooled line for agent (in each first root) against reference_agent (second): the
-    sets' records merged under keys that name their set, then experiments.paired.paired."""
+    sets' records merged under keys that name their set, then experiments.paired.paired.
+    scenes: keep only these (None: every scene)."""
     here: Records = {}
     there: Records = {}
     agents = agent.split(",")
@@ -35,9 +39,11 @@ def pooled(agent: str, pairs: list[tuple[Path, Path]], reference_agent: str) -> 
     for i, (root, reference) in enumerate(pairs):
         for name, against in zip(agents, references, strict=True):
             here |= {(f"{i}:{name}:{scene}", seed): r
-                     for (scene, seed), r in load_episodes(root / name).items()}
+                     for (scene, seed), r in load_episodes(root / name).items()
+                     if scenes is None or scene in scenes}
             there |= {(f"{i}:{name}:{scene}", seed): r
-                      for (scene, seed), r in load_episodes(reference / against).items()}
+                      for (scene, seed), r in load_episodes(reference / against).items()
+                      if scenes is None or scene in scenes}
     result = paired(here, there, {scene for scene, _ in here})
     if result.pairs == 0:
         raise SystemExit(f"no episode of {agent} pairs with {reference_agent}'s")
@@ -60,6 +66,8 @@ def main() -> None:
     parser.add_argument("pairs", nargs="+", metavar="ROOT:REFERENCE")
     parser.add_argument("--against-agent", default=None,
                         help="the reference folder's agent (default: the same agent)")
+    parser.add_argument("--scenes", nargs="+", default=None, metavar="SCENE",
+                        help="only these scenes (default: every scene)")
     args = parser.parse_args()
     pairs = []
     for item in args.pairs:
@@ -70,7 +78,11 @@ def main() -> None:
             if not folder.is_dir():
                 parser.error(f"{folder}: no such campaign folder")
         pairs.append((root, reference))
-    print(pooled(args.agent, pairs, args.against_agent or args.agent))
+    try:
+        print(pooled(args.agent, pairs, args.against_agent or args.agent,
+                     set(args.scenes) if args.scenes else None))
+    except CompareError as exc:
+        parser.error(str(exc))
 
 
 if __name__ == "__main__":

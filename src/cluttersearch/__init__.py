@@ -13,7 +13,7 @@ import ctypes.util
 import importlib
 import os
 
-__version__ = "0.20.0"
+__version__ = "0.21.0"
 
 
 def _choose_gl_backend() -> None:

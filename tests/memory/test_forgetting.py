@@ -119,10 +119,12 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
                       np.array([1, 1, 2, 2, 0], np.int32))
     def scored(label, kind, total):
         return SimpleNamespace(candidate=SimpleNamespace(label=label, primitive=kind),
-                               reward=SimpleNamespace(total=total))
+                               reward=SimpleNamespace(total=total, information=10 * total,
+                                                      dispersion=1.0))
 
     decision = SimpleNamespace(belief=belief, shadows=shadows, action=SimpleNamespace(
-                               object_label=2, reward=SimpleNamespace(total=2.0)),
+                               object_label=2, reward=SimpleNamespace(
+                                   total=2.0, information=20.0, dispersion=1.0)),
                                segmentation=SimpleNamespace(segment_ids=[1]),
                                plan=SimpleNamespace(candidates=[
                                    scored(1, "push", 0.5), scored(1, "push", 1.5),
@@ -131,7 +133,7 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     truth = {1: GRID.centers(np.array([[30, 30, 4], [30, 30, 5]]))}
     observation = SimpleNamespace(ground_truth_target_points=ball,
                                   ground_truth_object_points=truth)
-    m = step_counters(decision, observation, ())
+    m = step_counters(decision, observation, (0.1, 2.0))  # information and dispersion only
     assert m["target_shadow_share"] == 0.5
     assert m["target_completed_share"] == 0.5
     assert m["shadow_unseen_share"] == 0.5  # object 2 is not among this frame's segments
@@ -140,6 +142,10 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     assert m["target_occluder_candidates"] == {"push": 2, "slide": 1}
     # the reward preferred object 2's push (2.0) to the occluder's best (1.5)
     assert m["target_occluder_best_reward"] == 1.5 and m["chosen_reward"] == 2.0
+    # each weighted term of the two: the ranking turned on information (1.5 against 2.0)
+    assert m["target_occluder_best_terms"] == {"information": 1.5, "dispersion": 2.0}
+    assert m["chosen_terms"] == {"information": 2.0, "dispersion": 2.0}
+    assert m["reward_spread"] == {"information": 1.5, "dispersion": 0.0}
     decision.target = SimpleNamespace(label=3)  # the frame shows the target: not counted
     m = step_counters(decision, observation, ())
     assert m["target_shadow_share"] is None and m["target_completed_share"] is None

@@ -29,7 +29,8 @@ them `mechanisms` (docs/episode-format.md):
   planner's ranking: estimated, or exact once checked) among those candidates, and
   `chosen_reward`: the chosen action's exact reward: the occluder's best above the chosen
   one means its candidates ranked first and were infeasible, below it that the reward
-  preferred another object;
+  preferred another object; `target_occluder_best_terms` and `chosen_terms`: each weighted
+  reward term of those two candidates (which term the ranking turned on);
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
@@ -90,6 +91,13 @@ def target_occluder(grid, shadows, selectable: np.ndarray, index: np.ndarray
     return int(labels[np.argmax(counts)]), float(np.mean(over_target > 0))
 
 
+def weighted_terms(reward, weights) -> dict[str, float]:
+    """{term: weight * value} of one candidate's RewardTerms (TERMS; older weights without
+    sweep give fewer)."""
+    return {term: round(float(w * getattr(reward, term)), 4)
+            for term, w in zip(TERMS, weights, strict=False)}
+
+
 def step_counters(decision, observation, weights) -> dict[str, Any] | None:
     """The counters of one decision (module docstring); None without the simulator's truth."""
     truth_target = observation.ground_truth_target_points
@@ -121,7 +129,7 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             values = [w * getattr(s.reward, term) for s in scored]
             spread[term] = round(float(max(values) - min(values)), 4)
     in_shadow = completed = occluder_share = acted = on_occluder = None
-    occluder_best = chosen = None
+    occluder_best = chosen = best_terms = chosen_terms = None
     if hidden and len(index):
         occluder, in_shadow = target_occluder(grid, shadows, selectable, index)
         in_shadow = round(in_shadow, 4)
@@ -133,9 +141,13 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             acted = None if action is None else bool(action.object_label == occluder)
             on_it = [c for c in scored if c.candidate.label == occluder]
             on_occluder = dict(Counter(c.candidate.primitive for c in on_it))
-            occluder_best = (round(float(max(c.reward.total for c in on_it)), 4) if on_it
-                             else None)
-            chosen = None if action is None else round(float(action.reward.total), 4)
+            if on_it:
+                best = max(on_it, key=lambda c: c.reward.total)
+                occluder_best = round(float(best.reward.total), 4)
+                best_terms = weighted_terms(best.reward, weights)
+            if action is not None:
+                chosen = round(float(action.reward.total), 4)
+                chosen_terms = weighted_terms(action.reward, weights)
     room = getattr(decision, "room", None)
     in_room = (round(float(np.mean(room[tuple(index.T)])), 4)
                if room is not None and len(index) and hidden else None)
@@ -145,6 +157,7 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
             "target_occluder_share": occluder_share, "acted_on_target_occluder": acted,
             "target_occluder_candidates": on_occluder,
             "target_occluder_best_reward": occluder_best, "chosen_reward": chosen,
+            "target_occluder_best_terms": best_terms, "chosen_terms": chosen_terms,
             "reward_spread": spread}
 
 
