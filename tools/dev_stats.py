@@ -22,6 +22,8 @@ from scipy import stats
 from cluttersearch.experiments.compare import load_episodes
 from cluttersearch.experiments.mechanisms import repeated_pushes
 
+SHOVED_M = 0.05  # metres: a ball moved further than this by one action was shoved, not nudged
+
 
 def _last_action(record: dict) -> str:
     """The last step's primitive, and which planner pass chose it (a failed episode's)."""
@@ -95,6 +97,13 @@ def describe(agent: str, records: dict) -> None:
               f"reasons {dict(kinds_why.most_common(5))}; blockers named on "
               f"{sum(bool(b) for b, _ in named)}, the action moved one on {on_blocker}, the "
               f"heaviest on {heaviest}")
+        shoved = [(s.get("mechanisms") or {}).get("target_moved_m") for r in rs
+                  for s in r["steps"] if s.get("target_unpicked") is not None]
+        shoved = [d for d in shoved if d is not None]  # recorded since 0.21.0
+        if shoved:
+            print(f"{'':14s} on those steps the action moved the ball more than "
+                  f"{SHOVED_M * 100:.0f} cm on {sum(d > SHOVED_M for d in shoved)} of "
+                  f"{len(shoved)} (more than 15 cm on {sum(d > 0.15 for d in shoved)})")
     lost = sum(r.get("failure") == "target left the workspace" and bool(r["steps"])
                and r["steps"][-1]["primitive"] == "push" for r in rs)
     print(f"{'':14s} actions: {kinds['push']} Pushes, {kinds['slide']} Slides, {kinds['pick']} "

@@ -53,5 +53,9 @@ def test_episode_conforms(name, agent):
         m = step["mechanisms"]  # the simulator's truth is there, so the counters are
         assert 0.0 <= m["target_free_share"] <= 1.0 and m["ghost_voxels"] >= 0
         assert 0.0 <= m["shadow_unseen_share"] <= 1.0
+        # the ball moves a few centimetres at most unless an action shoves it; None: lifted
+        assert (m["target_moved_m"] is None) is (record["success"]
+                                                 and step is record["steps"][-1])
+        assert m["target_moved_m"] is None or 0.0 <= m["target_moved_m"] < 2.0
     for obs in seen:
         assert (obs.depth >= 0).all() and obs.rgb.shape == (*obs.depth.shape, 3)

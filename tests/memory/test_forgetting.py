@@ -146,6 +146,11 @@ def test_step_counters_say_where_the_hidden_target_lies_in_the_belief():
     assert m["target_occluder_best_terms"] == {"information": 1.5, "dispersion": 2.0}
     assert m["chosen_terms"] == {"information": 2.0, "dispersion": 2.0}
     assert m["reward_spread"] == {"information": 1.5, "dispersion": 0.0}
+    from cluttersearch.experiments.mechanisms import target_displacement
+    moved = SimpleNamespace(ground_truth_target_points=ball + [0.03, 0.04, 0.0])
+    assert target_displacement(observation, moved) == 0.05  # metres, centroid to centroid
+    assert target_displacement(observation, SimpleNamespace(
+        ground_truth_target_points=None)) is None  # no simulator truth: not measured
     decision.target = SimpleNamespace(label=3)  # the frame shows the target: not counted
     m = step_counters(decision, observation, ())
     assert m["target_shadow_share"] is None and m["target_completed_share"] is None

@@ -29,7 +29,7 @@ from ..digest import file_sha256
 from ..types import Referee, StepRecord, World
 from ..world.scene import Scene
 from ..world.sim import SimReferee, SimulationUnstable, SimWorld
-from .mechanisms import step_counters
+from .mechanisms import step_counters, target_displacement
 from .provenance import platform_info
 from .records import dumps
 
@@ -102,9 +102,13 @@ def run_episode(world: World, agent: Agent, referee: Referee, rng: np.random.Gen
             executing = None
             execute_s = time.perf_counter() - t
             t = time.perf_counter()
+            seen_before = observation
             if not success:
                 observation = world.observe()
             observe_s = time.perf_counter() - t
+            if mechanisms is not None:  # evaluation only: how far the action moved the ball
+                mechanisms["target_moved_m"] = (None if success else
+                                                target_displacement(seen_before, observation))
             step = _step_record(record["actions"], decision, observe_s, execute_s,
                                 recovery is not None, pick, mechanisms)
             record["steps"].append(step.as_dict())

@@ -31,6 +31,9 @@ them `mechanisms` (docs/episode-format.md):
   one means its candidates ranked first and were infeasible, below it that the reward
   preferred another object; `target_occluder_best_terms` and `chosen_terms`: each weighted
   reward term of those two candidates (which term the ranking turned on);
+- `target_moved_m` (set by the episode loop once the action has run): how far, metres, the
+  action moved the true target's centroid (None when it lifted it): a blocker's motion that
+  carries the ball away shows here;
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
@@ -96,6 +99,15 @@ def weighted_terms(reward, weights) -> dict[str, float]:
     sweep give fewer)."""
     return {term: round(float(w * getattr(reward, term)), 4)
             for term, w in zip(TERMS, weights, strict=False)}
+
+
+def target_displacement(before, after) -> float | None:
+    """Metres between the true target's centroids in two Observations (None without the
+    simulator's truth in either)."""
+    a, b = before.ground_truth_target_points, after.ground_truth_target_points
+    if a is None or b is None or not len(a) or not len(b):
+        return None
+    return round(float(np.linalg.norm(np.mean(b, axis=0) - np.mean(a, axis=0))), 4)
 
 
 def step_counters(decision, observation, weights) -> dict[str, Any] | None:
