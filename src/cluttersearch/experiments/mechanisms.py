@@ -32,8 +32,8 @@ them `mechanisms` (docs/episode-format.md):
   preferred another object; `target_occluder_best_terms` and `chosen_terms`: each weighted
   reward term of those two candidates (which term the ranking turned on);
 - `target_moved_m` (set by the episode loop once the action has run): how far, metres, the
-  action moved the true target's centroid (None when it lifted it): a blocker's motion that
-  carries the ball away shows here;
+  action (its recovery included) moved the true target's centroid (None when it lifted
+  it): a blocker's motion that carries the ball away shows here;
 - `reward_spread`: for each weighted reward term, max - min over the step's scored
   candidates (which term decides the ranking).
 `summarize_mechanisms` gives a campaign's totals: target Picks, those lifted, those aimed at
