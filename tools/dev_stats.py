@@ -145,11 +145,10 @@ def describe(agent: str, records: dict) -> None:
                          and m.get("chosen_terms")
                          and m["target_occluder_best_reward"] < m["chosen_reward"]]
                 if below:  # which weighted term the ranking turned on (recorded since 0.21.0)
-                    terms = below[0]["chosen_terms"]
-                    gaps = {t: np.mean([m["target_occluder_best_terms"][t] - m["chosen_terms"][t]
-                                        for m in below]) for t in terms}
-                    decided = Counter(min(terms, key=lambda t: m["target_occluder_best_terms"][t]
-                                          - m["chosen_terms"][t]) for m in below)
+                    diffs = [{t: m["target_occluder_best_terms"][t] - v
+                              for t, v in m["chosen_terms"].items()} for m in below]
+                    gaps = {t: np.mean([d[t] for d in diffs]) for t in diffs[0]}
+                    decided = Counter(min(d, key=d.get) for d in diffs)
                     print(f"{'':14s} where it ranked below ({len(below)}), the occluder's best "
                           "minus the chosen, per weighted term: "
                           + ", ".join(f"{t} {g:+.3f}" for t, g in gaps.items())

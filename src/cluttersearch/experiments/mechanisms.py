@@ -94,11 +94,15 @@ def target_occluder(grid, shadows, selectable: np.ndarray, index: np.ndarray
     return int(labels[np.argmax(counts)]), float(np.mean(over_target > 0))
 
 
-def weighted_terms(reward, weights) -> dict[str, float]:
+def _weighted(reward, weights) -> dict[str, float]:
     """{term: weight * value} of one candidate's RewardTerms (TERMS; older weights without
     sweep give fewer)."""
-    return {term: round(float(w * getattr(reward, term)), 4)
-            for term, w in zip(TERMS, weights, strict=False)}
+    return {term: w * getattr(reward, term) for term, w in zip(TERMS, weights, strict=False)}
+
+
+def weighted_terms(reward, weights) -> dict[str, float]:
+    """_weighted, rounded for the record."""
+    return {term: round(float(v), 4) for term, v in _weighted(reward, weights).items()}
 
 
 def target_displacement(before, after) -> float | None:
@@ -137,8 +141,9 @@ def step_counters(decision, observation, weights) -> dict[str, Any] | None:
     spread = {}
     scored = decision.plan.candidates
     if scored:
-        for term, w in zip(TERMS, weights, strict=False):  # older weights: no sweep
-            values = [w * getattr(s.reward, term) for s in scored]
+        per_candidate = [_weighted(s.reward, weights) for s in scored]
+        for term in per_candidate[0]:
+            values = [terms[term] for terms in per_candidate]
             spread[term] = round(float(max(values) - min(values)), 4)
     in_shadow = completed = occluder_share = acted = on_occluder = None
     occluder_best = chosen = best_terms = chosen_terms = None
